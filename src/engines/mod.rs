@@ -1,0 +1,233 @@
+//! Engines behind one trait: the native solver and the peer codes (LAMMPS, LIGGGHTS, YADE).
+//! Adding a peer is one file: implement `Engine` and register it in `all()`.
+//!
+//! A peer adapter exports a self-contained input deck that starts from the very positions
+//! `scene::build` produces, runs the peer binary with a time limit, and parses its dumps
+//! into positions, velocities and contacts. `assemble` then turns those into the common
+//! result schema with the same observables code the native solver uses, so stresses of
+//! every engine are computed identically.
+
+pub mod native;
+
+use crate::error::{Error, Result};
+use crate::io::{Criterion, ResultSet, Summary};
+use crate::model::{ContactLaw, ParticleInfo};
+use crate::observe::{self, Contact, ParticleRecord, Scale};
+use crate::scene::build::InitialState;
+use crate::scene::Scene;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// Options of a peer run.
+#[derive(Debug, Clone)]
+pub struct PeerOptions {
+    /// The peer binary; None means the engine's environment variable, then PATH.
+    pub binary: Option<PathBuf>,
+    /// Kill the peer after this long.
+    pub time_limit: Duration,
+    /// Run under `mpirun -np N` (LAMMPS only).
+    pub mpi: Option<usize>,
+    /// Keep the peer's working directory (deck, log, dumps) here.
+    pub work_dir: Option<PathBuf>,
+    /// Path of the scene file, recorded in the summary.
+    pub scene_file: String,
+}
+
+impl Default for PeerOptions {
+    fn default() -> Self {
+        PeerOptions {
+            binary: None,
+            time_limit: Duration::from_secs(1800),
+            mpi: None,
+            work_dir: None,
+            scene_file: String::new(),
+        }
+    }
+}
+
+pub trait Engine {
+    /// Name used on the command line and in result summaries ("native", "lammps", ...).
+    fn name(&self) -> &'static str;
+    /// The engine's version as its binary reports it, or None if it is not installed.
+    fn version(&self, binary: Option<&Path>) -> Option<String>;
+    /// Write a self-contained input deck for `scene` into `dir`; returns the files written.
+    fn export(&self, scene: &Scene, origin: &str, dir: &Path) -> Result<Vec<PathBuf>>;
+    /// Run `scene` and parse the result into the common schema.
+    fn run(&self, scene: &Scene, origin: &str, opts: &PeerOptions) -> Result<ResultSet>;
+}
+
+/// Every engine pilestress knows, native first.
+pub fn all() -> Vec<Box<dyn Engine>> {
+    vec![Box::new(native::Native)]
+}
+
+/// Look an engine up by name.
+pub fn by_name(name: &str) -> Result<Box<dyn Engine>> {
+    all().into_iter().find(|e| e.name() == name).ok_or_else(|| {
+        Error::Other(format!(
+            "unknown engine {name:?}; known engines: {}",
+            all()
+                .iter()
+                .map(|e| e.name())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))
+    })
+}
+
+/// A parsed final state of a peer run, before observables.
+#[derive(Debug, Clone)]
+pub struct PeerState {
+    /// Positions (m) indexed by pilestress id.
+    pub x: Vec<f64>,
+    pub z: Vec<f64>,
+    /// Diameters (m) and masses (kg) as the peer used them.
+    pub diameter: Vec<f64>,
+    pub mass: Vec<f64>,
+    /// Particle–particle and bottom-wall contacts with positive overlap (f on i). Side-wall
+    /// reactions are added by `assemble`.
+    pub contacts: Vec<Contact>,
+    pub steps: u64,
+    pub converged: bool,
+    pub converged_by: String,
+    pub criteria: Vec<Criterion>,
+    pub ke_over_pe: f64,
+    pub wall_seconds: f64,
+    pub engine_version: String,
+    pub notes: Vec<String>,
+}
+
+/// Build the common result from a peer's final state: the same observables code as the
+/// native engine (side-wall reactions, contact-force sums, stress, invariants).
+pub fn assemble(
+    engine: &str,
+    scene: &Scene,
+    init: &InitialState,
+    st: PeerState,
+    scene_file: &str,
+) -> ResultSet {
+    let mut contacts = st.contacts;
+    observe::add_side_wall_reactions(&mut contacts, &init.info, init.len(), &init.walls);
+    let (fx, fz) = observe::contact_force_sums(init.len(), &contacts);
+    let records: Vec<ParticleRecord> = init
+        .info
+        .iter()
+        .enumerate()
+        .map(|(i, inf): (usize, &ParticleInfo)| ParticleRecord {
+            id: inf.id,
+            row: inf.row,
+            index: inf.index,
+            x: st.x[i],
+            z: st.z[i],
+            d: st.diameter[i],
+            mass: st.mass[i],
+            fixed: inf.fixed,
+            x_fixed: inf.x_fixed,
+            fx: fx[i],
+            fz: fz[i],
+        })
+        .collect();
+    let g = scene.protocol.g;
+    let mass: f64 = records.iter().filter(|r| !r.fixed).map(|r| r.mass).sum();
+    let scale = Scale {
+        l: init.geometry.l,
+        x_left: init.geometry.x_left,
+        mass,
+        g,
+    };
+    let stress = observe::stress_records(&records, &contacts, &scale);
+    let inv = observe::invariants(&records, &contacts, g);
+    let d0 = init.geometry.d0;
+    let summary = Summary {
+        scene: scene.display_name(),
+        scene_file: scene_file.to_string(),
+        engine: engine.to_string(),
+        engine_version: st.engine_version,
+        integrator: scene.protocol.integrator.name().into(),
+        dt: scene.protocol.dt,
+        g,
+        ramp_steps: scene.protocol.ramp_steps,
+        steps: st.steps,
+        converged: st.converged,
+        converged_by: st.converged_by,
+        criteria: st.criteria,
+        ke_over_pe: st.ke_over_pe,
+        wall_seconds: st.wall_seconds,
+        version: env!("CARGO_PKG_VERSION").into(),
+        n_particles: records.len(),
+        n_mobile: records.iter().filter(|r| !r.fixed).count(),
+        n_contacts: contacts.len(),
+        l: init.geometry.l,
+        mass,
+        d0,
+        m0: init.geometry.m0,
+        max_overlap_over_d0: contacts.iter().map(|c| c.overlap).fold(0.0, f64::max) / d0,
+        invariants: inv,
+        neighbor_builds: 0,
+        force_evaluations: 0,
+        notes: st.notes,
+    };
+    ResultSet {
+        particles: records,
+        contacts,
+        stress,
+        summary,
+        scene_toml: scene.to_toml(),
+    }
+}
+
+/// Contact of a particle with the flat bottom wall from its position and velocity, exactly
+/// as the native force loop computes it (for peers whose dumps do not list wall contacts).
+pub fn bottom_wall_contact(
+    i: usize,
+    z: f64,
+    vz: f64,
+    radius: f64,
+    z_wall: f64,
+    law: &ContactLaw,
+) -> Option<Contact> {
+    let pen = radius - (z - z_wall);
+    if pen > 0.0 {
+        let f = law.normal_force(pen, vz);
+        Some(Contact {
+            i,
+            j: crate::model::WALL_BOTTOM,
+            nx: 0.0,
+            nz: -1.0,
+            overlap: pen,
+            fn_: f,
+            fx: 0.0,
+            fz: f,
+        })
+    } else {
+        None
+    }
+}
+
+/// Find a peer binary: explicit path, then the environment variable, then PATH.
+pub fn find_binary(explicit: Option<&Path>, env_var: &str, names: &[&str]) -> Option<PathBuf> {
+    if let Some(p) = explicit {
+        return Some(p.to_path_buf());
+    }
+    if let Ok(v) = std::env::var(env_var) {
+        if !v.is_empty() {
+            return Some(PathBuf::from(v));
+        }
+    }
+    let path = std::env::var_os("PATH")?;
+    for dir in std::env::split_paths(&path) {
+        for n in names {
+            let c = dir.join(n);
+            if c.is_file() {
+                return Some(c);
+            }
+        }
+    }
+    None
+}
+
+/// The last `n` lines of a text (for error messages carrying a peer's log).
+pub fn tail_lines(text: &str, n: usize) -> String {
+    let lines: Vec<&str> = text.lines().collect();
+    lines[lines.len().saturating_sub(n)..].join("\n")
+}

@@ -1,0 +1,36 @@
+//! The native solver as an engine.
+
+use super::{Engine, PeerOptions};
+use crate::error::Result;
+use crate::io::{write_file_atomic, ResultSet};
+use crate::scene::Scene;
+use crate::solver::{self, RunOptions};
+use std::path::{Path, PathBuf};
+
+pub struct Native;
+
+impl Engine for Native {
+    fn name(&self) -> &'static str {
+        "native"
+    }
+    fn version(&self, _binary: Option<&Path>) -> Option<String> {
+        Some(format!("pilestress {}", env!("CARGO_PKG_VERSION")))
+    }
+    /// The native "deck" is the scene with every default filled in.
+    fn export(&self, scene: &Scene, _origin: &str, dir: &Path) -> Result<Vec<PathBuf>> {
+        let p = dir.join("scene.toml");
+        write_file_atomic(&p, scene.to_toml().as_bytes())?;
+        Ok(vec![p])
+    }
+    fn run(&self, scene: &Scene, origin: &str, opts: &PeerOptions) -> Result<ResultSet> {
+        solver::run(
+            scene,
+            origin,
+            &RunOptions {
+                allow_unstable: false,
+                progress: false,
+                scene_file: opts.scene_file.clone(),
+            },
+        )
+    }
+}

@@ -1,0 +1,63 @@
+//! Time integrators behind one small trait. Each scheme keeps its own scratch arrays and
+//! states its stability limit on the undamped oscillator (ω0·dt below the limit).
+//!
+//! - `Verlet`: velocity Verlet exactly as LAMMPS's `fix nve` (half kick, drift, force with
+//!   the half-step velocity, half kick). Time-reversible and symplectic without damping.
+//! - `Leapfrog`: YADE's NewtonIntegrator: v += dt F(x, v)/m, then x += dt v.
+//! - `Gear5`: the paper's fifth-order (six-value) Gear predictor-corrector.
+
+pub mod gear5;
+pub mod leapfrog;
+pub mod oscillator;
+pub mod verlet;
+
+use crate::force::ForceField;
+use crate::model::Particles;
+use crate::scene::IntegratorKind;
+
+pub trait Integrator: Send {
+    fn kind(&self) -> IntegratorKind;
+    /// Prepare scratch state; forces at the start are already in `p`.
+    fn init(&mut self, p: &Particles, dt: f64);
+    /// Advance one step of length dt.
+    fn step(&mut self, p: &mut Particles, field: &mut dyn ForceField, dt: f64);
+    /// Masses or radii changed between steps (polydisperse growth): scratch stays valid.
+    fn masses_changed(&mut self, _p: &Particles) {}
+}
+
+pub fn make(kind: IntegratorKind, n: usize) -> Box<dyn Integrator> {
+    match kind {
+        IntegratorKind::Verlet => Box::new(verlet::Verlet),
+        IntegratorKind::Leapfrog => Box::new(leapfrog::Leapfrog),
+        IntegratorKind::Gear5 => Box::new(gear5::Gear5::new(n)),
+    }
+}
+
+/// Theoretical largest stable ω0·dt on the undamped oscillator, where one is known:
+/// 2 for velocity Verlet and leapfrog (both are Störmer's scheme in the positions).
+/// The Gear scheme has no closed form; `oscillator::stable_limit` measures it.
+pub fn theoretical_limit(kind: IntegratorKind) -> Option<f64> {
+    match kind {
+        IntegratorKind::Verlet | IntegratorKind::Leapfrog => Some(2.0),
+        IntegratorKind::Gear5 => None,
+    }
+}
+
+/// Largest stable time step for a pile with spring k, dashpot mu and lightest particle m_min.
+///
+/// The dashpot matrix of a spring-dashpot network is mu/k times its stiffness matrix, so
+/// each normal mode ω is a damped oscillator with damping ratio ζ = mu ω / (2k). The
+/// stiffest mode (`omega_max`) therefore sets the limit, measured by bisection on that
+/// damped oscillator with the integrator's own code. Returns (dt_limit, omega_max).
+pub fn dt_limit(kind: IntegratorKind, k: f64, mu: f64, m_min: f64) -> (f64, f64) {
+    let w = omega_max(k, m_min);
+    let zeta = mu * w / (2.0 * k);
+    (oscillator::stable_limit(kind, zeta) / w, w)
+}
+
+/// Highest normal-mode angular frequency of a pile of linear springs k between particles of
+/// mass at least m_min: for the close-packed triangular lattice the dynamical matrix at the
+/// zone-boundary M point has eigenvalue 6 k/m, the largest of any mode (coordination 6).
+pub fn omega_max(k: f64, m_min: f64) -> f64 {
+    (6.0 * k / m_min).sqrt()
+}

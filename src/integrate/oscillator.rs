@@ -1,0 +1,78 @@
+//! A single damped harmonic oscillator run through the real integrator code, for stability
+//! limits (bisection) and order-of-accuracy measurements.
+
+use super::{make, Integrator};
+use crate::force::ForceField;
+use crate::model::Particles;
+use crate::scene::IntegratorKind;
+
+/// f = −ω0² m x − 2 γ m v along x, for every particle.
+pub struct Oscillator {
+    pub omega0: f64,
+    pub gamma: f64,
+}
+
+impl ForceField for Oscillator {
+    fn compute_forces(&mut self, p: &mut Particles) {
+        for i in 0..p.len() {
+            p.fx[i] =
+                -p.mass[i] * (self.omega0 * self.omega0 * p.x[i] + 2.0 * self.gamma * p.vx[i]);
+            p.fz[i] = 0.0;
+        }
+    }
+}
+
+fn one_particle(x0: f64) -> Particles {
+    Particles {
+        x: vec![x0],
+        z: vec![0.0],
+        vx: vec![0.0],
+        vz: vec![0.0],
+        fx: vec![0.0],
+        fz: vec![0.0],
+        radius: vec![1.0],
+        mass: vec![1.0],
+        inv_mx: vec![1.0],
+        inv_mz: vec![1.0],
+        first_mobile: 0,
+    }
+}
+
+/// Does the scheme stay bounded for `steps` steps at ω0·dt = `w_dt` with damping ratio
+/// γ/ω0 = `zeta`? Growth beyond 10× the start counts as unstable.
+pub fn is_stable(kind: IntegratorKind, w_dt: f64, zeta: f64, steps: usize) -> bool {
+    let dt = w_dt; // ω0 = 1
+    let mut field = Oscillator {
+        omega0: 1.0,
+        gamma: zeta,
+    };
+    let mut p = one_particle(1.0);
+    field.compute_forces(&mut p);
+    let mut integ: Box<dyn Integrator> = make(kind, 1);
+    integ.init(&p, dt);
+    for _ in 0..steps {
+        integ.step(&mut p, &mut field, dt);
+        let e = p.x[0] * p.x[0] + p.vx[0] * p.vx[0];
+        if !(e < 100.0) {
+            return false;
+        }
+    }
+    true
+}
+
+/// Largest stable ω0·dt by bisection between 0 and 4 (to 1e-6).
+pub fn stable_limit(kind: IntegratorKind, zeta: f64) -> f64 {
+    let (mut lo, mut hi) = (1e-3, 4.0);
+    if !is_stable(kind, lo, zeta, 20_000) {
+        return 0.0;
+    }
+    while hi - lo > 1e-6 {
+        let mid = 0.5 * (lo + hi);
+        if is_stable(kind, mid, zeta, 20_000) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}

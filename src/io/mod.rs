@@ -1,0 +1,305 @@
+//! Result directories: the schema every engine's result is written in, and atomic writes.
+//!
+//! A result directory holds `particles.csv`, `contacts.csv`, `stress.csv`, `summary.json`
+//! and `scene.toml` (the scene with every default filled in). It is written to a temporary
+//! sibling directory and renamed into place, so a failed run never leaves a half-written
+//! result behind.
+
+use crate::error::{Error, Result};
+use crate::observe::{Contact, Invariants, ParticleRecord, StressRecord};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// One static criterion, its threshold, the value at the end and when it first held.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Criterion {
+    pub name: String,
+    pub threshold: f64,
+    pub value: f64,
+    pub held: bool,
+    /// Step at which it held at every check since (None if it did not hold at the end).
+    pub held_since: Option<u64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub scene: String,
+    pub scene_file: String,
+    pub engine: String,
+    pub engine_version: String,
+    pub integrator: String,
+    pub dt: f64,
+    pub g: f64,
+    pub ramp_steps: u64,
+    pub steps: u64,
+    pub converged: bool,
+    /// Human-readable: which criteria held and when, or why the run stopped.
+    pub converged_by: String,
+    pub criteria: Vec<Criterion>,
+    pub ke_over_pe: f64,
+    pub wall_seconds: f64,
+    pub version: String,
+    pub n_particles: usize,
+    pub n_mobile: usize,
+    pub n_contacts: usize,
+    /// l (m), mobile mass (kg), d0 (m), m0 (kg).
+    pub l: f64,
+    pub mass: f64,
+    pub d0: f64,
+    pub m0: f64,
+    /// Largest overlap over d0 in the static state.
+    pub max_overlap_over_d0: f64,
+    pub invariants: Invariants,
+    #[serde(default)]
+    pub neighbor_builds: u64,
+    #[serde(default)]
+    pub force_evaluations: u64,
+    #[serde(default)]
+    pub notes: Vec<String>,
+}
+
+/// A row of `contacts.csv`. `j` is a particle id or a wall code (−1 bottom, −2 left,
+/// −3 right); f is the force on i.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ContactRow {
+    pub i: usize,
+    pub j: i64,
+    pub nx: f64,
+    pub nz: f64,
+    pub overlap: f64,
+    #[serde(rename = "fn")]
+    pub fn_: f64,
+    pub fx: f64,
+    pub fz: f64,
+    pub kind: String,
+}
+
+impl From<&Contact> for ContactRow {
+    fn from(c: &Contact) -> Self {
+        ContactRow {
+            i: c.i,
+            j: c.j,
+            nx: c.nx,
+            nz: c.nz,
+            overlap: c.overlap,
+            fn_: c.fn_,
+            fx: c.fx,
+            fz: c.fz,
+            kind: if c.j >= 0 {
+                "particle".into()
+            } else {
+                "wall".into()
+            },
+        }
+    }
+}
+
+impl From<&ContactRow> for Contact {
+    fn from(c: &ContactRow) -> Self {
+        Contact {
+            i: c.i,
+            j: c.j,
+            nx: c.nx,
+            nz: c.nz,
+            overlap: c.overlap,
+            fn_: c.fn_,
+            fx: c.fx,
+            fz: c.fz,
+        }
+    }
+}
+
+/// Everything in a result directory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResultSet {
+    pub particles: Vec<ParticleRecord>,
+    pub contacts: Vec<Contact>,
+    pub stress: Vec<StressRecord>,
+    pub summary: Summary,
+    pub scene_toml: String,
+}
+
+fn csv_bytes<T: Serialize>(rows: impl IntoIterator<Item = T>) -> Vec<u8> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        // Serialising plain structs of numbers and strings into memory cannot fail.
+        w.serialize(r).expect("in-memory CSV");
+    }
+    w.into_inner().expect("in-memory CSV")
+}
+
+impl ResultSet {
+    /// The files of the result directory, name and contents.
+    pub fn files(&self) -> Vec<(&'static str, Vec<u8>)> {
+        let summary = serde_json::to_vec_pretty(&self.summary).expect("summary is plain data");
+        vec![
+            ("particles.csv", csv_bytes(&self.particles)),
+            (
+                "contacts.csv",
+                csv_bytes(self.contacts.iter().map(ContactRow::from)),
+            ),
+            ("stress.csv", csv_bytes(&self.stress)),
+            ("summary.json", summary),
+            ("scene.toml", self.scene_toml.clone().into_bytes()),
+        ]
+    }
+
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        let files = self.files();
+        let refs: Vec<(&str, &[u8])> = files.iter().map(|(n, b)| (*n, b.as_slice())).collect();
+        write_dir_atomic(dir, &refs)
+    }
+
+    pub fn read(dir: &Path) -> Result<ResultSet> {
+        let particles: Vec<ParticleRecord> = read_csv(&dir.join("particles.csv"))?;
+        let rows: Vec<ContactRow> = read_csv(&dir.join("contacts.csv"))?;
+        let stress: Vec<StressRecord> = read_csv(&dir.join("stress.csv"))?;
+        let sp = dir.join("summary.json");
+        let text = std::fs::read_to_string(&sp).map_err(|source| Error::Read {
+            path: sp.clone(),
+            source,
+        })?;
+        let summary: Summary = serde_json::from_str(&text).map_err(|e| Error::Parse {
+            path: sp.clone(),
+            line: e.line(),
+            message: e.to_string(),
+        })?;
+        let scene_toml = std::fs::read_to_string(dir.join("scene.toml")).unwrap_or_default();
+        for (n, p) in particles.iter().enumerate() {
+            if p.id != n {
+                return Err(Error::Data {
+                    path: dir.join("particles.csv"),
+                    message: format!("ids must count 0, 1, 2, ...: row {} has id {}", n + 1, p.id),
+                });
+            }
+        }
+        let n = particles.len();
+        for c in &rows {
+            if c.i >= n || c.j >= n as i64 || c.j < -3 {
+                return Err(Error::Data {
+                    path: dir.join("contacts.csv"),
+                    message: format!(
+                        "contact ({}, {}) names a particle or wall that does not exist",
+                        c.i, c.j
+                    ),
+                });
+            }
+        }
+        Ok(ResultSet {
+            particles,
+            contacts: rows.iter().map(Contact::from).collect(),
+            stress,
+            summary,
+            scene_toml,
+        })
+    }
+}
+
+/// Read a CSV file of records; errors name the file and the line.
+pub fn read_csv<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<Vec<T>> {
+    let file = std::fs::File::open(path).map_err(|source| Error::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut r = csv::Reader::from_reader(file);
+    let mut out = Vec::new();
+    for rec in r.deserialize() {
+        let rec: T = rec.map_err(|e| Error::Parse {
+            path: path.to_path_buf(),
+            line: e.position().map(|p| p.line() as usize).unwrap_or(0),
+            message: e.to_string(),
+        })?;
+        out.push(rec);
+    }
+    Ok(out)
+}
+
+/// Write `files` into `dir` so that `dir` either keeps its old content or has all the new
+/// files: write into a temporary sibling, then rename over.
+pub fn write_dir_atomic(dir: &Path, files: &[(&str, &[u8])]) -> Result<()> {
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).map_err(|source| Error::Write {
+        path: parent.clone(),
+        source,
+    })?;
+    let tmp = tempfile::Builder::new()
+        .prefix(".pilestress-tmp-")
+        .tempdir_in(&parent)
+        .map_err(|source| Error::Write {
+            path: parent.clone(),
+            source,
+        })?;
+    for (name, bytes) in files {
+        let p = tmp.path().join(name);
+        if let Some(sub) = p.parent() {
+            std::fs::create_dir_all(sub).map_err(|source| Error::Write {
+                path: sub.to_path_buf(),
+                source,
+            })?;
+        }
+        std::fs::write(&p, bytes).map_err(|source| Error::Write {
+            path: dir.join(name),
+            source,
+        })?;
+    }
+    replace_dir(tmp, dir)
+}
+
+/// Move a finished temporary directory to `dir`, replacing what was there.
+pub fn replace_dir(tmp: tempfile::TempDir, dir: &Path) -> Result<()> {
+    if dir.exists() {
+        let old = dir.with_file_name(format!(
+            ".{}.old-{}",
+            dir.file_name()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            std::process::id()
+        ));
+        std::fs::rename(dir, &old).map_err(|source| Error::Write {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        let kept = tmp.keep();
+        std::fs::rename(&kept, dir).map_err(|source| Error::Write {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        let _ = std::fs::remove_dir_all(&old);
+    } else {
+        let kept = tmp.keep();
+        std::fs::rename(&kept, dir).map_err(|source| Error::Write {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+    }
+    Ok(())
+}
+
+/// Write one file atomically (temporary file in the same directory, then rename).
+pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write;
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).map_err(|source| Error::Write {
+        path: parent.clone(),
+        source,
+    })?;
+    let mut f = tempfile::NamedTempFile::new_in(&parent).map_err(|source| Error::Write {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    f.write_all(bytes).map_err(|source| Error::Write {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    f.persist(path).map_err(|e| Error::Write {
+        path: path.to_path_buf(),
+        source: e.error,
+    })?;
+    Ok(())
+}

@@ -1,0 +1,21 @@
+//! pilestress: static stresses and contact networks of 2D frictionless spring-dashpot piles
+//! (S. Luding, Phys. Rev. E 55, 4720 (1997)), with a harness that runs the same pile in
+//! LAMMPS, LIGGGHTS and YADE and asserts agreement.
+//!
+//! Data flow: `scene` (TOML → typed scene → initial state) → `solver` (per step: `neighbor`
+//! → `model::law` via `force` → `integrate`; static detection) → `observe` (contacts, stress,
+//! network, profiles) → `io` (result directories) → `compare` / `report`.
+
+pub mod error;
+pub mod force;
+pub mod integrate;
+pub mod model;
+pub mod neighbor;
+pub mod scene;
+
+pub use error::{Error, Result};
+pub mod cli;
+pub mod engines;
+pub mod io;
+pub mod observe;
+pub mod solver;

@@ -1,0 +1,294 @@
+//! Pile builders: scene → initial state.
+//!
+//! Construction (the paper leaves the rows above a non-standard base open; this is ours):
+//! - Every row M is centred on the pile axis with centre spacing `s_M`.
+//!   Bumpy base: row 0 has spacing s_0 = d0 (1 + c); rows above have max(s_0, d0), so that for
+//!   c > 0 every row sits exactly in the hollows of the one below (a stretched triangular
+//!   lattice) and for c < 0 the rows above are close-packed at d0 on a squeezed base.
+//!   Flat base: row 0 is close-packed at d0 resting on the wall; its two outermost particles
+//!   of diameter (1 + c) d0 touch their neighbours, and the side walls touch them.
+//! - Row M ≥ 1 is put at the lowest common height at which none of its particles overlaps a
+//!   particle of row M − 1 (exactly the hollows in a regular lattice: height d0·√3/2).
+//! - Velocities are zero. Vacancies are removed before ids are assigned, so ids stay
+//!   contiguous, row by row from the lower left, row 0 first.
+//!
+//! Every engine starts from these positions (the peers read them from the exported decks).
+
+use super::{Base, Scene};
+use crate::error::{Error, Result};
+use crate::model::{ParticleInfo, Walls};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Geometry of the pile used to scale stresses: S = σ l / (m g).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Geometry {
+    /// Width l of the lowest mobile row, edge to edge (m).
+    pub l: f64,
+    /// Left edge of the lowest mobile row (m): X = (x − x_left)/l.
+    pub x_left: f64,
+    /// Lowest mobile row (1 on a bumpy base, 0 on a flat one).
+    pub lowest_mobile_row: usize,
+    /// Reference diameter d0 (m) and mass m0 (kg).
+    pub d0: f64,
+    pub m0: f64,
+}
+
+/// Everything an engine needs to start a run.
+#[derive(Debug, Clone)]
+pub struct InitialState {
+    pub info: Vec<ParticleInfo>,
+    pub x: Vec<f64>,
+    pub z: Vec<f64>,
+    pub diameter: Vec<f64>,
+    pub mass: Vec<f64>,
+    pub walls: Walls,
+    pub geometry: Geometry,
+    /// Final diameters of a polydisperse scene (grown after the first relaxation).
+    pub target_diameter: Option<Vec<f64>>,
+}
+
+impl InitialState {
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+    pub fn n_fixed(&self) -> usize {
+        self.info.iter().filter(|p| p.fixed).count()
+    }
+}
+
+/// Mass rule: a disc of uniform areal density, m_i = m0 (d_i/d0)².
+pub fn mass_of(d: f64, d0: f64, m0: f64) -> f64 {
+    m0 * (d / d0) * (d / d0)
+}
+
+/// Build the initial state of a validated scene. `origin` names the scene in messages.
+pub fn build(scene: &Scene, origin: &str) -> Result<InitialState> {
+    let mat = &scene.material;
+    let pile = &scene.pile;
+    let d0 = mat.d0;
+    let rows = scene.rows();
+
+    // Per-row nominal x positions and diameters, before vacancies.
+    let s0 = match pile.base {
+        Base::Bumpy => d0 * (1.0 + pile.spacing_c),
+        Base::Flat => d0,
+    };
+    let s_up = s0.max(d0);
+    let l0 = pile.l0;
+    let width0 = match pile.base {
+        Base::Bumpy => l0 as f64 * s0,
+        Base::Flat => (l0 as f64 - 2.0) * d0 + 2.0 * (1.0 + pile.boundary_c) * d0,
+    };
+    let axis = 0.5 * width0;
+
+    let mut row_x: Vec<Vec<f64>> = Vec::with_capacity(rows);
+    let mut row_d: Vec<Vec<f64>> = Vec::with_capacity(rows);
+    for m in 0..rows {
+        let len = scene.row_len(m);
+        let s = if m == 0 { s0 } else { s_up };
+        let mut xs: Vec<f64> = (0..len)
+            .map(|j| axis + (j as f64 - 0.5 * (len as f64 - 1.0)) * s)
+            .collect();
+        let mut ds = vec![d0; len];
+        if m == 0 && pile.base == Base::Flat {
+            let db = (1.0 + pile.boundary_c) * d0;
+            ds[0] = db;
+            ds[len - 1] = db;
+            // Outermost particles touch their neighbours; the side walls touch them.
+            xs[0] = xs[1] - 0.5 * (d0 + db);
+            xs[len - 1] = xs[len - 2] + 0.5 * (d0 + db);
+        }
+        row_x.push(xs);
+        row_d.push(ds);
+    }
+
+    // Heights: row 0 on the wall (flat) or at d0/2 (bumpy); each row above at the lowest
+    // common height free of overlaps with the row below.
+    let mut row_z = vec![0.0; rows];
+    row_z[0] = 0.5 * d0;
+    let mut row0_z = vec![0.5 * d0; row_x[0].len()];
+    if pile.base == Base::Flat {
+        for (j, d) in row_d[0].iter().enumerate() {
+            row0_z[j] = 0.5 * d;
+        }
+    }
+    for m in 1..rows {
+        let mut h = f64::NEG_INFINITY;
+        for (xi, di) in row_x[m].iter().zip(&row_d[m]) {
+            for (j, (xj, dj)) in row_x[m - 1].iter().zip(&row_d[m - 1]).enumerate() {
+                let zj = if m == 1 { row0_z[j] } else { row_z[m - 1] };
+                let reach = 0.5 * (di + dj);
+                let dx = xi - xj;
+                if dx.abs() < reach {
+                    h = h.max(zj + (reach * reach - dx * dx).sqrt());
+                }
+            }
+        }
+        if !h.is_finite() {
+            return Err(Error::InitialState {
+                path: origin.into(),
+                message: format!("row {m} has no support in row {}", m - 1),
+            });
+        }
+        row_z[m] = h;
+    }
+
+    // Vacancies, then ids.
+    let mut info = Vec::new();
+    let (mut x, mut z, mut diameter, mut mass) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for m in 0..rows {
+        let len = row_x[m].len();
+        for j in 0..len {
+            let from_right = len - j;
+            if pile
+                .vacancies
+                .iter()
+                .any(|v| v.row == m && v.from_right == from_right)
+            {
+                continue;
+            }
+            let fixed = m == 0 && pile.base == Base::Bumpy;
+            let x_fixed = m == 0 && pile.base == Base::Flat && (j == 0 || j == len - 1);
+            info.push(ParticleInfo {
+                id: info.len(),
+                row: m,
+                index: j + 1,
+                fixed,
+                x_fixed,
+            });
+            x.push(row_x[m][j]);
+            z.push(if m == 0 { row0_z[j] } else { row_z[m] });
+            diameter.push(row_d[m][j]);
+            mass.push(mass_of(row_d[m][j], d0, mat.mass));
+        }
+    }
+
+    let lowest = match pile.base {
+        Base::Bumpy => 1,
+        Base::Flat => 0,
+    };
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (i, p) in info.iter().enumerate() {
+        if p.row == lowest {
+            lo = lo.min(x[i] - 0.5 * diameter[i]);
+            hi = hi.max(x[i] + 0.5 * diameter[i]);
+        }
+    }
+    if !(hi > lo) {
+        return Err(Error::InitialState {
+            path: origin.into(),
+            message: format!("row {lowest} (the lowest mobile row) is empty"),
+        });
+    }
+    let walls = match pile.base {
+        Base::Bumpy => Walls::default(),
+        Base::Flat => Walls {
+            bottom: Some(0.0),
+            left: Some(row_x[0][0] - 0.5 * row_d[0][0]),
+            right: Some(row_x[0][l0 - 1] + 0.5 * row_d[0][l0 - 1]),
+        },
+    };
+    let target_diameter = pile.polydispersity.as_ref().map(|poly| {
+        let mut rng = ChaCha8Rng::seed_from_u64(poly.seed);
+        info.iter()
+            .map(|p| {
+                let r: f64 = rng.gen_range(-0.5 * poly.r..=0.5 * poly.r);
+                if p.fixed {
+                    d0
+                } else {
+                    d0 * (1.0 + r)
+                }
+            })
+            .collect()
+    });
+    let state = InitialState {
+        info,
+        x,
+        z,
+        diameter,
+        mass,
+        walls,
+        geometry: Geometry {
+            l: hi - lo,
+            x_left: lo,
+            lowest_mobile_row: lowest,
+            d0,
+            m0: mat.mass,
+        },
+        target_diameter,
+    };
+    check_no_overlap(&state, origin)?;
+    Ok(state)
+}
+
+/// Largest overlap tolerated at the start: rounding of the lattice construction leaves
+/// touching pairs within a few ulps of d0; anything above 1e-9 d0 is a real overlap.
+pub const START_OVERLAP_TOL: f64 = 1e-9;
+
+/// Reject a start where two particles (or a particle and the bottom wall) overlap.
+pub fn check_no_overlap(s: &InitialState, origin: &str) -> Result<()> {
+    let d0 = s.geometry.d0;
+    // Rows are the only places particles can meet at the start: check neighbours within
+    // two rows by a cell sort on x.
+    let mut order: Vec<usize> = (0..s.len()).collect();
+    order.sort_by(|&a, &b| s.x[a].total_cmp(&s.x[b]));
+    let dmax = s.diameter.iter().cloned().fold(0.0, f64::max);
+    for (oi, &i) in order.iter().enumerate() {
+        for &j in &order[oi + 1..] {
+            if s.x[j] - s.x[i] > dmax {
+                break;
+            }
+            let reach = 0.5 * (s.diameter[i] + s.diameter[j]);
+            let r = ((s.x[j] - s.x[i]).powi(2) + (s.z[j] - s.z[i]).powi(2)).sqrt();
+            if reach - r > START_OVERLAP_TOL * d0 {
+                return Err(Error::InitialState {
+                    path: origin.into(),
+                    message: format!(
+                        "particles {} and {} overlap by {:.3e} m ({:.3e} d0) at the start",
+                        s.info[i].id.min(s.info[j].id),
+                        s.info[i].id.max(s.info[j].id),
+                        reach - r,
+                        (reach - r) / d0
+                    ),
+                });
+            }
+        }
+        if let Some(zw) = s.walls.bottom {
+            let pen = 0.5 * s.diameter[i] - (s.z[i] - zw);
+            if pen > START_OVERLAP_TOL * d0 {
+                return Err(Error::InitialState {
+                    path: origin.into(),
+                    message: format!(
+                        "particle {} penetrates the bottom wall by {:.3e} m at the start",
+                        s.info[i].id, pen
+                    ),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Displace every mobile particle by a uniform random amount in [−a, a] per axis (x-held
+/// particles only in z). Used by the well-posedness check.
+pub fn jitter(state: &mut InitialState, amplitude: f64, seed: u64) {
+    if amplitude == 0.0 {
+        return;
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    for i in 0..state.len() {
+        if state.info[i].fixed {
+            continue;
+        }
+        let dx: f64 = rng.gen_range(-amplitude..=amplitude);
+        let dz: f64 = rng.gen_range(-amplitude..=amplitude);
+        if !state.info[i].x_fixed {
+            state.x[i] += dx;
+        }
+        state.z[i] += dz;
+    }
+}

@@ -1,0 +1,596 @@
+//! Scene files: the TOML schema, `--set` overrides and validation into typed values.
+//!
+//! The key names are a contract that user scripts rely on (see README.md, "Scene files").
+//! Everything is SI. Validation happens here, before any engine runs, so that a bad key is
+//! reported with its name and never discovered half-way through a simulation.
+
+pub mod build;
+
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Slope of the pile, in degrees: 60 means row M has L0 − M particles, 30 means L0 − 3M.
+pub const SLOPES: [u32; 2] = [60, 30];
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    #[serde(default)]
+    pub scene: Meta,
+    pub pile: Pile,
+    #[serde(default)]
+    pub material: Material,
+    #[serde(default)]
+    pub protocol: Protocol,
+    #[serde(default, rename = "static")]
+    pub stop: StaticCriteria,
+    #[serde(default)]
+    pub neighbor: Neighbor,
+    #[serde(default)]
+    pub compare: CompareMeta,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Meta {
+    /// Short name used in reports and output folders.
+    #[serde(default)]
+    pub name: String,
+    /// What configuration of the paper this scene reproduces.
+    #[serde(default)]
+    pub description: String,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Base {
+    /// Row 0 immobile (the paper's "bumpy bottom").
+    Bumpy,
+    /// Row 0 mobile on a smooth flat wall; outermost row-0 particles held in x by side walls.
+    Flat,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Vacancy {
+    /// Row M of the removed particle.
+    pub row: usize,
+    /// Position R in the row counted from the right, starting at 1.
+    pub from_right: usize,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Polydispersity {
+    /// Width r of the diameter distribution: d_i = d0 (1 + r_i), r_i uniform in [−r/2, r/2].
+    pub r: f64,
+    /// Seed of the ChaCha8 generator that draws r_i (row by row, left to right).
+    #[serde(default)]
+    pub seed: u64,
+    /// Steps over which the diameters change linearly from d0 to d0 (1 + r_i).
+    #[serde(default = "default_grow_steps")]
+    pub ramp_steps: u64,
+}
+
+fn default_grow_steps() -> u64 {
+    20_000
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Pile {
+    /// 60 or 30 (degrees).
+    pub slope: u32,
+    /// Number of particles in row 0.
+    pub l0: usize,
+    /// "bumpy" or "flat".
+    pub base: Base,
+    /// Bumpy base: row-0 centre spacing is d0 (1 + c).
+    #[serde(default)]
+    pub spacing_c: f64,
+    /// Flat base: the two outermost row-0 particles have diameter (1 + c) d0.
+    #[serde(default)]
+    pub boundary_c: f64,
+    /// Particles removed from the pile.
+    #[serde(default)]
+    pub vacancies: Vec<Vacancy>,
+    /// Optional polydispersity, applied to the relaxed monodisperse pile.
+    #[serde(default)]
+    pub polydispersity: Option<Polydispersity>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Material {
+    /// Reference diameter d0 (m).
+    #[serde(default = "d_d0")]
+    pub d0: f64,
+    /// Spring constant over particle mass, k/m (1/s²). The paper writes k/m_ij; only k/m
+    /// reproduces its t_c and ε (see README.md).
+    #[serde(default = "d_k_over_m")]
+    pub k_over_m: f64,
+    /// gamma = mu / (2 m_ij) for two mobile particles of mass m, i.e. mu = gamma m (1/s).
+    #[serde(default = "d_gamma")]
+    pub gamma: f64,
+    /// Mass m0 of a particle of diameter d0 (kg). S and all reported ratios do not depend on it.
+    #[serde(default = "d_mass")]
+    pub mass: f64,
+    /// Clip the normal force at zero (no attractive pull at the end of a contact), like
+    /// LAMMPS's `limit_damping`. The paper does not clip.
+    #[serde(default)]
+    pub clip_attractive: bool,
+}
+
+fn d_d0() -> f64 {
+    1.5e-3
+}
+fn d_k_over_m() -> f64 {
+    6.67e6
+}
+fn d_gamma() -> f64 {
+    1.67e3
+}
+fn d_mass() -> f64 {
+    1.0e-5
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Material {
+            d0: d_d0(),
+            k_over_m: d_k_over_m(),
+            gamma: d_gamma(),
+            mass: d_mass(),
+            clip_attractive: false,
+        }
+    }
+}
+
+impl Material {
+    /// Spring constant k (N/m).
+    pub fn k(&self) -> f64 {
+        self.k_over_m * self.mass
+    }
+    /// Dashpot coefficient mu (kg/s).
+    pub fn mu(&self) -> f64 {
+        self.gamma * self.mass
+    }
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum IntegratorKind {
+    /// Fifth-order Gear predictor-corrector (six values), the paper's scheme.
+    Gear5,
+    /// Velocity Verlet, as LAMMPS and LIGGGHTS integrate (`fix nve`).
+    Verlet,
+    /// Leapfrog as YADE's NewtonIntegrator: v += dt F(x, v)/m, then x += dt v.
+    Leapfrog,
+}
+
+impl IntegratorKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            IntegratorKind::Gear5 => "gear5",
+            IntegratorKind::Verlet => "verlet",
+            IntegratorKind::Leapfrog => "leapfrog",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Molecular dynamics with the gravity ramp (the paper's method).
+    Md,
+    /// Quasi-static continuation in g (not implemented yet: rejected at validation).
+    Static,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Protocol {
+    /// Final gravity g (m/s²).
+    #[serde(default = "d_g")]
+    pub g: f64,
+    /// Gravity grows linearly from 0 to g over this many steps: g_n = g min(n/N, 1).
+    #[serde(default = "d_ramp")]
+    pub ramp_steps: u64,
+    /// Time step (s).
+    #[serde(default = "d_dt")]
+    pub dt: f64,
+    #[serde(default = "d_integrator")]
+    pub integrator: IntegratorKind,
+    #[serde(default = "d_method")]
+    pub method: Method,
+    /// Give up (exit non-zero, "not converged") after this many steps.
+    #[serde(default = "d_max_steps")]
+    pub max_steps: u64,
+    /// Uniform random displacement of every mobile particle in [−jitter, jitter] (m), for
+    /// well-posedness checks. Zero for the reference runs.
+    #[serde(default)]
+    pub jitter: f64,
+    /// Seed of the jitter generator.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+fn d_g() -> f64 {
+    9.81
+}
+fn d_ramp() -> u64 {
+    10_000
+}
+fn d_dt() -> f64 {
+    1e-5
+}
+fn d_integrator() -> IntegratorKind {
+    IntegratorKind::Verlet
+}
+fn d_method() -> Method {
+    Method::Md
+}
+fn d_max_steps() -> u64 {
+    3_000_000
+}
+
+impl Default for Protocol {
+    fn default() -> Self {
+        Protocol {
+            g: d_g(),
+            ramp_steps: d_ramp(),
+            dt: d_dt(),
+            integrator: d_integrator(),
+            method: d_method(),
+            max_steps: d_max_steps(),
+            jitter: 0.0,
+            seed: 0,
+        }
+    }
+}
+
+/// The static state is reached when all three criteria hold at one check.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StaticCriteria {
+    /// Kinetic over elastic energy below this.
+    #[serde(default = "d_ke")]
+    pub ke_over_pe: f64,
+    /// Largest residual force on a mobile particle below this fraction of its weight m_i g.
+    #[serde(default = "d_res")]
+    pub residual: f64,
+    /// Largest change of a per-particle stress component since the previous check, relative
+    /// to the largest stress component in the pile, below this.
+    #[serde(default = "d_dstress")]
+    pub stress_change: f64,
+    /// Steps between checks (after the gravity ramp).
+    #[serde(default = "d_every")]
+    pub check_every: u64,
+}
+
+fn d_ke() -> f64 {
+    1e-14
+}
+fn d_res() -> f64 {
+    1e-9
+}
+fn d_dstress() -> f64 {
+    1e-10
+}
+fn d_every() -> u64 {
+    1000
+}
+
+impl Default for StaticCriteria {
+    fn default() -> Self {
+        StaticCriteria {
+            ke_over_pe: d_ke(),
+            residual: d_res(),
+            stress_change: d_dstress(),
+            check_every: d_every(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Neighbor {
+    /// Verlet skin in units of d0; the list is rebuilt when a particle has moved skin/2.
+    #[serde(default = "d_skin")]
+    pub skin: f64,
+}
+
+fn d_skin() -> f64 {
+    0.2
+}
+
+impl Default for Neighbor {
+    fn default() -> Self {
+        Neighbor { skin: d_skin() }
+    }
+}
+
+/// How results of this scene are compared between engines.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct CompareMeta {
+    /// Named tolerance set (see `compare::ToleranceSet`); empty means "derive from the scene".
+    #[serde(default)]
+    pub tolerance: String,
+    /// Declared well-posedness: "yes", "no" (state known not to be unique) or "" (measure).
+    #[serde(default)]
+    pub well_posed: String,
+}
+
+impl Scene {
+    /// Read a scene file, apply `key=value` overrides, and validate.
+    pub fn load(path: &Path, overrides: &[String]) -> Result<Scene> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Scene::from_toml_str(&text, &path.display().to_string(), overrides)
+    }
+
+    /// Parse scene text; `origin` names the file in messages.
+    pub fn from_toml_str(text: &str, origin: &str, overrides: &[String]) -> Result<Scene> {
+        let mut value: toml::Table =
+            text.parse()
+                .map_err(|e: toml::de::Error| Error::SceneSyntax {
+                    path: origin.to_string(),
+                    message: e.to_string().trim_end().to_string(),
+                })?;
+        for assignment in overrides {
+            apply_override(&mut value, assignment)?;
+        }
+        let de = toml::Value::Table(value);
+        let scene: Scene = serde_path_to_error::deserialize(de).map_err(|e| {
+            let key = e.path().to_string();
+            Error::SceneKey {
+                path: origin.to_string(),
+                key: if key == "." {
+                    "(top level)".into()
+                } else {
+                    key
+                },
+                message: e.into_inner().to_string(),
+            }
+        })?;
+        scene.validate(origin)?;
+        Ok(scene)
+    }
+
+    /// The scene as TOML, with every default filled in (written beside every result).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    /// A display name: the `scene.name` key, or a description of the geometry.
+    pub fn display_name(&self) -> String {
+        if !self.scene.name.is_empty() {
+            return self.scene.name.clone();
+        }
+        format!(
+            "{}{}_L0_{}",
+            match self.pile.base {
+                Base::Bumpy => "bumpy",
+                Base::Flat => "flat",
+            },
+            self.pile.slope,
+            self.pile.l0
+        )
+    }
+
+    /// Number of particles in row M before vacancies (zero above the top row).
+    pub fn row_len(&self, m: usize) -> usize {
+        let drop = if self.pile.slope == 60 { 1 } else { 3 };
+        self.pile.l0.saturating_sub(drop * m)
+    }
+
+    /// Number of rows H.
+    pub fn rows(&self) -> usize {
+        if self.pile.slope == 60 {
+            self.pile.l0
+        } else {
+            (self.pile.l0 - 1) / 3 + 1
+        }
+    }
+
+    fn validate(&self, origin: &str) -> Result<()> {
+        let bad = |key: &str, message: String| Error::SceneKey {
+            path: origin.to_string(),
+            key: key.to_string(),
+            message,
+        };
+        let p = &self.pile;
+        if !SLOPES.contains(&p.slope) {
+            return Err(bad(
+                "pile.slope",
+                format!("must be 60 or 30, got {}", p.slope),
+            ));
+        }
+        let min_l0 = if p.slope == 60 { 2 } else { 4 };
+        if p.l0 < min_l0 || p.l0 > 20_000 {
+            return Err(bad(
+                "pile.l0",
+                format!(
+                    "must be between {min_l0} and 20000 for a {}° pile, got {}",
+                    p.slope, p.l0
+                ),
+            ));
+        }
+        finite_in(&bad, "pile.spacing_c", p.spacing_c, -0.5, 1.0)?;
+        finite_in(&bad, "pile.boundary_c", p.boundary_c, -0.5, 1.0)?;
+        match p.base {
+            Base::Bumpy if p.boundary_c != 0.0 => {
+                return Err(bad(
+                    "pile.boundary_c",
+                    "applies to a flat base only (the bumpy base varies its spacing with pile.spacing_c)".into(),
+                ))
+            }
+            Base::Flat if p.spacing_c != 0.0 => {
+                return Err(bad(
+                    "pile.spacing_c",
+                    "applies to a bumpy base only (the flat base varies its boundary particles with pile.boundary_c)".into(),
+                ))
+            }
+            _ => {}
+        }
+        for (n, v) in p.vacancies.iter().enumerate() {
+            let key = format!("pile.vacancies[{n}]");
+            if v.row >= self.rows() {
+                return Err(bad(
+                    &key,
+                    format!(
+                        "row {} does not exist (the pile has rows 0..{})",
+                        v.row,
+                        self.rows() - 1
+                    ),
+                ));
+            }
+            if p.base == Base::Bumpy && v.row == 0 {
+                return Err(bad(&key, "row 0 of a bumpy pile is the immobile base; remove a particle from row 1 or above".into()));
+            }
+            let len = self.row_len(v.row);
+            if v.from_right == 0 || v.from_right > len {
+                return Err(bad(&key, format!("from_right must be between 1 and {len} (row {} has {len} particles), got {}", v.row, v.from_right)));
+            }
+            if p.vacancies[..n].contains(v) {
+                return Err(bad(&key, "the same particle is removed twice".into()));
+            }
+        }
+        if let Some(poly) = &p.polydispersity {
+            finite_in(&bad, "pile.polydispersity.r", poly.r, 0.0, 0.5)?;
+        }
+        let m = &self.material;
+        positive(&bad, "material.d0", m.d0)?;
+        positive(&bad, "material.k_over_m", m.k_over_m)?;
+        positive(&bad, "material.mass", m.mass)?;
+        if !(m.gamma.is_finite() && m.gamma >= 0.0) {
+            return Err(bad(
+                "material.gamma",
+                format!("must be a finite number >= 0, got {}", m.gamma),
+            ));
+        }
+        // Against an immobile partner the contact is an oscillator with omega0² = k/m and
+        // damping gamma/2; two mobile particles have omega0² = 2k/m and damping gamma. The
+        // collision must be underdamped in both cases, or t_c and ε do not exist.
+        if m.gamma * m.gamma >= 2.0 * m.k_over_m {
+            return Err(bad(
+                "material.gamma",
+                format!(
+                    "{} 1/s overdamps the contact (gamma² must be below 2 k/m = {:e})",
+                    m.gamma,
+                    2.0 * m.k_over_m
+                ),
+            ));
+        }
+        let pr = &self.protocol;
+        if !(pr.g.is_finite() && pr.g > 0.0) {
+            return Err(bad(
+                "protocol.g",
+                format!("must be a finite number > 0, got {}", pr.g),
+            ));
+        }
+        positive(&bad, "protocol.dt", pr.dt)?;
+        if pr.max_steps == 0 {
+            return Err(bad("protocol.max_steps", "must be at least 1".into()));
+        }
+        if pr.ramp_steps >= pr.max_steps {
+            return Err(bad(
+                "protocol.ramp_steps",
+                format!(
+                    "{} is not below protocol.max_steps = {}",
+                    pr.ramp_steps, pr.max_steps
+                ),
+            ));
+        }
+        if !(pr.jitter.is_finite() && pr.jitter >= 0.0 && pr.jitter < 0.01 * m.d0) {
+            return Err(bad(
+                "protocol.jitter",
+                format!("must be between 0 and d0/100, got {}", pr.jitter),
+            ));
+        }
+        if pr.method == Method::Static {
+            return Err(bad(
+                "protocol.method",
+                "\"static\" (the quasi-static solver) is not available yet; use \"md\"".into(),
+            ));
+        }
+        let s = &self.stop;
+        positive(&bad, "static.ke_over_pe", s.ke_over_pe)?;
+        positive(&bad, "static.residual", s.residual)?;
+        positive(&bad, "static.stress_change", s.stress_change)?;
+        if s.check_every == 0 {
+            return Err(bad("static.check_every", "must be at least 1".into()));
+        }
+        finite_in(&bad, "neighbor.skin", self.neighbor.skin, 1e-3, 2.0)?;
+        if !["", "yes", "no"].contains(&self.compare.well_posed.as_str()) {
+            return Err(bad(
+                "compare.well_posed",
+                format!(
+                    "must be \"yes\", \"no\" or empty, got {:?}",
+                    self.compare.well_posed
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn positive(bad: &dyn Fn(&str, String) -> Error, key: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(bad(key, format!("must be a finite number > 0, got {v}")))
+    }
+}
+
+fn finite_in(
+    bad: &dyn Fn(&str, String) -> Error,
+    key: &str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+) -> Result<()> {
+    if v.is_finite() && v >= lo && v < hi {
+        Ok(())
+    } else {
+        Err(bad(key, format!("must be in [{lo}, {hi}), got {v}")))
+    }
+}
+
+/// Apply `a.b.c=value` to a TOML table. The value is parsed as a TOML value (number, bool,
+/// string in quotes, array); a bare word that is not TOML is taken as a string.
+pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<()> {
+    let err = |message: String| Error::Override {
+        assignment: assignment.to_string(),
+        message,
+    };
+    let (key, raw) = assignment
+        .split_once('=')
+        .ok_or_else(|| err("expected key=value".into()))?;
+    let key = key.trim();
+    let raw = raw.trim();
+    if key.is_empty() {
+        return Err(err("empty key".into()));
+    }
+    let value = match format!("v = {raw}").parse::<toml::Table>() {
+        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.into())),
+        Err(_) => toml::Value::String(raw.to_string()),
+    };
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut cur = table;
+    for part in &parts[..parts.len() - 1] {
+        let entry = cur
+            .entry(part.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = match entry {
+            toml::Value::Table(t) => t,
+            _ => return Err(err(format!("`{part}` is not a table"))),
+        };
+    }
+    cur.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(())
+}

@@ -1,0 +1,503 @@
+//! The native engine's step loop: gravity ramp, optional polydisperse growth, static
+//! detection, and the result in the common schema.
+//!
+//! Gravity follows g_n = g min(n/N, 1) at step n (step 0, the set-up force evaluation, has
+//! g = 0), which is what the LAMMPS deck's `(step<N)*step/N+(step>=N)` gives.
+//!
+//! Static detection, checked every `static.check_every` steps once the ramp is over: the
+//! state is static when, at one check, (1) kinetic over elastic energy, (2) the largest
+//! residual force on a mobile particle over its weight, and (3) the largest change of a
+//! per-particle stress component since the previous check over the largest stress
+//! component, are all below their thresholds. KE alone can pass at the turning point of an
+//! oscillation; the force and stress tests cannot.
+
+use crate::error::{Error, Result};
+use crate::force::{ForceField, PileField};
+use crate::integrate::{self, Integrator};
+use crate::io::{Criterion, ResultSet, Summary};
+use crate::model::{ContactLaw, Particles};
+use crate::observe::{self, Contact, ParticleRecord, Scale};
+use crate::scene::build::{self, InitialState};
+use crate::scene::Scene;
+use std::io::IsTerminal;
+use std::time::Instant;
+
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Run even when dt exceeds the integrator's stability limit.
+    pub allow_unstable: bool,
+    /// Show a progress spinner on a terminal.
+    pub progress: bool,
+    /// Path of the scene file, recorded in the summary.
+    pub scene_file: String,
+}
+
+/// Largest overlap (in d0) before a run is declared blown up.
+const BLOWUP_OVERLAP: f64 = 0.2;
+
+/// A running pile: state, forces and integrator.
+pub struct Pile {
+    pub state: InitialState,
+    pub p: Particles,
+    pub field: PileField,
+    pub integ: Box<dyn Integrator>,
+    pub dt: f64,
+    pub step: u64,
+}
+
+impl Pile {
+    /// Set up a pile from its initial state; checks the time step.
+    pub fn new(scene: &Scene, state: InitialState, allow_unstable: bool) -> Result<Pile> {
+        let n = state.len();
+        let first_mobile = state.n_fixed();
+        debug_assert!(state.info[..first_mobile].iter().all(|p| p.fixed));
+        let mut p = Particles {
+            x: state.x.clone(),
+            z: state.z.clone(),
+            vx: vec![0.0; n],
+            vz: vec![0.0; n],
+            fx: vec![0.0; n],
+            fz: vec![0.0; n],
+            radius: state.diameter.iter().map(|d| 0.5 * d).collect(),
+            mass: state.mass.clone(),
+            inv_mx: vec![0.0; n],
+            inv_mz: vec![0.0; n],
+            first_mobile,
+        };
+        set_inverse_masses(&mut p, &state);
+        let mat = &scene.material;
+        let law = ContactLaw {
+            k: mat.k(),
+            mu: mat.mu(),
+            clip: mat.clip_attractive,
+        };
+        let dt = scene.protocol.dt;
+        let kind = scene.protocol.integrator;
+        let mut m_min = p.mass[first_mobile..]
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
+        if let Some(t) = &state.target_diameter {
+            for (i, d) in t.iter().enumerate().skip(first_mobile) {
+                m_min = m_min.min(build::mass_of(*d, mat.d0, mat.mass).min(p.mass[i]));
+            }
+        }
+        let (limit, omega) = integrate::dt_limit(kind, law.k, law.mu, m_min);
+        if dt > limit && !allow_unstable {
+            return Err(Error::UnstableDt {
+                dt,
+                limit,
+                omega,
+                integrator: kind.name().into(),
+            });
+        }
+        let mut field = PileField::new(law, state.walls, scene.neighbor.skin * mat.d0);
+        field.g = 0.0;
+        field.compute_forces(&mut p);
+        let mut integ = integrate::make(kind, n);
+        integ.init(&p, dt);
+        Ok(Pile {
+            state,
+            p,
+            field,
+            integ,
+            dt,
+            step: 0,
+        })
+    }
+
+    /// One step at gravity `g`.
+    #[inline]
+    pub fn advance(&mut self, g: f64) {
+        self.step += 1;
+        self.field.g = g;
+        self.integ.step(&mut self.p, &mut self.field, self.dt);
+    }
+
+    /// Contacts of the current state (positive overlap), side-wall reactions included.
+    pub fn contacts(&self) -> Vec<Contact> {
+        observe::contacts(
+            &self.p,
+            &self.field.neighbors,
+            &self.field.law,
+            &self.state.walls,
+            &self.state.info,
+        )
+    }
+
+    /// Particle records of the current state with their contact-force sums.
+    pub fn records(&self, contacts: &[Contact]) -> Vec<ParticleRecord> {
+        let (fx, fz) = observe::contact_force_sums(self.p.len(), contacts);
+        self.state
+            .info
+            .iter()
+            .enumerate()
+            .map(|(i, inf)| ParticleRecord {
+                id: inf.id,
+                row: inf.row,
+                index: inf.index,
+                x: self.p.x[i],
+                z: self.p.z[i],
+                d: 2.0 * self.p.radius[i],
+                mass: self.p.mass[i],
+                fixed: inf.fixed,
+                x_fixed: inf.x_fixed,
+                fx: fx[i],
+                fz: fz[i],
+            })
+            .collect()
+    }
+
+    /// Blow-up diagnosis: non-finite numbers or an overlap beyond BLOWUP_OVERLAP·d0.
+    fn check_sane(&self, contacts: &[Contact]) -> Result<()> {
+        for i in 0..self.p.len() {
+            if !(self.p.x[i].is_finite()
+                && self.p.z[i].is_finite()
+                && self.p.vx[i].is_finite()
+                && self.p.vz[i].is_finite())
+            {
+                return Err(Error::BlowUp {
+                    step: self.step,
+                    particle: i,
+                    what: "has a non-finite position or velocity".into(),
+                });
+            }
+        }
+        let d0 = self.state.geometry.d0;
+        if let Some(c) = contacts
+            .iter()
+            .max_by(|a, b| a.overlap.total_cmp(&b.overlap))
+        {
+            if c.overlap > BLOWUP_OVERLAP * d0 {
+                return Err(Error::BlowUp {
+                    step: self.step,
+                    particle: c.i,
+                    what: format!(
+                        "overlaps {} by {:.3e} d0 (limit {BLOWUP_OVERLAP} d0): dt is too large for k/m, or g/k too large",
+                        if c.j >= 0 { format!("particle {}", c.j) } else { "a wall".into() },
+                        c.overlap / d0
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+fn set_inverse_masses(p: &mut Particles, state: &InitialState) {
+    for (i, inf) in state.info.iter().enumerate() {
+        if inf.fixed {
+            p.inv_mx[i] = 0.0;
+            p.inv_mz[i] = 0.0;
+        } else {
+            p.inv_mz[i] = 1.0 / p.mass[i];
+            p.inv_mx[i] = if inf.x_fixed { 0.0 } else { 1.0 / p.mass[i] };
+        }
+    }
+}
+
+/// Measures of one static check.
+#[derive(Debug, Clone, Copy)]
+struct Measures {
+    ke_over_pe: f64,
+    residual: f64,
+    stress_change: f64,
+}
+
+struct Detector {
+    thresholds: [f64; 3],
+    held_since: [Option<u64>; 3],
+    prev_sigma: Option<Vec<[f64; 3]>>,
+    last: Option<Measures>,
+}
+
+impl Detector {
+    fn new(scene: &Scene) -> Self {
+        let s = &scene.stop;
+        Detector {
+            thresholds: [s.ke_over_pe, s.residual, s.stress_change],
+            held_since: [None; 3],
+            prev_sigma: None,
+            last: None,
+        }
+    }
+
+    fn reset(&mut self) {
+        self.held_since = [None; 3];
+        self.prev_sigma = None;
+    }
+
+    /// Evaluate the criteria at the current state; true when all three hold.
+    fn check(&mut self, pile: &Pile, contacts: &[Contact], g: f64) -> bool {
+        let p = &pile.p;
+        let k = pile.field.law.k;
+        let pe: f64 = contacts
+            .iter()
+            .map(|c| 0.5 * k * c.overlap * c.overlap)
+            .sum();
+        let ke = p.kinetic_energy();
+        let (fx, fz) = observe::contact_force_sums(p.len(), contacts);
+        let mut residual: f64 = 0.0;
+        for i in p.first_mobile..p.len() {
+            let w = p.mass[i] * g;
+            // Side-wall reactions are in the contact sums, so x-held particles balance in x.
+            let rx = fx[i];
+            let rz = fz[i] - w;
+            residual = residual.max((rx * rx + rz * rz).sqrt() / w);
+        }
+        let d: Vec<f64> = p.radius.iter().map(|r| 2.0 * r).collect();
+        let sig = observe::sigma(&d, contacts);
+        let scale = sig
+            .iter()
+            .flat_map(|s| s.iter())
+            .map(|v| v.abs())
+            .fold(0.0, f64::max);
+        let change = match &self.prev_sigma {
+            Some(prev) if prev.len() == sig.len() && scale > 0.0 => {
+                sig.iter()
+                    .zip(prev)
+                    .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs()))
+                    .fold(0.0, f64::max)
+                    / scale
+            }
+            _ => f64::INFINITY,
+        };
+        self.prev_sigma = Some(sig);
+        let m = Measures {
+            ke_over_pe: if pe > 0.0 { ke / pe } else { f64::INFINITY },
+            residual,
+            stress_change: change,
+        };
+        self.last = Some(m);
+        let values = [m.ke_over_pe, m.residual, m.stress_change];
+        for c in 0..3 {
+            if values[c] < self.thresholds[c] {
+                self.held_since[c].get_or_insert(pile.step);
+            } else {
+                self.held_since[c] = None;
+            }
+        }
+        self.held_since.iter().all(|h| h.is_some())
+    }
+
+    fn criteria(&self) -> Vec<Criterion> {
+        let names = ["ke_over_pe", "residual", "stress_change"];
+        let m = self.last.unwrap_or(Measures {
+            ke_over_pe: f64::NAN,
+            residual: f64::NAN,
+            stress_change: f64::NAN,
+        });
+        let values = [m.ke_over_pe, m.residual, m.stress_change];
+        (0..3)
+            .map(|c| Criterion {
+                name: names[c].into(),
+                threshold: self.thresholds[c],
+                value: values[c],
+                held: self.held_since[c].is_some(),
+                held_since: self.held_since[c],
+            })
+            .collect()
+    }
+}
+
+/// Run a scene with the native engine to its static state.
+pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> {
+    let t0 = Instant::now();
+    let mut state = build::build(scene, origin)?;
+    build::jitter(&mut state, scene.protocol.jitter, scene.protocol.seed);
+    let mut pile = Pile::new(scene, state, opts.allow_unstable)?;
+    let pr = &scene.protocol;
+    let every = scene.stop.check_every;
+    let bar = progress_bar(opts.progress);
+    let mut det = Detector::new(scene);
+    let mut notes = Vec::new();
+
+    // Phase 1: ramp gravity and relax.
+    let mut converged = settle(
+        &mut pile,
+        &mut det,
+        pr.g,
+        pr.ramp_steps,
+        pr.max_steps,
+        every,
+        &bar,
+    )?;
+    // Phase 2 (polydisperse scenes): grow the diameters from the relaxed pile, relax again.
+    if let (Some(poly), Some(target)) = (
+        &scene.pile.polydispersity,
+        pile.state.target_diameter.clone(),
+    ) {
+        if converged {
+            notes.push(format!(
+                "monodisperse pile static at step {}; diameters grown over {} steps",
+                pile.step, poly.ramp_steps
+            ));
+            let d0 = scene.material.d0;
+            let m0 = scene.material.mass;
+            let start = pile.step;
+            for s in 1..=poly.ramp_steps {
+                let frac = s as f64 / poly.ramp_steps as f64;
+                for (i, t) in target.iter().enumerate().skip(pile.p.first_mobile) {
+                    let d = d0 + (t - d0) * frac;
+                    pile.p.radius[i] = 0.5 * d;
+                    pile.p.mass[i] = build::mass_of(d, d0, m0);
+                }
+                for i in pile.p.first_mobile..pile.p.len() {
+                    pile.p.inv_mz[i] = 1.0 / pile.p.mass[i];
+                    pile.p.inv_mx[i] = if pile.state.info[i].x_fixed {
+                        0.0
+                    } else {
+                        1.0 / pile.p.mass[i]
+                    };
+                }
+                pile.integ.masses_changed(&pile.p);
+                pile.advance(pr.g);
+                if s % every == 0 {
+                    let c = pile.contacts();
+                    pile.check_sane(&c)?;
+                }
+            }
+            det.reset();
+            let end_ramp = pile.step - start;
+            let _ = end_ramp;
+            converged = settle(&mut pile, &mut det, pr.g, 0, pr.max_steps, every, &bar)?;
+        }
+    }
+    bar.finish_and_clear();
+
+    let contacts = pile.contacts();
+    let records = pile.records(&contacts);
+    let mass: f64 = records.iter().filter(|r| !r.fixed).map(|r| r.mass).sum();
+    let geo = pile.state.geometry;
+    let scale = Scale {
+        l: geo.l,
+        x_left: geo.x_left,
+        mass,
+        g: pr.g,
+    };
+    let stress = observe::stress_records(&records, &contacts, &scale);
+    let inv = observe::invariants(&records, &contacts, pr.g);
+    let criteria = det.criteria();
+    let converged_by = if converged {
+        criteria
+            .iter()
+            .map(|c| {
+                format!(
+                    "{} = {:.3e} < {:.1e} since step {}",
+                    c.name,
+                    c.value,
+                    c.threshold,
+                    c.held_since.unwrap_or(0)
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+    } else {
+        format!(
+            "not converged: step limit protocol.max_steps = {} reached; {}",
+            pr.max_steps,
+            criteria
+                .iter()
+                .map(|c| format!(
+                    "{} = {:.3e} ({} {:.1e})",
+                    c.name,
+                    c.value,
+                    if c.held { "<" } else { "not <" },
+                    c.threshold
+                ))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    };
+    let ke_over_pe = criteria[0].value;
+    let max_overlap = contacts.iter().map(|c| c.overlap).fold(0.0, f64::max) / geo.d0;
+    let summary = Summary {
+        scene: scene.display_name(),
+        scene_file: opts.scene_file.clone(),
+        engine: "native".into(),
+        engine_version: format!("pilestress {}", env!("CARGO_PKG_VERSION")),
+        integrator: pr.integrator.name().into(),
+        dt: pr.dt,
+        g: pr.g,
+        ramp_steps: pr.ramp_steps,
+        steps: pile.step,
+        converged,
+        converged_by,
+        criteria,
+        ke_over_pe,
+        wall_seconds: t0.elapsed().as_secs_f64(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        n_particles: records.len(),
+        n_mobile: records.iter().filter(|r| !r.fixed).count(),
+        n_contacts: contacts.len(),
+        l: geo.l,
+        mass,
+        d0: geo.d0,
+        m0: geo.m0,
+        max_overlap_over_d0: max_overlap,
+        invariants: inv,
+        neighbor_builds: pile.field.neighbors.builds,
+        force_evaluations: pile.field.evaluations,
+        notes,
+    };
+    Ok(ResultSet {
+        particles: records,
+        contacts,
+        stress,
+        summary,
+        scene_toml: scene.to_toml(),
+    })
+}
+
+/// Ramp gravity over `ramp` steps from the current step, then step until static or until
+/// the global step count reaches `max_steps`. Returns whether the state is static.
+fn settle(
+    pile: &mut Pile,
+    det: &mut Detector,
+    g: f64,
+    ramp: u64,
+    max_steps: u64,
+    every: u64,
+    bar: &indicatif::ProgressBar,
+) -> Result<bool> {
+    let start = pile.step;
+    while pile.step < max_steps {
+        let n = pile.step + 1 - start;
+        let gn = if n >= ramp {
+            g
+        } else {
+            g * n as f64 / ramp as f64
+        };
+        pile.advance(gn);
+        if pile.step % every == 0 {
+            let contacts = pile.contacts();
+            pile.check_sane(&contacts)?;
+            if n >= ramp && det.check(pile, &contacts, g) {
+                return Ok(true);
+            }
+            if let Some(m) = det.last {
+                bar.set_message(format!(
+                    "step {}  KE/PE {:.2e}  residual {:.2e}  dσ {:.2e}",
+                    pile.step, m.ke_over_pe, m.residual, m.stress_change
+                ));
+            } else {
+                bar.set_message(format!("step {}  ramping gravity", pile.step));
+            }
+            bar.tick();
+        }
+    }
+    Ok(false)
+}
+
+fn progress_bar(enabled: bool) -> indicatif::ProgressBar {
+    if enabled && std::io::stderr().is_terminal() {
+        let b = indicatif::ProgressBar::new_spinner();
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}")
+                .expect("static template"),
+        );
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    }
+}
