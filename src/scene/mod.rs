@@ -232,7 +232,7 @@ fn d_method() -> Method {
     Method::Md
 }
 fn d_max_steps() -> u64 {
-    3_000_000
+    5_000_000
 }
 
 impl Default for Protocol {
@@ -273,10 +273,10 @@ fn d_ke() -> f64 {
     1e-14
 }
 fn d_res() -> f64 {
-    1e-9
+    1e-8
 }
 fn d_dstress() -> f64 {
-    1e-10
+    1e-9
 }
 fn d_every() -> u64 {
     1000
