@@ -27,8 +27,9 @@ pub enum Error {
     Override { assignment: String, message: String },
     #[error("{path}: the initial state is invalid: {message}")]
     InitialState { path: String, message: String },
-    #[error("unstable time step: key `protocol.dt` = {dt:e} s exceeds the {integrator} stability limit {limit:e} s for this scene (omega_max = {omega:.6e} 1/s); choose a smaller dt or pass --allow-unstable")]
+    #[error("{path}: unstable time step: key `protocol.dt` = {dt:e} s exceeds the {integrator} stability limit {limit:e} s for this scene (omega_max = {omega:.6e} 1/s); choose a smaller dt or pass --allow-unstable")]
     UnstableDt {
+        path: String,
         dt: f64,
         limit: f64,
         omega: f64,

@@ -14,6 +14,7 @@ pub mod neighbor;
 pub mod scene;
 
 pub use error::{Error, Result};
+pub mod analytic;
 pub mod cli;
 pub mod engines;
 pub mod io;

@@ -60,7 +60,7 @@ impl NeighborList {
             return;
         }
         let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
-        let cell = 2.0 * rmax + self.skin;
+        let mut cell = 2.0 * rmax + self.skin;
         let (mut xmin, mut xmax, mut zmin, mut zmax) = (
             f64::INFINITY,
             f64::NEG_INFINITY,
@@ -73,8 +73,16 @@ impl NeighborList {
             zmin = zmin.min(p.z[i]);
             zmax = zmax.max(p.z[i]);
         }
-        let nx = (((xmax - xmin) / cell).floor() as usize + 1).min(1 << 14);
-        let nz = (((zmax - zmin) / cell).floor() as usize + 1).min(1 << 14);
+        // A blown-up state can spread particles over kilometres: never allocate more than a
+        // few cells per particle (larger cells keep the list correct, only slower).
+        let max_cells = (4 * n).max(64) as f64;
+        let area = ((xmax - xmin) / cell + 1.0) * ((zmax - zmin) / cell + 1.0);
+        if area.is_nan() || area > max_cells {
+            let grow = (area / max_cells).sqrt();
+            cell *= if grow.is_finite() { grow } else { 1.0 };
+        }
+        let nx = (((xmax - xmin) / cell).floor() as usize + 1).clamp(1, 1 << 14);
+        let nz = (((zmax - zmin) / cell).floor() as usize + 1).clamp(1, 1 << 14);
         let ncell = nx * nz;
         let cell_index = |x: f64, z: f64| -> usize {
             let cx = (((x - xmin) / cell) as usize).min(nx - 1);

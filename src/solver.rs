@@ -47,7 +47,12 @@ pub struct Pile {
 
 impl Pile {
     /// Set up a pile from its initial state; checks the time step.
-    pub fn new(scene: &Scene, state: InitialState, allow_unstable: bool) -> Result<Pile> {
+    pub fn new(
+        scene: &Scene,
+        origin: &str,
+        state: InitialState,
+        allow_unstable: bool,
+    ) -> Result<Pile> {
         let n = state.len();
         let first_mobile = state.n_fixed();
         debug_assert!(state.info[..first_mobile].iter().all(|p| p.fixed));
@@ -85,6 +90,7 @@ impl Pile {
         let (limit, omega) = integrate::dt_limit(kind, law.k, law.mu, m_min);
         if dt > limit && !allow_unstable {
             return Err(Error::UnstableDt {
+                path: origin.to_string(),
                 dt,
                 limit,
                 omega,
@@ -164,6 +170,32 @@ impl Pile {
             }
         }
         let d0 = self.state.geometry.d0;
+        let (x0, x1) = self
+            .state
+            .x
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            });
+        let z1 = self
+            .state
+            .z
+            .iter()
+            .cloned()
+            .fold(f64::NEG_INFINITY, f64::max);
+        let margin = 5.0 * d0;
+        for i in self.p.first_mobile..self.p.len() {
+            let (x, z) = (self.p.x[i], self.p.z[i]);
+            if x < x0 - margin || x > x1 + margin || z > z1 + margin || z < -margin {
+                return Err(Error::BlowUp {
+                    step: self.step,
+                    particle: i,
+                    what: format!(
+                        "left the pile (x = {x:.4e} m, z = {z:.4e} m; the start spans x in [{x0:.4e}, {x1:.4e}] m): the pile collapsed or blew up. With a stable protocol.dt, this happens on a flat base when g/k is too large for the side walls to hold the horizontal thrust (try a smaller protocol.g)"
+                    ),
+                });
+            }
+        }
         if let Some(c) = contacts
             .iter()
             .max_by(|a, b| a.overlap.total_cmp(&b.overlap))
@@ -270,11 +302,11 @@ impl Detector {
         };
         self.last = Some(m);
         let values = [m.ke_over_pe, m.residual, m.stress_change];
-        for c in 0..3 {
-            if values[c] < self.thresholds[c] {
-                self.held_since[c].get_or_insert(pile.step);
+        for ((value, threshold), held) in values.iter().zip(self.thresholds).zip(self.held_since.iter_mut()) {
+            if *value < threshold {
+                held.get_or_insert(pile.step);
             } else {
-                self.held_since[c] = None;
+                *held = None;
             }
         }
         self.held_since.iter().all(|h| h.is_some())
@@ -303,9 +335,8 @@ impl Detector {
 /// Run a scene with the native engine to its static state.
 pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> {
     let t0 = Instant::now();
-    let mut state = build::build(scene, origin)?;
-    build::jitter(&mut state, scene.protocol.jitter, scene.protocol.seed);
-    let mut pile = Pile::new(scene, state, opts.allow_unstable)?;
+    let state = build::initial_state(scene, origin)?;
+    let mut pile = Pile::new(scene, origin, state, opts.allow_unstable)?;
     let pr = &scene.protocol;
     let every = scene.stop.check_every;
     let bar = progress_bar(opts.progress);
@@ -352,7 +383,7 @@ pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> 
                 }
                 pile.integ.masses_changed(&pile.p);
                 pile.advance(pr.g);
-                if s % every == 0 {
+                if s.is_multiple_of(every) {
                     let c = pile.contacts();
                     pile.check_sane(&c)?;
                 }
@@ -469,7 +500,7 @@ fn settle(
             g * n as f64 / ramp as f64
         };
         pile.advance(gn);
-        if pile.step % every == 0 {
+        if pile.step.is_multiple_of(every) {
             let contacts = pile.contacts();
             pile.check_sane(&contacts)?;
             if n >= ramp && det.check(pile, &contacts, g) {

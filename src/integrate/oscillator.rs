@@ -53,7 +53,7 @@ pub fn is_stable(kind: IntegratorKind, w_dt: f64, zeta: f64, steps: usize) -> bo
     for _ in 0..steps {
         integ.step(&mut p, &mut field, dt);
         let e = p.x[0] * p.x[0] + p.vx[0] * p.vx[0];
-        if !(e < 100.0) {
+        if e.is_nan() || e >= 100.0 {
             return false;
         }
     }

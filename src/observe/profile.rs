@@ -18,7 +18,7 @@ pub struct RowStats {
 }
 
 /// Particles of row `row`, sorted by X.
-pub fn row<'a>(stress: &'a [StressRecord], row: usize) -> Vec<&'a StressRecord> {
+pub fn row(stress: &[StressRecord], row: usize) -> Vec<&StressRecord> {
     let mut v: Vec<&StressRecord> = stress.iter().filter(|s| s.row == row).collect();
     v.sort_by(|a, b| a.x_scaled.total_cmp(&b.x_scaled));
     v

@@ -178,7 +178,7 @@ pub fn build(scene: &Scene, origin: &str) -> Result<InitialState> {
             hi = hi.max(x[i] + 0.5 * diameter[i]);
         }
     }
-    if !(hi > lo) {
+    if hi.is_nan() || lo.is_nan() || hi <= lo {
         return Err(Error::InitialState {
             path: origin.into(),
             message: format!("row {lowest} (the lowest mobile row) is empty"),
@@ -225,11 +225,25 @@ pub fn build(scene: &Scene, origin: &str) -> Result<InitialState> {
     Ok(state)
 }
 
-/// Largest overlap tolerated at the start: rounding of the lattice construction leaves
-/// touching pairs within a few ulps of d0; anything above 1e-9 d0 is a real overlap.
-pub const START_OVERLAP_TOL: f64 = 1e-9;
+/// The state every engine starts from: the built pile, jittered by `protocol.jitter`
+/// (seeded by `protocol.seed`), checked again for overlaps.
+pub fn initial_state(scene: &Scene, origin: &str) -> Result<InitialState> {
+    let mut state = build(scene, origin)?;
+    if scene.protocol.jitter > 0.0 {
+        jitter(&mut state, scene.protocol.jitter, scene.protocol.seed);
+        check_no_overlap(&state, origin)?;
+    }
+    Ok(state)
+}
 
-/// Reject a start where two particles (or a particle and the bottom wall) overlap.
+/// Largest overlap tolerated at the start, in d0: the lattice construction leaves touching
+/// pairs within a few ulps of d0, and a well-posedness jitter of 1e-12 m makes overlaps of
+/// about 2e-9 d0; 1e-6 d0 (a force of 1e-3 m g at the paper's k/m) is still "no overlap",
+/// while anything above it is a real one.
+pub const START_OVERLAP_TOL: f64 = 1e-6;
+
+/// Reject a start where two particles (not both immobile) or a particle and the bottom
+/// wall overlap.
 pub fn check_no_overlap(s: &InitialState, origin: &str) -> Result<()> {
     let d0 = s.geometry.d0;
     // Rows are the only places particles can meet at the start: check neighbours within
@@ -241,6 +255,10 @@ pub fn check_no_overlap(s: &InitialState, origin: &str) -> Result<()> {
         for &j in &order[oi + 1..] {
             if s.x[j] - s.x[i] > dmax {
                 break;
+            }
+            // Immobile particles never interact: a squeezed bumpy base (c < 0) overlaps itself.
+            if s.info[i].fixed && s.info[j].fixed {
+                continue;
             }
             let reach = 0.5 * (s.diameter[i] + s.diameter[j]);
             let r = ((s.x[j] - s.x[i]).powi(2) + (s.z[j] - s.z[i]).powi(2)).sqrt();

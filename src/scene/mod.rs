@@ -258,6 +258,7 @@ pub struct StaticCriteria {
     #[serde(default = "d_ke")]
     pub ke_over_pe: f64,
     /// Largest residual force on a mobile particle below this fraction of its weight m_i g.
+    /// It bounds the base-force error: |base force − weight| / weight ≤ residual.
     #[serde(default = "d_res")]
     pub residual: f64,
     /// Largest change of a per-particle stress component since the previous check, relative
@@ -273,7 +274,7 @@ fn d_ke() -> f64 {
     1e-14
 }
 fn d_res() -> f64 {
-    1e-8
+    1e-9
 }
 fn d_dstress() -> f64 {
     1e-9
