@@ -46,44 +46,85 @@ impl ForceField for PileField {
         let first = p.first_mobile;
         let g = self.g;
         // Gravity on mobile particles only; fixed ones carry no force of their own.
-        p.fx[..first].fill(0.0);
+        p.fx.fill(0.0);
         p.fz[..first].fill(0.0);
-        for i in first..n {
-            p.fx[i] = 0.0;
-            p.fz[i] = -p.mass[i] * g;
+        for (f, m) in p.fz[first..].iter_mut().zip(&p.mass[first..]) {
+            *f = -m * g;
         }
-        let law = self.law;
-        let (x, z, vx, vz, rad) = (&p.x, &p.z, &p.vx, &p.vz, &p.radius);
-        let (fx, fz) = (&mut p.fx, &mut p.fz);
-        for &(i, j) in &self.neighbors.pairs {
-            let (i, j) = (i as usize, j as usize);
-            let dx = x[j] - x[i];
-            let dz = z[j] - z[i];
-            let reach = rad[i] + rad[j];
-            let r2 = dx * dx + dz * dz;
-            if r2 >= reach * reach {
-                continue;
-            }
-            let r = r2.sqrt();
-            let inv = 1.0 / r;
-            let nx = dx * inv;
-            let nz = dz * inv;
-            let vn = (vx[j] - vx[i]) * nx + (vz[j] - vz[i]) * nz;
-            let f = law.normal_force(reach - r, vn);
-            let (px, pz) = (f * nx, f * nz);
-            fx[i] -= px;
-            fz[i] -= pz;
-            fx[j] += px;
-            fz[j] += pz;
+        if self.law.clip {
+            pair_forces::<true>(p, &self.neighbors.pairs, &self.law);
+        } else {
+            pair_forces::<false>(p, &self.neighbors.pairs, &self.law);
         }
         if let Some(zw) = self.walls.bottom {
+            let law = self.law;
             for i in first..n {
-                let pen = rad[i] - (z[i] - zw);
+                let pen = p.radius[i] - (p.z[i] - zw);
                 if pen > 0.0 {
                     // Normal from the particle to the wall is (0, −1); v_n = v_z of the particle.
-                    fz[i] += law.normal_force(pen, vz[i]);
+                    p.fz[i] += law.normal_force(pen, p.vz[i]);
                 }
             }
         }
+    }
+}
+
+/// The hot loop over the Verlet list. Pairs are sorted by i, so the force on i is summed in
+/// registers and stored once per run of equal i; `CLIP` is a compile-time switch so the
+/// common unclipped law has no branch.
+#[inline(never)]
+fn pair_forces<const CLIP: bool>(p: &mut Particles, pairs: &[(u32, u32)], law: &ContactLaw) {
+    let n = p.len();
+    let (x, z, vx, vz, rad) = (&p.x[..n], &p.z[..n], &p.vx[..n], &p.vz[..n], &p.radius[..n]);
+    let (fx, fz) = (&mut p.fx[..n], &mut p.fz[..n]);
+    let (k, mu) = (law.k, law.mu);
+    let mut cur = usize::MAX;
+    let (mut ax, mut az) = (0.0, 0.0);
+    let (mut xi, mut zi, mut vxi, mut vzi, mut ri) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for &(i, j) in pairs {
+        let (i, j) = (i as usize, j as usize);
+        // Bounds: every pair was built from indices below n (NeighborList::build), and n is
+        // the length of every slice here; the asserts are hoisted checks the optimiser keeps
+        // out of the arithmetic.
+        assert!(i < n && j < n);
+        if i != cur {
+            if cur != usize::MAX {
+                fx[cur] += ax;
+                fz[cur] += az;
+            }
+            cur = i;
+            ax = 0.0;
+            az = 0.0;
+            xi = x[i];
+            zi = z[i];
+            vxi = vx[i];
+            vzi = vz[i];
+            ri = rad[i];
+        }
+        let dx = x[j] - xi;
+        let dz = z[j] - zi;
+        let reach = ri + rad[j];
+        let r2 = dx * dx + dz * dz;
+        if r2 >= reach * reach {
+            continue;
+        }
+        let r = r2.sqrt();
+        let inv = 1.0 / r;
+        let nx = dx * inv;
+        let nz = dz * inv;
+        let vn = (vx[j] - vxi) * nx + (vz[j] - vzi) * nz;
+        let mut f = k * (reach - r) - mu * vn;
+        if CLIP {
+            f = f.max(0.0);
+        }
+        let (px, pz) = (f * nx, f * nz);
+        ax -= px;
+        az -= pz;
+        fx[j] += px;
+        fz[j] += pz;
+    }
+    if cur != usize::MAX {
+        fx[cur] += ax;
+        fz[cur] += az;
     }
 }

@@ -40,11 +40,15 @@ impl NeighborList {
             return true;
         }
         let lim2 = 0.25 * self.skin * self.skin;
-        (p.first_mobile..p.len()).any(|i| {
-            let dx = p.x[i] - self.x_ref[i];
-            let dz = p.z[i] - self.z_ref[i];
-            dx * dx + dz * dz > lim2
-        })
+        // A branch-free maximum vectorises; the early exit of `any` would not.
+        let f = p.first_mobile;
+        let max2 = p.x[f..]
+            .iter()
+            .zip(&p.z[f..])
+            .zip(self.x_ref[f..].iter().zip(&self.z_ref[f..]))
+            .map(|((x, z), (x0, z0))| (x - x0) * (x - x0) + (z - z0) * (z - z0))
+            .fold(0.0, f64::max);
+        max2.is_nan() || max2 > lim2
     }
 
     /// Rebuild from scratch with a uniform cell grid of side 2 r_max + skin.
