@@ -33,6 +33,20 @@ pub enum Command {
         #[arg(long)]
         allow_unstable: bool,
     },
+    /// Speed against accuracy, stability limits, peers and scaling: CSV + SVG into DIR.
+    Bench {
+        /// Small sweeps for a quick look (and the tests).
+        #[arg(long)]
+        quick: bool,
+        #[arg(long)]
+        out: PathBuf,
+        /// Directory of the reference scenes.
+        #[arg(long, default_value = "reference/scenes")]
+        scenes: PathBuf,
+        /// Peers to time besides native (those not installed are skipped and said so).
+        #[arg(long, value_delimiter = ',', default_value = "lammps,liggghts,yade")]
+        engines: Vec<String>,
+    },
 }
 
 /// Exit status: 0 success, 1 error, 2 "ran but did not converge / did not agree".
@@ -74,6 +88,22 @@ pub fn run(cli: Cli) -> Result<i32> {
             );
             println!("  results in {}", out.display());
             Ok(if s.converged { 0 } else { 2 })
+        }
+        Command::Bench {
+            quick,
+            out,
+            scenes,
+            engines,
+        } => {
+            let opts = crate::bench::BenchOptions {
+                quick,
+                scenes,
+                engines,
+            };
+            let r = crate::bench::run(&opts, &out)?;
+            print!("{}", crate::bench::summary_text(&r));
+            println!("tables and charts in {}", out.display());
+            Ok(0)
         }
     }
 }

@@ -15,8 +15,10 @@ pub mod scene;
 
 pub use error::{Error, Result};
 pub mod analytic;
+pub mod bench;
 pub mod cli;
 pub mod engines;
 pub mod io;
 pub mod observe;
+pub mod report;
 pub mod solver;

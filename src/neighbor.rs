@@ -30,6 +30,15 @@ impl NeighborList {
         }
     }
 
+    /// Bytes held by the list and its scratch.
+    pub fn memory_bytes(&self) -> usize {
+        8 * self.pairs.capacity()
+            + 8 * (self.x_ref.capacity() + self.z_ref.capacity())
+            + 4 * (self.cell_start.capacity()
+                + self.cell_items.capacity()
+                + self.cell_of.capacity())
+    }
+
     pub fn skin(&self) -> f64 {
         self.skin
     }

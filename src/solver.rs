@@ -112,6 +112,22 @@ impl Pile {
         })
     }
 
+    /// Bytes held by the hot arrays, the integrator-independent part of the memory.
+    pub fn memory_bytes(&self) -> usize {
+        let p = &self.p;
+        8 * (p.x.capacity()
+            + p.z.capacity()
+            + p.vx.capacity()
+            + p.vz.capacity()
+            + p.fx.capacity()
+            + p.fz.capacity()
+            + p.radius.capacity()
+            + p.mass.capacity()
+            + p.inv_mx.capacity()
+            + p.inv_mz.capacity())
+            + self.field.neighbors.memory_bytes()
+    }
+
     /// One step at gravity `g`.
     #[inline]
     pub fn advance(&mut self, g: f64) {
@@ -302,7 +318,11 @@ impl Detector {
         };
         self.last = Some(m);
         let values = [m.ke_over_pe, m.residual, m.stress_change];
-        for ((value, threshold), held) in values.iter().zip(self.thresholds).zip(self.held_since.iter_mut()) {
+        for ((value, threshold), held) in values
+            .iter()
+            .zip(self.thresholds)
+            .zip(self.held_since.iter_mut())
+        {
             if *value < threshold {
                 held.get_or_insert(pile.step);
             } else {

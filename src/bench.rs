@@ -1,0 +1,710 @@
+//! `pilestress bench`: what each integrator and time step costs and buys, where each breaks,
+//! how the native solver compares with the peers, and how its cost scales.
+//!
+//! Every table is a CSV beside an SVG chart in the output directory; `bench.json` collects
+//! the headline numbers. Timings are measurements of this machine, never test verdicts.
+
+use crate::analytic::{closed_form, simulate, Collision};
+use crate::engines::{self, PeerOptions};
+use crate::error::{Error, Result};
+use crate::integrate::{self, oscillator};
+use crate::io::write_dir_atomic;
+use crate::model::ContactLaw;
+use crate::report::plot::{Chart, Series};
+use crate::scene::{IntegratorKind, Scene};
+use crate::solver::{self, RunOptions};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+const KINDS: [IntegratorKind; 3] = [
+    IntegratorKind::Gear5,
+    IntegratorKind::Verlet,
+    IntegratorKind::Leapfrog,
+];
+
+#[derive(Debug, Clone)]
+pub struct BenchOptions {
+    pub quick: bool,
+    /// Directory of reference scenes (for the pile measurements).
+    pub scenes: PathBuf,
+    /// Peers to time besides native; missing ones are reported as skipped.
+    pub engines: Vec<String>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct CollisionRow {
+    pub integrator: String,
+    pub partner: String,
+    pub dt_over_tc: f64,
+    pub dt: f64,
+    pub eps_rel_error: f64,
+    pub tc_rel_error: f64,
+    pub ymax_rel_error: f64,
+    pub force_evaluations: f64,
+    pub wall_seconds: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct OrderRow {
+    pub integrator: String,
+    pub measure: String,
+    /// Slope of log(error) against log(dt) over the sweep: the observed order.
+    pub observed_order: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct PileAccuracyRow {
+    pub integrator: String,
+    pub dt: f64,
+    pub dt_over_tc: f64,
+    pub converged: bool,
+    /// Largest |Δσ| of a particle over the largest |σ| of the reference state.
+    pub stress_error: f64,
+    pub steps: u64,
+    pub force_evaluations: u64,
+    pub wall_seconds: f64,
+    pub note: String,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct StabilityRow {
+    pub integrator: String,
+    /// Measured largest stable ω0·dt, undamped oscillator.
+    pub undamped: f64,
+    /// Theory where a closed form exists (NaN otherwise).
+    pub undamped_theory: f64,
+    /// Measured on the damped oscillator of the pile's stiffest mode (damping ratio zeta).
+    pub damped: f64,
+    pub zeta: f64,
+    /// Measured largest stable dt on a pile, in units of 1/ω_max.
+    pub pile: f64,
+    /// The limit `pilestress run` enforces, in units of 1/ω_max.
+    pub enforced: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct PeerRow {
+    pub engine: String,
+    pub scene: String,
+    pub particles: usize,
+    pub steps: u64,
+    pub wall_seconds: f64,
+    pub ns_per_atom_step: f64,
+    pub ratio_to_native: f64,
+    pub note: String,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ScalingRow {
+    pub particles: usize,
+    pub steps: u64,
+    pub ns_per_atom_step: f64,
+    pub bytes_per_particle: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchReport {
+    pub collisions: Vec<CollisionRow>,
+    pub orders: Vec<OrderRow>,
+    pub pile_accuracy: Vec<PileAccuracyRow>,
+    pub stability: Vec<StabilityRow>,
+    pub peers: Vec<PeerRow>,
+    pub scaling: Vec<ScalingRow>,
+    pub skipped: Vec<String>,
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    ((a - b) / b).abs()
+}
+
+fn log_sweep(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|k| lo * (hi / lo).powf(k as f64 / (n - 1).max(1) as f64))
+        .collect()
+}
+
+/// Least-squares slope of log y against log x.
+fn slope(points: &[(f64, f64)]) -> f64 {
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(x, y)| *x > 0.0 && *y > 0.0 && y.is_finite())
+        .map(|(x, y)| (x.ln(), y.ln()))
+        .collect();
+    let n = pts.len() as f64;
+    if n < 2.0 {
+        return f64::NAN;
+    }
+    let (sx, sy) = pts.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.1));
+    let (mx, my) = (sx / n, sy / n);
+    let num: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let den: f64 = pts.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum();
+    num / den
+}
+
+/// Collision accuracy against the closed forms over dt = t_c/10 … t_c/2000.
+pub fn collisions(quick: bool) -> (Vec<CollisionRow>, Vec<OrderRow>) {
+    let mat = crate::scene::Material::default();
+    let law = ContactLaw {
+        k: mat.k(),
+        mu: mat.mu(),
+        clip: false,
+    };
+    let v0 = 0.1;
+    let divs = log_sweep(10.0, 2000.0, if quick { 5 } else { 12 });
+    let mut rows = Vec::new();
+    let mut orders = Vec::new();
+    for kind in KINDS {
+        for fixed in [false, true] {
+            let m_ij = if fixed { mat.mass } else { 0.5 * mat.mass };
+            let cf: Collision = closed_form(law.k, law.mu, m_ij, v0);
+            let mut e_pts = Vec::new();
+            for &div in &divs {
+                let dt = cf.t_c / div;
+                let reps = (20_000.0 / div).ceil() as usize;
+                let t0 = Instant::now();
+                let mut c = simulate(kind, dt, law, mat.mass, mat.d0, v0, fixed);
+                for _ in 1..reps {
+                    c = simulate(kind, dt, law, mat.mass, mat.d0, v0, fixed);
+                }
+                let wall = t0.elapsed().as_secs_f64() / reps as f64;
+                let row = CollisionRow {
+                    integrator: kind.name().into(),
+                    partner: if fixed {
+                        "immobile".into()
+                    } else {
+                        "mobile".into()
+                    },
+                    dt_over_tc: 1.0 / div,
+                    dt,
+                    eps_rel_error: rel(c.eps, cf.eps),
+                    tc_rel_error: rel(c.t_c, cf.t_c),
+                    ymax_rel_error: rel(c.max_overlap, cf.max_overlap),
+                    force_evaluations: (c.t_c / dt).round(),
+                    wall_seconds: wall,
+                };
+                e_pts.push((dt, row.eps_rel_error));
+                rows.push(row);
+            }
+            if !fixed {
+                orders.push(OrderRow {
+                    integrator: kind.name().into(),
+                    measure: "eps".into(),
+                    observed_order: slope(&e_pts),
+                });
+                let y_pts: Vec<(f64, f64)> = rows
+                    .iter()
+                    .filter(|r| r.integrator == kind.name() && r.partner == "mobile")
+                    .map(|r| (r.dt, r.ymax_rel_error))
+                    .collect();
+                orders.push(OrderRow {
+                    integrator: kind.name().into(),
+                    measure: "y_max".into(),
+                    observed_order: slope(&y_pts),
+                });
+            }
+        }
+    }
+    (rows, orders)
+}
+
+/// Stability limits: oscillators by bisection, and a pile by bisection on dt.
+pub fn stability(scene: &Scene, quick: bool) -> Vec<StabilityRow> {
+    let mat = &scene.material;
+    let w = integrate::omega_max(mat.k(), mat.mass);
+    let zeta = mat.mu() * w / (2.0 * mat.k());
+    KINDS
+        .iter()
+        .map(|&kind| {
+            let undamped = oscillator::stable_limit(kind, 0.0);
+            let damped = oscillator::stable_limit(kind, zeta);
+            let (enforced, _) = integrate::dt_limit(kind, mat.k(), mat.mu(), mat.mass);
+            let pile = pile_limit(scene, kind, if quick { 2000 } else { 20_000 }) * w;
+            StabilityRow {
+                integrator: kind.name().into(),
+                undamped,
+                undamped_theory: integrate::theoretical_limit(kind).unwrap_or(f64::NAN),
+                damped,
+                zeta,
+                pile,
+                enforced: enforced * w,
+            }
+        })
+        .collect()
+}
+
+/// Largest dt at which the pile runs `steps` steps without blowing up (bisection, 2 %).
+fn pile_limit(scene: &Scene, kind: IntegratorKind, steps: u64) -> f64 {
+    let w = integrate::omega_max(scene.material.k(), scene.material.mass);
+    let stable = |dt: f64| {
+        let s = with(scene, |s| {
+            s.protocol.integrator = kind;
+            s.protocol.dt = dt;
+            s.protocol.ramp_steps = (steps / 2).max(1);
+            s.protocol.max_steps = steps;
+        });
+        let opts = RunOptions {
+            allow_unstable: true,
+            ..Default::default()
+        };
+        !matches!(solver::run(&s, "bench", &opts), Err(Error::BlowUp { .. }))
+    };
+    let (mut lo, mut hi) = (0.05 / w, 4.0 / w);
+    if !stable(lo) {
+        return 0.0;
+    }
+    while (hi - lo) / lo > 0.02 {
+        let mid = (lo * hi).sqrt();
+        if stable(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+fn with(scene: &Scene, f: impl FnOnce(&mut Scene)) -> Scene {
+    let mut s = scene.clone();
+    f(&mut s);
+    s
+}
+
+/// Static stresses of a pile over the dt sweep against a converged reference (gear5 at
+/// the smallest dt). The gravity ramp keeps its duration in seconds.
+pub fn pile_accuracy(scene: &Scene, quick: bool) -> Vec<PileAccuracyRow> {
+    let t_c = closed_form(
+        scene.material.k(),
+        scene.material.mu(),
+        0.5 * scene.material.mass,
+        1.0,
+    )
+    .t_c;
+    let ramp_time = scene.protocol.ramp_steps as f64 * scene.protocol.dt;
+    let divs = if quick {
+        vec![20.0, 100.0, 300.0]
+    } else {
+        log_sweep(10.0, 2000.0, 8)
+    };
+    let run = |kind: IntegratorKind, div: f64| {
+        let dt = t_c / div;
+        let s = with(scene, |s| {
+            s.protocol.integrator = kind;
+            s.protocol.dt = dt;
+            s.protocol.ramp_steps = (ramp_time / dt).round() as u64;
+            s.protocol.max_steps = (s.protocol.max_steps as f64 * (1e-5 / dt).max(1.0)) as u64;
+            s.stop.check_every = ((1e-2 / dt).round() as u64).max(1);
+        });
+        let t0 = Instant::now();
+        let r = solver::run(&s, "bench", &RunOptions::default());
+        (dt, r, t0.elapsed().as_secs_f64())
+    };
+    let ref_div = *divs.last().unwrap_or(&300.0) * 2.0;
+    let (_, reference, _) = run(IntegratorKind::Gear5, ref_div);
+    let Ok(reference) = reference else {
+        return Vec::new();
+    };
+    let scale = reference
+        .stress
+        .iter()
+        .map(|s| s.sxx.abs().max(s.szz.abs()).max(s.sxz.abs()))
+        .fold(0.0, f64::max);
+    let mut rows = Vec::new();
+    for kind in KINDS {
+        for &div in &divs {
+            let (dt, r, wall) = run(kind, div);
+            let row = match r {
+                Ok(r) => {
+                    let err = r
+                        .stress
+                        .iter()
+                        .zip(&reference.stress)
+                        .map(|(a, b)| {
+                            (a.sxx - b.sxx)
+                                .abs()
+                                .max((a.szz - b.szz).abs())
+                                .max((a.sxz - b.sxz).abs())
+                        })
+                        .fold(0.0, f64::max)
+                        / scale;
+                    PileAccuracyRow {
+                        integrator: kind.name().into(),
+                        dt,
+                        dt_over_tc: 1.0 / div,
+                        converged: r.summary.converged,
+                        stress_error: err,
+                        steps: r.summary.steps,
+                        force_evaluations: r.summary.force_evaluations,
+                        wall_seconds: wall,
+                        note: String::new(),
+                    }
+                }
+                Err(e) => PileAccuracyRow {
+                    integrator: kind.name().into(),
+                    dt,
+                    dt_over_tc: 1.0 / div,
+                    converged: false,
+                    stress_error: f64::NAN,
+                    steps: 0,
+                    force_evaluations: 0,
+                    wall_seconds: wall,
+                    note: e.to_string().lines().next().unwrap_or_default().to_string(),
+                },
+            };
+            rows.push(row);
+        }
+    }
+    rows
+}
+
+/// Wall time per atom-step of native and the installed peers on identical scenes.
+pub fn peers(
+    scenes: &[(String, Scene)],
+    engines_wanted: &[String],
+    skipped: &mut Vec<String>,
+) -> Vec<PeerRow> {
+    let mut rows = Vec::new();
+    for (name, scene) in scenes {
+        let mut native_ns = f64::NAN;
+        for e in engines::all() {
+            if e.name() != "native" && !engines_wanted.iter().any(|w| w == e.name()) {
+                continue;
+            }
+            if e.version(None).is_none() {
+                skipped.push(format!("{}: not installed", e.name()));
+                continue;
+            }
+            let mut sc = scene.clone();
+            if e.name() == "yade" {
+                sc.protocol.integrator = IntegratorKind::Leapfrog;
+            }
+            let t0 = Instant::now();
+            let res = e.run(&sc, name, &PeerOptions::default());
+            let wall = t0.elapsed().as_secs_f64();
+            match res {
+                Ok(r) => {
+                    let n_mobile = r.summary.n_mobile.max(1);
+                    let ns = wall * 1e9 / (r.summary.steps.max(1) as f64 * n_mobile as f64);
+                    if e.name() == "native" {
+                        native_ns = ns;
+                    }
+                    rows.push(PeerRow {
+                        engine: e.name().into(),
+                        scene: name.clone(),
+                        particles: r.summary.n_particles,
+                        steps: r.summary.steps,
+                        wall_seconds: wall,
+                        ns_per_atom_step: ns,
+                        ratio_to_native: ns / native_ns,
+                        note: if r.summary.converged {
+                            "static".into()
+                        } else {
+                            "not converged".into()
+                        },
+                    });
+                }
+                Err(err) => skipped.push(format!(
+                    "{} on {name}: {}",
+                    e.name(),
+                    err.to_string().lines().next().unwrap_or_default()
+                )),
+            }
+        }
+    }
+    rows
+}
+
+/// Time per step against particle count: 30° bumpy piles up to ~20 000 particles, a fixed
+/// number of steps during the gravity ramp (contacts forming, the list rebuilt as needed).
+pub fn scaling(quick: bool) -> Vec<ScalingRow> {
+    let l0s: &[usize] = if quick {
+        &[23, 60]
+    } else {
+        &[23, 50, 100, 200, 346]
+    };
+    let steps = if quick { 500 } else { 3000 };
+    let mut rows = Vec::new();
+    for &l0 in l0s {
+        let text = format!("[pile]\nslope = 30\nl0 = {l0}\nbase = \"bumpy\"\n[protocol]\nramp_steps = {}\nmax_steps = {}\n", steps * 10, steps * 10 + 1);
+        let Ok(scene) = Scene::from_toml_str(&text, "bench", &[]) else {
+            continue;
+        };
+        let Ok(state) = crate::scene::build::initial_state(&scene, "bench") else {
+            continue;
+        };
+        let n = state.len();
+        let Ok(mut pile) = solver::Pile::new(&scene, "bench", state, false) else {
+            continue;
+        };
+        let g = scene.protocol.g;
+        let t0 = Instant::now();
+        for s in 1..=steps {
+            pile.advance(g * s as f64 / (steps * 10) as f64);
+        }
+        let wall = t0.elapsed().as_secs_f64();
+        let mobile = n - pile.p.first_mobile;
+        rows.push(ScalingRow {
+            particles: n,
+            steps,
+            ns_per_atom_step: wall * 1e9 / (steps as f64 * mobile as f64),
+            bytes_per_particle: pile.memory_bytes() as f64 / n as f64,
+        });
+    }
+    rows
+}
+
+fn csv_of<T: Serialize>(rows: &[T]) -> Vec<u8> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        let _ = w.serialize(r);
+    }
+    w.into_inner().unwrap_or_default()
+}
+
+/// Charts of a bench report, name → SVG.
+pub fn charts(r: &BenchReport) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    for (measure, label, pick) in [
+        (
+            "eps",
+            "|Δε/ε|",
+            (|c: &CollisionRow| c.eps_rel_error) as fn(&CollisionRow) -> f64,
+        ),
+        ("tc", "|Δt_c/t_c|", |c: &CollisionRow| c.tc_rel_error),
+        ("ymax", "|Δy_max/y_max|", |c: &CollisionRow| {
+            c.ymax_rel_error
+        }),
+    ] {
+        for (xname, xlabel, xpick) in [
+            (
+                "evals",
+                "force evaluations per contact",
+                (|c: &CollisionRow| c.force_evaluations) as fn(&CollisionRow) -> f64,
+            ),
+            ("wall", "wall time per collision (s)", |c: &CollisionRow| {
+                c.wall_seconds
+            }),
+        ] {
+            let mut ch = Chart::new(
+                &format!("Head-on collision, two mobile discs: {label}"),
+                xlabel,
+                label,
+            )
+            .log(true, true);
+            for kind in KINDS {
+                let pts = r
+                    .collisions
+                    .iter()
+                    .filter(|c| c.integrator == kind.name() && c.partner == "mobile")
+                    .map(|c| (xpick(c), pick(c)))
+                    .collect();
+                ch = ch.with(Series::new(kind.name(), pts));
+            }
+            out.push((
+                format!("accuracy_collision_{measure}_vs_{xname}.svg"),
+                ch.svg(),
+            ));
+        }
+    }
+    let mut ch = Chart::new(
+        "Static stresses of a pile against a converged reference",
+        "wall time to static (s)",
+        "max |Δσ| / max |σ|",
+    )
+    .log(true, true);
+    for kind in KINDS {
+        let pts = r
+            .pile_accuracy
+            .iter()
+            .filter(|p| p.integrator == kind.name() && p.converged)
+            .map(|p| (p.wall_seconds, p.stress_error.max(1e-17)))
+            .collect();
+        ch = ch.with(Series::new(kind.name(), pts));
+    }
+    out.push(("accuracy_pile_vs_wall.svg".into(), ch.svg()));
+    let mut ch = Chart::new(
+        "Largest stable step (units of 1/ω)",
+        "integrator (0 gear5, 1 verlet, 2 leapfrog)",
+        "ω·dt",
+    )
+    .log(false, false);
+    for (name, pick) in [
+        (
+            "undamped oscillator",
+            (|s: &StabilityRow| s.undamped) as fn(&StabilityRow) -> f64,
+        ),
+        ("damped (stiffest pile mode)", |s: &StabilityRow| s.damped),
+        ("pile", |s: &StabilityRow| s.pile),
+        ("theory (undamped)", |s: &StabilityRow| s.undamped_theory),
+    ] {
+        let pts = r
+            .stability
+            .iter()
+            .enumerate()
+            .map(|(k, s)| (k as f64, pick(s)))
+            .collect();
+        ch = ch.with(Series::new(name, pts));
+    }
+    out.push(("stability.svg".into(), ch.svg()));
+    if !r.peers.is_empty() {
+        let mut ch = Chart::new(
+            "Wall time per atom-step relative to native",
+            "scene index",
+            "ratio to native",
+        )
+        .log(false, true);
+        let engines: Vec<String> = {
+            let mut v: Vec<String> = r.peers.iter().map(|p| p.engine.clone()).collect();
+            v.dedup();
+            v
+        };
+        let scenes: Vec<String> = {
+            let mut v: Vec<String> = r.peers.iter().map(|p| p.scene.clone()).collect();
+            v.dedup();
+            v
+        };
+        for e in engines {
+            let pts = r
+                .peers
+                .iter()
+                .filter(|p| p.engine == e)
+                .map(|p| {
+                    (
+                        scenes.iter().position(|s| *s == p.scene).unwrap_or(0) as f64,
+                        p.ratio_to_native,
+                    )
+                })
+                .collect();
+            ch = ch.with(Series::new(e, pts));
+        }
+        out.push(("peers.svg".into(), ch.svg()));
+    }
+    let ch = Chart::new(
+        "Cost per atom-step against pile size",
+        "particles",
+        "ns per atom-step",
+    )
+    .log(true, false)
+    .with(Series::new(
+        "native",
+        r.scaling
+            .iter()
+            .map(|s| (s.particles as f64, s.ns_per_atom_step))
+            .collect(),
+    ));
+    out.push(("scaling.svg".into(), ch.svg()));
+    out
+}
+
+/// Run everything and write DIR.
+pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
+    let load = |name: &str| Scene::load(&opts.scenes.join(format!("{name}.toml")), &[]);
+    let small = load("fig1b_bumpy30_L1_20")?;
+    let (collisions, orders) = collisions(opts.quick);
+    let stability = stability(&small, opts.quick);
+    let pile_accuracy = pile_accuracy(&small, opts.quick);
+    let mut skipped = Vec::new();
+    let mut peer_scenes = vec![(
+        "fig1a_bumpy60_L1_20".to_string(),
+        load("fig1a_bumpy60_L1_20")?,
+    )];
+    if !opts.quick {
+        peer_scenes.push((
+            "fig1b_bumpy30_L1_97".to_string(),
+            load("fig1b_bumpy30_L1_97")?,
+        ));
+    }
+    let peers = peers(&peer_scenes, &opts.engines, &mut skipped);
+    let scaling = scaling(opts.quick);
+    let report = BenchReport {
+        collisions,
+        orders,
+        pile_accuracy,
+        stability,
+        peers,
+        scaling,
+        skipped,
+    };
+    let mut files: Vec<(String, Vec<u8>)> = vec![
+        ("accuracy_collision.csv".into(), csv_of(&report.collisions)),
+        ("observed_order.csv".into(), csv_of(&report.orders)),
+        ("accuracy_pile.csv".into(), csv_of(&report.pile_accuracy)),
+        ("stability.csv".into(), csv_of(&report.stability)),
+        ("peers.csv".into(), csv_of(&report.peers)),
+        ("scaling.csv".into(), csv_of(&report.scaling)),
+        (
+            "bench.json".into(),
+            serde_json::to_vec_pretty(&report).unwrap_or_default(),
+        ),
+    ];
+    for (name, svg) in charts(&report) {
+        files.push((name, svg.into_bytes()));
+    }
+    let refs: Vec<(&str, &[u8])> = files
+        .iter()
+        .map(|(n, b)| (n.as_str(), b.as_slice()))
+        .collect();
+    write_dir_atomic(out, &refs)?;
+    Ok(report)
+}
+
+/// A terminal summary of a bench report.
+pub fn summary_text(r: &BenchReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "stability (largest stable ω·dt):");
+    let _ = writeln!(
+        s,
+        "  {:<9} {:>9} {:>8} {:>14} {:>8} {:>9}",
+        "scheme", "undamped", "theory", "damped(ζ)", "pile", "enforced"
+    );
+    for st in &r.stability {
+        let _ = writeln!(
+            s,
+            "  {:<9} {:>9.4} {:>8.4} {:>8.4}({:.2}) {:>8.4} {:>9.4}",
+            st.integrator,
+            st.undamped,
+            st.undamped_theory,
+            st.damped,
+            st.zeta,
+            st.pile,
+            st.enforced
+        );
+    }
+    let _ = writeln!(s, "observed order (slope of error against dt):");
+    for o in &r.orders {
+        let _ = writeln!(
+            s,
+            "  {:<9} {:<6} {:>6.2}",
+            o.integrator, o.measure, o.observed_order
+        );
+    }
+    if !r.peers.is_empty() {
+        let _ = writeln!(s, "peers (ns per atom-step):");
+        for p in &r.peers {
+            let _ = writeln!(
+                s,
+                "  {:<9} {:<24} {:>6} particles {:>9} steps {:>8.2} s {:>8.2} ns  ×{:.2}",
+                p.engine,
+                p.scene,
+                p.particles,
+                p.steps,
+                p.wall_seconds,
+                p.ns_per_atom_step,
+                p.ratio_to_native
+            );
+        }
+    }
+    let _ = writeln!(s, "scaling:");
+    for sc in &r.scaling {
+        let _ = writeln!(
+            s,
+            "  {:>6} particles {:>8.2} ns/atom-step {:>7.0} bytes/particle",
+            sc.particles, sc.ns_per_atom_step, sc.bytes_per_particle
+        );
+    }
+    for k in &r.skipped {
+        let _ = writeln!(s, "skipped: {k}");
+    }
+    s
+}

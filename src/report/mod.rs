@@ -1,0 +1,3 @@
+//! Reports: charts and the validation report.
+
+pub mod plot;
