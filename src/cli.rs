@@ -1,5 +1,6 @@
 //! The command line: parses arguments into typed options and calls the library.
 
+use crate::compare;
 use crate::error::{Error, Result};
 use crate::scene::Scene;
 use crate::solver::{self, RunOptions};
@@ -32,6 +33,33 @@ pub enum Command {
         /// Run even if dt exceeds the integrator's stability limit.
         #[arg(long)]
         allow_unstable: bool,
+    },
+    /// Compare two result directories of the same scene (exit 0 agree, 2 disagree, 1 error).
+    Compare {
+        /// Result directory A.
+        a: PathBuf,
+        /// Result directory B.
+        b: PathBuf,
+        /// Tolerance set: identical-protocol, cross-integrator or invariants-only
+        /// (default: the scene's [compare] tolerance, else by integrators).
+        #[arg(long)]
+        tolerance: Option<String>,
+        /// Check the well-posedness of this scene (rerun natively with a jitter, unless it
+        /// declares [compare] well_posed).
+        #[arg(long, value_name = "SCENE.toml")]
+        sensitivity: Option<PathBuf>,
+        /// Rerun the well-posedness check even if the scene declares the answer.
+        #[arg(long)]
+        remeasure: bool,
+        /// Jitter amplitude of the well-posedness rerun (m).
+        #[arg(long, default_value_t = compare::sensitivity::DEFAULT_JITTER)]
+        jitter: f64,
+        /// Seed of the jitter.
+        #[arg(long, default_value_t = compare::sensitivity::DEFAULT_SEED)]
+        seed: u64,
+        /// Where to write the comparison as JSON (default ./compare.json).
+        #[arg(long)]
+        json: Option<PathBuf>,
     },
 }
 
@@ -75,6 +103,25 @@ pub fn run(cli: Cli) -> Result<i32> {
             println!("  results in {}", out.display());
             Ok(if s.converged { 0 } else { 2 })
         }
+        Command::Compare {
+            a,
+            b,
+            tolerance,
+            sensitivity,
+            remeasure,
+            jitter,
+            seed,
+            json,
+        } => compare::run_cli(&compare::CompareOptions {
+            a,
+            b,
+            tolerance,
+            sensitivity,
+            remeasure,
+            jitter,
+            seed,
+            json,
+        }),
     }
 }
 

@@ -54,6 +54,12 @@ pub enum Error {
         message: String,
         log_tail: String,
     },
+    #[error("cannot compare {a} with {b}: {message}")]
+    Mismatch {
+        a: String,
+        b: String,
+        message: String,
+    },
     #[error("{0}")]
     Other(String),
 }

@@ -15,6 +15,7 @@ pub mod scene;
 
 pub use error::{Error, Result};
 pub mod cli;
+pub mod compare;
 pub mod engines;
 pub mod io;
 pub mod observe;

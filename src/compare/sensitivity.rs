@@ -1,0 +1,191 @@
+//! Well-posedness: is the static state of a scene a function of the scene, or of the
+//! trajectory that reached it?
+//!
+//! The scene is run natively twice, unjittered and with every mobile particle displaced by
+//! a tiny uniform random amount (`protocol.jitter`, recorded seed). If the two static states
+//! differ beyond the identical-protocol tolerances, the state is not unique (the buckled
+//! 60° pile flips its pattern under a 1e-12 m jitter) and two engines can only be asked to
+//! agree on the invariants and row statistics. A scene's `[compare] well_posed` declares the
+//! answer without the reruns.
+
+use super::{compare_labeled, tolerance, Mode, ParticleRef, Verdict};
+use crate::error::{Error, Result};
+use crate::scene::Scene;
+use crate::solver::{self, RunOptions};
+use serde::{Deserialize, Serialize};
+
+/// Default jitter amplitude (m): far below any overlap of a static pile (≥ 1e-9 m at
+/// g = 0.01) yet ~1e5 ulps of a position, so the two trajectories really differ.
+pub const DEFAULT_JITTER: f64 = 1e-12;
+pub const DEFAULT_SEED: u64 = 1;
+
+/// How far the static state moved under the jitter.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Movement {
+    /// max |Δσ| over particles and components, m0·g/d0, and relative to the row scale.
+    pub stress_abs: f64,
+    pub stress_rel: f64,
+    pub worst: Option<ParticleRef>,
+    pub contacts_only_unjittered: usize,
+    pub contacts_only_jittered: usize,
+    pub jaccard: f64,
+    /// max |Δfn| on shared contacts, m0·g.
+    pub force_abs: f64,
+    pub steps_unjittered: u64,
+    pub steps_jittered: u64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Sensitivity {
+    pub scene: String,
+    /// "measured" (reruns) or "declared" (`[compare] well_posed`).
+    pub source: String,
+    pub well_posed: bool,
+    pub jitter: f64,
+    pub seed: u64,
+    /// The tolerance set the movement was judged with.
+    pub tolerance: String,
+    pub movement: Option<Movement>,
+    /// The identical-protocol checks the jittered state failed.
+    pub failed: Vec<String>,
+    pub reason: String,
+}
+
+impl Sensitivity {
+    /// The comparison mode this result calls for.
+    pub fn mode(&self) -> Mode {
+        if self.well_posed {
+            Mode::Full
+        } else {
+            Mode::InvariantsOnly {
+                reason: format!("not well-posed: {}", self.reason),
+            }
+        }
+    }
+}
+
+fn run_native(scene: &Scene, origin: &str) -> Result<crate::io::ResultSet> {
+    let r = solver::run(
+        scene,
+        origin,
+        &RunOptions {
+            allow_unstable: false,
+            progress: false,
+            scene_file: origin.to_string(),
+        },
+    )?;
+    if !r.summary.converged {
+        return Err(Error::Other(format!(
+            "{origin}: well-posedness check: the native run (jitter {:e} m) did not reach a static state, so the check cannot judge: {}",
+            scene.protocol.jitter, r.summary.converged_by
+        )));
+    }
+    Ok(r)
+}
+
+/// Rerun `scene` unjittered and jittered and judge the movement.
+pub fn measure(scene: &Scene, origin: &str, jitter: f64, seed: u64) -> Result<Sensitivity> {
+    if !(jitter.is_finite() && jitter > 0.0) {
+        return Err(Error::Other(format!(
+            "well-posedness check: the jitter must be a finite number > 0 m, got {jitter}"
+        )));
+    }
+    let mut plain = scene.clone();
+    plain.protocol.jitter = 0.0;
+    let mut jittered = scene.clone();
+    jittered.protocol.jitter = jitter;
+    jittered.protocol.seed = seed;
+    // The scene's own validation bounds the jitter (below d0/100).
+    let jittered = Scene::from_toml_str(&jittered.to_toml(), origin, &[])?;
+    let r0 = run_native(&plain, origin)?;
+    let r1 = run_native(&jittered, origin)?;
+    let tol = tolerance::identical_protocol();
+    let c = compare_labeled(&r0, "unjittered", &r1, "jittered", &tol, Mode::Full)?;
+    let worst = c
+        .stress
+        .iter()
+        .max_by(|x, y| x.max_abs.total_cmp(&y.max_abs))
+        .cloned();
+    let movement = Movement {
+        stress_abs: worst.as_ref().map(|w| w.max_abs).unwrap_or(0.0),
+        stress_rel: c.stress.iter().map(|e| e.max_rel).fold(0.0, f64::max),
+        worst: worst.and_then(|w| w.worst_abs),
+        contacts_only_unjittered: c.network.only_in_a.len(),
+        contacts_only_jittered: c.network.only_in_b.len(),
+        jaccard: c.network.jaccard,
+        force_abs: c.forces.max_abs,
+        steps_unjittered: r0.summary.steps,
+        steps_jittered: r1.summary.steps,
+    };
+    let well_posed = c.verdict == Verdict::Agree;
+    let reason = if well_posed {
+        format!(
+            "a {jitter:e} m jitter (seed {seed}) moved the static state by at most {:.3e} m0 g/d0 ({:.3e} of the row scale), {} + {} contacts changed: within {}",
+            movement.stress_abs, movement.stress_rel, movement.contacts_only_unjittered, movement.contacts_only_jittered, tol.name
+        )
+    } else {
+        format!(
+            "a {jitter:e} m jitter (seed {seed}) moved the static state by {:.3e} m0 g/d0 ({:.3e} of the row scale, worst particle {}); {} contacts opened and {} closed (Jaccard {:.4}); max |dfn| {:.3e} m0 g; beyond the {} tolerances",
+            movement.stress_abs,
+            movement.stress_rel,
+            movement.worst.map(|p| p.to_string()).unwrap_or_else(|| "-".into()),
+            movement.contacts_only_unjittered,
+            movement.contacts_only_jittered,
+            movement.jaccard,
+            movement.force_abs,
+            tol.name
+        )
+    };
+    Ok(Sensitivity {
+        scene: scene.display_name(),
+        source: "measured".into(),
+        well_posed,
+        jitter,
+        seed,
+        tolerance: tol.name,
+        movement: Some(movement),
+        failed: c.failed,
+        reason,
+    })
+}
+
+/// The scene's declaration if it has one (and `remeasure` is false), else `measure`.
+pub fn assess(
+    scene: &Scene,
+    origin: &str,
+    jitter: f64,
+    seed: u64,
+    remeasure: bool,
+) -> Result<Sensitivity> {
+    let declared = scene.compare.well_posed.as_str();
+    if !remeasure && (declared == "yes" || declared == "no") {
+        return Ok(declared_result(scene, origin));
+    }
+    measure(scene, origin, jitter, seed)
+}
+
+/// The result a `[compare] well_posed` declaration gives, or None if the scene has none.
+pub fn declared(scene: &Scene, origin: &str) -> Option<Sensitivity> {
+    match scene.compare.well_posed.as_str() {
+        "yes" | "no" => Some(declared_result(scene, origin)),
+        _ => None,
+    }
+}
+
+fn declared_result(scene: &Scene, origin: &str) -> Sensitivity {
+    let yes = scene.compare.well_posed == "yes";
+    Sensitivity {
+        scene: scene.display_name(),
+        source: "declared".into(),
+        well_posed: yes,
+        jitter: 0.0,
+        seed: 0,
+        tolerance: String::new(),
+        movement: None,
+        failed: Vec::new(),
+        reason: format!(
+            "{origin} declares [compare] well_posed = \"{}\" (not rerun)",
+            scene.compare.well_posed
+        ),
+    }
+}
