@@ -54,9 +54,9 @@ pub enum Command {
         /// Jitter amplitude of the well-posedness rerun (m).
         #[arg(long, default_value_t = compare::sensitivity::DEFAULT_JITTER)]
         jitter: f64,
-        /// Seed of the jitter.
-        #[arg(long, default_value_t = compare::sensitivity::DEFAULT_SEED)]
-        seed: u64,
+        /// Seed of a jittered rerun (repeatable; default 1, 2, 3).
+        #[arg(long = "seed")]
+        seed: Vec<u64>,
         /// Where to write the comparison as JSON (default ./compare.json).
         #[arg(long)]
         json: Option<PathBuf>,
@@ -119,7 +119,7 @@ pub fn run(cli: Cli) -> Result<i32> {
             sensitivity,
             remeasure,
             jitter,
-            seed,
+            seeds: seed,
             json,
         }),
     }

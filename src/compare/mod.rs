@@ -217,7 +217,11 @@ pub struct Comparison {
     pub force_unit: f64,
     pub a: SideInfo,
     pub b: SideInfo,
+    /// The tolerance set applied. In invariants-only mode it is the invariants-only set
+    /// whatever was asked (the row statistics of a non-unique state cannot be held to
+    /// per-particle tolerances); `tolerance_requested` names what was asked.
     pub tolerance: ToleranceSet,
+    pub tolerance_requested: String,
     pub mode: Mode,
     /// Filled in when a well-posedness check ran (or was declared).
     pub sensitivity: Option<sensitivity::Sensitivity>,
@@ -390,8 +394,7 @@ fn check_sane(r: &ResultSet, label: &str) -> Result<()> {
     }
     let mut seen = std::collections::BTreeSet::new();
     for c in &r.contacts {
-        if !(c.overlap.is_finite() && c.fn_.is_finite() && c.fx.is_finite() && c.fz.is_finite())
-        {
+        if !(c.overlap.is_finite() && c.fn_.is_finite() && c.fx.is_finite() && c.fz.is_finite()) {
             return Err(bad(
                 "contacts.csv",
                 format!("contact ({}, {}) has a non-finite value", c.i, c.j),
@@ -411,7 +414,13 @@ fn check_sane(r: &ResultSet, label: &str) -> Result<()> {
         }
     }
     let s = &r.summary;
-    for (name, v) in [("g", s.g), ("d0", s.d0), ("m0", s.m0), ("l", s.l), ("mass", s.mass)] {
+    for (name, v) in [
+        ("g", s.g),
+        ("d0", s.d0),
+        ("m0", s.m0),
+        ("l", s.l),
+        ("mass", s.mass),
+    ] {
         if !(v.is_finite() && v > 0.0) {
             return Err(bad(
                 "summary.json",
@@ -558,6 +567,20 @@ pub fn compare_labeled(
 ) -> Result<Comparison> {
     check_sane(a, la)?;
     check_sane(b, lb)?;
+    let requested = tol.name.clone();
+    let mode = match mode {
+        Mode::Full if !tol.per_particle => Mode::InvariantsOnly {
+            reason: format!("tolerance set {:?} judges invariants only", tol.name),
+        },
+        m => m,
+    };
+    let effective;
+    let tol = if matches!(mode, Mode::InvariantsOnly { .. }) && tol.per_particle {
+        effective = tolerance::invariants_only();
+        &effective
+    } else {
+        tol
+    };
     check_same_pile(a, la, b, lb)?;
     let s = &a.summary;
     let (m0, g, d0) = (s.m0, s.g, s.d0);
@@ -617,7 +640,12 @@ pub fn compare_labeled(
     let mut rows = Vec::new();
     for (ra, rb) in stats_a.iter().zip(&stats_b) {
         let (mut dv, mut dh, mut dq) = (0.0f64, 0.0f64, 0.0f64);
-        for (sa, sb) in a.stress.iter().zip(&b.stress).filter(|(x, _)| x.row == ra.row) {
+        for (sa, sb) in a
+            .stress
+            .iter()
+            .zip(&b.stress)
+            .filter(|(x, _)| x.row == ra.row)
+        {
             dv = dv.max((sa.v - sb.v).abs());
             dh = dh.max((sa.h - sb.h).abs());
             dq = dq.max((sa.q - sb.q).abs());
@@ -753,6 +781,7 @@ pub fn compare_labeled(
         a: side_a,
         b: side_b,
         tolerance: tol.clone(),
+        tolerance_requested: requested,
         mode,
         sensitivity: None,
         stress,
@@ -778,17 +807,18 @@ fn build_checks(
     forces: &ForceComparison,
 ) -> Vec<Check> {
     let mut out = Vec::new();
-    let mut push = |name: String, value: f64, limit: f64, unit: &str, applied: bool, detail: String| {
-        out.push(Check {
-            name,
-            value,
-            limit,
-            unit: unit.to_string(),
-            applied,
-            passed: value <= limit,
-            detail,
-        })
-    };
+    let mut push =
+        |name: String, value: f64, limit: f64, unit: &str, applied: bool, detail: String| {
+            out.push(Check {
+                name,
+                value,
+                limit,
+                unit: unit.to_string(),
+                applied,
+                passed: value <= limit,
+                detail,
+            })
+        };
     for side in [a, b] {
         let l = &side.label;
         push(
@@ -875,7 +905,9 @@ fn build_checks(
             tol.stress_abs,
             "m0 g/d0",
             full,
-            e.worst_abs.map(|p| format!("worst {p}")).unwrap_or_default(),
+            e.worst_abs
+                .map(|p| format!("worst {p}"))
+                .unwrap_or_default(),
         );
         push(
             format!("{} per particle / row scale", e.component),
@@ -883,11 +915,16 @@ fn build_checks(
             tol.stress_rel,
             "rel",
             full,
-            e.worst_rel.map(|p| format!("worst {p}")).unwrap_or_default(),
+            e.worst_rel
+                .map(|p| format!("worst {p}"))
+                .unwrap_or_default(),
         );
     }
     for (name, f) in [
-        ("profile V(X)", &(|r: &RowComparison| r.max_dv) as &dyn Fn(&RowComparison) -> f64),
+        (
+            "profile V(X)",
+            &(|r: &RowComparison| r.max_dv) as &dyn Fn(&RowComparison) -> f64,
+        ),
         ("profile H(X)", &|r: &RowComparison| r.max_dh),
         ("profile Q(X)", &|r: &RowComparison| r.max_dq),
     ] {
@@ -909,7 +946,16 @@ fn build_checks(
     }
     let first = |v: &[ContactRef]| {
         v.first()
-            .map(|c| format!("first: {c}{}", if v.len() > 1 { format!(" (+{} more)", v.len() - 1) } else { String::new() }))
+            .map(|c| {
+                format!(
+                    "first: {c}{}",
+                    if v.len() > 1 {
+                        format!(" (+{} more)", v.len() - 1)
+                    } else {
+                        String::new()
+                    }
+                )
+            })
             .unwrap_or_default()
     };
     push(
@@ -965,18 +1011,15 @@ pub struct CompareOptions {
     /// Rerun the well-posedness check even if the scene declares the answer.
     pub remeasure: bool,
     pub jitter: f64,
-    pub seed: u64,
+    /// Seeds of the jittered reruns (default `sensitivity::DEFAULT_SEEDS`).
+    pub seeds: Vec<u64>,
     pub json: Option<std::path::PathBuf>,
 }
 
 /// The tolerance set for a pair of results: the one asked for, else the scene's
 /// `[compare] tolerance`, else identical-protocol when both used the same integrator and
 /// cross-integrator when not.
-pub fn choose_tolerance(
-    asked: Option<&str>,
-    a: &ResultSet,
-    b: &ResultSet,
-) -> Result<ToleranceSet> {
+pub fn choose_tolerance(asked: Option<&str>, a: &ResultSet, b: &ResultSet) -> Result<ToleranceSet> {
     if let Some(name) = asked {
         return tolerance::by_name(name);
     }
@@ -996,10 +1039,7 @@ fn read_dir(dir: &Path) -> Result<ResultSet> {
     if !dir.is_dir() {
         return Err(Error::Read {
             path: dir.to_path_buf(),
-            source: std::io::Error::new(
-                std::io::ErrorKind::NotFound,
-                "no such result directory",
-            ),
+            source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such result directory"),
         });
     }
     ResultSet::read(dir)
@@ -1029,17 +1069,17 @@ pub fn run_cli(o: &CompareOptions) -> Result<i32> {
             &sc,
             &path.display().to_string(),
             o.jitter,
-            o.seed,
+            if o.seeds.is_empty() {
+                &sensitivity::DEFAULT_SEEDS
+            } else {
+                &o.seeds
+            },
             o.remeasure,
         )?);
     } else if let Ok(sc) = Scene::from_toml_str(&ra.scene_toml, &format!("{la}/scene.toml"), &[]) {
         sens = sensitivity::declared(&sc, &format!("{la}/scene.toml"));
     }
-    let mode = if !tol.per_particle {
-        Mode::InvariantsOnly {
-            reason: format!("tolerance set {:?} judges invariants only", tol.name),
-        }
-    } else if let Some(s) = &sens {
+    let mode = if let Some(s) = &sens {
         s.mode()
     } else {
         Mode::Full

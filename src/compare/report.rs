@@ -15,7 +15,11 @@ fn g(x: f64) -> String {
 /// Render `c` as plain text.
 pub fn render(c: &Comparison) -> String {
     let mut o = String::new();
-    let _ = writeln!(o, "pilestress compare — scene {} ({} particles)", c.scene, c.n_particles);
+    let _ = writeln!(
+        o,
+        "pilestress compare — scene {} ({} particles)",
+        c.scene, c.n_particles
+    );
     for s in [&c.a, &c.b] {
         let _ = writeln!(
             o,
@@ -35,7 +39,18 @@ pub fn render(c: &Comparison) -> String {
         "  units: stress in m0 g/d0 = {:.4e} N/m, force in m0 g = {:.4e} N (m0 = {:e} kg, g = {} m/s², d0 = {:e} m); V, H, Q = sigma l/(m g)",
         c.stress_unit, c.force_unit, c.m0, c.g, c.d0
     );
-    let _ = writeln!(o, "  tolerance set: {} — {}", c.tolerance.name, c.tolerance.description);
+    let _ = writeln!(
+        o,
+        "  tolerance set: {} — {}",
+        c.tolerance.name, c.tolerance.description
+    );
+    if c.tolerance_requested != c.tolerance.name {
+        let _ = writeln!(
+            o,
+            "    ({} was asked for; a state that is not unique is judged by the invariants-only set)",
+            c.tolerance_requested
+        );
+    }
     match &c.mode {
         Mode::Full => {
             let _ = writeln!(o, "  mode: per particle and per contact");
@@ -49,16 +64,66 @@ pub fn render(c: &Comparison) -> String {
             o,
             "  well-posedness ({}): {} — {}",
             s.source,
-            if s.well_posed { "well-posed" } else { "NOT well-posed" },
+            if s.well_posed {
+                "well-posed"
+            } else {
+                "NOT well-posed"
+            },
             s.reason
         );
+        if !s.movements.is_empty() {
+            let _ = writeln!(
+                o,
+                "    jitter {:e} m; unjittered run {} steps",
+                s.jitter, s.steps_unjittered
+            );
+            let _ = writeln!(
+                o,
+                "    {:>6} {:>8} {:>16} {:>12} {:>8} {:>8} {:>10} {:>14} {:>12}  worst particle",
+                "seed",
+                "moved",
+                "max|dsig| m0g/d0",
+                "/row scale",
+                "opened",
+                "closed",
+                "Jaccard",
+                "max|dfn| m0g",
+                "d std V"
+            );
+            for m in &s.movements {
+                let _ = writeln!(
+                    o,
+                    "    {:>6} {:>8} {:>16} {:>12} {:>8} {:>8} {:>10.6} {:>14} {:>12}  {}",
+                    m.seed,
+                    if m.within { "no" } else { "YES" },
+                    g(m.stress_abs),
+                    g(m.stress_rel),
+                    m.contacts_only_unjittered,
+                    m.contacts_only_jittered,
+                    m.jaccard,
+                    g(m.force_abs),
+                    g(m.row_std_v),
+                    m.worst.map(|p| p.to_string()).unwrap_or_else(|| "-".into())
+                );
+            }
+        }
     }
 
-    let _ = writeln!(o, "\nInvariants (recomputed from particles.csv and contacts.csv)");
+    let _ = writeln!(
+        o,
+        "\nInvariants (recomputed from particles.csv and contacts.csv)"
+    );
     let _ = writeln!(
         o,
         "  {:<4} {:>14} {:>12} {:>6} {:>16} {:>16} {:>12} {:>16}",
-        "side", "|base/W - 1|", "virial err", "row", "mean load/m0g", "exact/m0g", "rel err", "stress.csv err"
+        "side",
+        "|base/W - 1|",
+        "virial err",
+        "row",
+        "mean load/m0g",
+        "exact/m0g",
+        "rel err",
+        "stress.csv err"
     );
     for s in [&c.a, &c.b] {
         let _ = writeln!(
@@ -87,23 +152,48 @@ pub fn render(c: &Comparison) -> String {
             "  {:<5} {:>14}  {:<28} {:>14}  {:<28}",
             e.component,
             g(e.max_abs),
-            e.worst_abs.map(|p| p.to_string()).unwrap_or_else(|| "-".into()),
+            e.worst_abs
+                .map(|p| p.to_string())
+                .unwrap_or_else(|| "-".into()),
             g(e.max_rel),
-            e.worst_rel.map(|p| p.to_string()).unwrap_or_else(|| "-".into())
+            e.worst_rel
+                .map(|p| p.to_string())
+                .unwrap_or_else(|| "-".into())
         );
     }
 
-    let _ = writeln!(o, "\nRows: profile deviations (max over the row) and statistics of V");
+    let _ = writeln!(
+        o,
+        "\nRows: profile deviations (max over the row) and statistics of V"
+    );
     let _ = writeln!(
         o,
         "  {:>4} {:>4} {:>12} {:>11} {:>11} {:>11} {:>12} {:>12} {:>11} {:>11}",
-        "row", "n", "scale m0g/d0", "max|dV|", "max|dH|", "max|dQ|", "mean V A", "mean V B", "std V A", "std V B"
+        "row",
+        "n",
+        "scale m0g/d0",
+        "max|dV|",
+        "max|dH|",
+        "max|dQ|",
+        "mean V A",
+        "mean V B",
+        "std V A",
+        "std V B"
     );
     for r in &c.rows {
         let _ = writeln!(
             o,
             "  {:>4} {:>4} {:>12.5} {:>11} {:>11} {:>11} {:>12.8} {:>12.8} {:>11.3e} {:>11.3e}",
-            r.row, r.count, r.scale, g(r.max_dv), g(r.max_dh), g(r.max_dq), r.mean_v_a, r.mean_v_b, r.std_v_a, r.std_v_b
+            r.row,
+            r.count,
+            r.scale,
+            g(r.max_dv),
+            g(r.max_dh),
+            g(r.max_dq),
+            r.mean_v_a,
+            r.mean_v_b,
+            r.std_v_a,
+            r.std_v_b
         );
     }
 
@@ -112,7 +202,10 @@ pub fn render(c: &Comparison) -> String {
     let _ = writeln!(
         o,
         "  threshold: overlap > {:.3e} m ({:.3e} d0) or |fn| > {:.3e} N ({:e} m0 g)",
-        n.threshold.overlap, n.threshold.overlap_over_d0, n.threshold.force, n.threshold.force_over_m0g
+        n.threshold.overlap,
+        n.threshold.overlap_over_d0,
+        n.threshold.force,
+        n.threshold.force_over_m0g
     );
     let _ = writeln!(
         o,
@@ -124,7 +217,11 @@ pub fn render(c: &Comparison) -> String {
             let _ = writeln!(o, "    {label}: {cr}");
         }
         if list.len() > 10 {
-            let _ = writeln!(o, "    {label}: ... {} more (see compare.json)", list.len() - 10);
+            let _ = writeln!(
+                o,
+                "    {label}: ... {} more (see compare.json)",
+                list.len() - 10
+            );
         }
     }
     let f = &c.forces;
@@ -140,8 +237,17 @@ pub fn render(c: &Comparison) -> String {
     );
 
     let _ = writeln!(o, "\nChecks ({})", c.tolerance.name);
-    let w = c.checks.iter().map(|k| k.name.chars().count()).max().unwrap_or(10);
-    let _ = writeln!(o, "  {:<w$} {:>11} {:>11} {:<8} {:<9} detail", "check", "value", "limit", "unit", "result");
+    let w = c
+        .checks
+        .iter()
+        .map(|k| k.name.chars().count())
+        .max()
+        .unwrap_or(10);
+    let _ = writeln!(
+        o,
+        "  {:<w$} {:>11} {:>11} {:<8} {:<9} detail",
+        "check", "value", "limit", "unit", "result"
+    );
     for k in &c.checks {
         let result = match (k.applied, k.passed) {
             (false, true) => "(ok)",

@@ -17,11 +17,16 @@ use serde::{Deserialize, Serialize};
 /// Default jitter amplitude (m): far below any overlap of a static pile (≥ 1e-9 m at
 /// g = 0.01) yet ~1e5 ulps of a position, so the two trajectories really differ.
 pub const DEFAULT_JITTER: f64 = 1e-12;
-pub const DEFAULT_SEED: u64 = 1;
+/// Seeds of the reruns: at g = 9.81 the 60° pile L1 = 20 keeps its pattern for seeds 1
+/// and 2 and flips for seed 3, so one seed is not enough.
+pub const DEFAULT_SEEDS: [u64; 3] = [1, 2, 3];
 
-/// How far the static state moved under the jitter.
+/// How far the static state moved under one jittered rerun.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Movement {
+    pub seed: u64,
+    /// Whether this rerun stayed within the identical-protocol tolerances.
+    pub within: bool,
     /// max |Δσ| over particles and components, m0·g/d0, and relative to the row scale.
     pub stress_abs: f64,
     pub stress_rel: f64,
@@ -31,8 +36,11 @@ pub struct Movement {
     pub jaccard: f64,
     /// max |Δfn| on shared contacts, m0·g.
     pub force_abs: f64,
-    pub steps_unjittered: u64,
+    /// Largest change of a row's std of V (S units): a mirror-image flip leaves it alone.
+    pub row_std_v: f64,
     pub steps_jittered: u64,
+    /// The identical-protocol checks this rerun failed.
+    pub failed: Vec<String>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -41,13 +49,13 @@ pub struct Sensitivity {
     /// "measured" (reruns) or "declared" (`[compare] well_posed`).
     pub source: String,
     pub well_posed: bool,
+    /// Jitter amplitude (m) and the seeds of the reruns.
     pub jitter: f64,
-    pub seed: u64,
+    pub seeds: Vec<u64>,
     /// The tolerance set the movement was judged with.
     pub tolerance: String,
-    pub movement: Option<Movement>,
-    /// The identical-protocol checks the jittered state failed.
-    pub failed: Vec<String>,
+    pub steps_unjittered: u64,
+    pub movements: Vec<Movement>,
     pub reason: String,
 }
 
@@ -76,64 +84,94 @@ fn run_native(scene: &Scene, origin: &str) -> Result<crate::io::ResultSet> {
     )?;
     if !r.summary.converged {
         return Err(Error::Other(format!(
-            "{origin}: well-posedness check: the native run (jitter {:e} m) did not reach a static state, so the check cannot judge: {}",
-            scene.protocol.jitter, r.summary.converged_by
+            "{origin}: well-posedness check: the native run (jitter {:e} m, seed {}) did not reach a static state, so the check cannot judge: {}",
+            scene.protocol.jitter, scene.protocol.seed, r.summary.converged_by
         )));
     }
     Ok(r)
 }
 
-/// Rerun `scene` unjittered and jittered and judge the movement.
-pub fn measure(scene: &Scene, origin: &str, jitter: f64, seed: u64) -> Result<Sensitivity> {
+/// Rerun `scene` unjittered and once per seed jittered; the scene is well-posed when every
+/// jittered static state stays within the identical-protocol tolerances of the unjittered
+/// one. All seeds are run (a pattern may flip for one seed in several, as the 60° pile at
+/// g = 9.81 does), so the report is the same whatever the outcome.
+pub fn measure(scene: &Scene, origin: &str, jitter: f64, seeds: &[u64]) -> Result<Sensitivity> {
     if !(jitter.is_finite() && jitter > 0.0) {
         return Err(Error::Other(format!(
             "well-posedness check: the jitter must be a finite number > 0 m, got {jitter}"
         )));
     }
+    if seeds.is_empty() {
+        return Err(Error::Other(
+            "well-posedness check: at least one seed is needed".into(),
+        ));
+    }
     let mut plain = scene.clone();
     plain.protocol.jitter = 0.0;
-    let mut jittered = scene.clone();
-    jittered.protocol.jitter = jitter;
-    jittered.protocol.seed = seed;
-    // The scene's own validation bounds the jitter (below d0/100).
-    let jittered = Scene::from_toml_str(&jittered.to_toml(), origin, &[])?;
     let r0 = run_native(&plain, origin)?;
-    let r1 = run_native(&jittered, origin)?;
     let tol = tolerance::identical_protocol();
-    let c = compare_labeled(&r0, "unjittered", &r1, "jittered", &tol, Mode::Full)?;
-    let worst = c
-        .stress
+    let mut movements = Vec::new();
+    for &seed in seeds {
+        let mut jittered = scene.clone();
+        jittered.protocol.jitter = jitter;
+        jittered.protocol.seed = seed;
+        // The scene's own validation bounds the jitter (below d0/100).
+        let jittered = Scene::from_toml_str(&jittered.to_toml(), origin, &[])?;
+        let r1 = run_native(&jittered, origin)?;
+        let c = compare_labeled(&r0, "unjittered", &r1, "jittered", &tol, Mode::Full)?;
+        let worst = c
+            .stress
+            .iter()
+            .max_by(|x, y| x.max_abs.total_cmp(&y.max_abs))
+            .cloned();
+        movements.push(Movement {
+            seed,
+            within: c.verdict == Verdict::Agree,
+            stress_abs: worst.as_ref().map(|w| w.max_abs).unwrap_or(0.0),
+            stress_rel: c.stress.iter().map(|e| e.max_rel).fold(0.0, f64::max),
+            worst: worst.and_then(|w| w.worst_abs),
+            contacts_only_unjittered: c.network.only_in_a.len(),
+            contacts_only_jittered: c.network.only_in_b.len(),
+            jaccard: c.network.jaccard,
+            force_abs: c.forces.max_abs,
+            row_std_v: c
+                .rows
+                .iter()
+                .map(|r| (r.std_v_a - r.std_v_b).abs())
+                .fold(0.0, f64::max),
+            steps_jittered: r1.summary.steps,
+            failed: c.failed,
+        });
+    }
+    let well_posed = movements.iter().all(|m| m.within);
+    let worst = movements
         .iter()
-        .max_by(|x, y| x.max_abs.total_cmp(&y.max_abs))
-        .cloned();
-    let movement = Movement {
-        stress_abs: worst.as_ref().map(|w| w.max_abs).unwrap_or(0.0),
-        stress_rel: c.stress.iter().map(|e| e.max_rel).fold(0.0, f64::max),
-        worst: worst.and_then(|w| w.worst_abs),
-        contacts_only_unjittered: c.network.only_in_a.len(),
-        contacts_only_jittered: c.network.only_in_b.len(),
-        jaccard: c.network.jaccard,
-        force_abs: c.forces.max_abs,
-        steps_unjittered: r0.summary.steps,
-        steps_jittered: r1.summary.steps,
-    };
-    let well_posed = c.verdict == Verdict::Agree;
+        .max_by(|x, y| x.stress_abs.total_cmp(&y.stress_abs))
+        .expect("at least one seed");
+    let moved: Vec<String> = movements
+        .iter()
+        .filter(|m| !m.within)
+        .map(|m| m.seed.to_string())
+        .collect();
     let reason = if well_posed {
         format!(
-            "a {jitter:e} m jitter (seed {seed}) moved the static state by at most {:.3e} m0 g/d0 ({:.3e} of the row scale), {} + {} contacts changed: within {}",
-            movement.stress_abs, movement.stress_rel, movement.contacts_only_unjittered, movement.contacts_only_jittered, tol.name
+            "{} reruns with a {jitter:e} m jitter (seeds {:?}) moved the static state by at most {:.3e} m0 g/d0 ({:.3e} of the row scale), no contact changed: within {}",
+            movements.len(), seeds, worst.stress_abs, worst.stress_rel, tol.name
         )
     } else {
         format!(
-            "a {jitter:e} m jitter (seed {seed}) moved the static state by {:.3e} m0 g/d0 ({:.3e} of the row scale, worst particle {}); {} contacts opened and {} closed (Jaccard {:.4}); max |dfn| {:.3e} m0 g; beyond the {} tolerances",
-            movement.stress_abs,
-            movement.stress_rel,
-            movement.worst.map(|p| p.to_string()).unwrap_or_else(|| "-".into()),
-            movement.contacts_only_unjittered,
-            movement.contacts_only_jittered,
-            movement.jaccard,
-            movement.force_abs,
-            tol.name
+            "{} of {} reruns with a {jitter:e} m jitter moved the static state beyond the {} tolerances (seed {}): by {:.3e} m0 g/d0 ({:.3e} of the row scale) at particle {}; {} contacts opened and {} closed (Jaccard {:.4}); max |dfn| {:.3e} m0 g",
+            moved.len(),
+            movements.len(),
+            tol.name,
+            moved.join(", "),
+            worst.stress_abs,
+            worst.stress_rel,
+            worst.worst.map(|p| p.to_string()).unwrap_or_else(|| "-".into()),
+            worst.contacts_only_unjittered,
+            worst.contacts_only_jittered,
+            worst.jaccard,
+            worst.force_abs,
         )
     };
     Ok(Sensitivity {
@@ -141,10 +179,10 @@ pub fn measure(scene: &Scene, origin: &str, jitter: f64, seed: u64) -> Result<Se
         source: "measured".into(),
         well_posed,
         jitter,
-        seed,
+        seeds: seeds.to_vec(),
         tolerance: tol.name,
-        movement: Some(movement),
-        failed: c.failed,
+        steps_unjittered: r0.summary.steps,
+        movements,
         reason,
     })
 }
@@ -154,14 +192,14 @@ pub fn assess(
     scene: &Scene,
     origin: &str,
     jitter: f64,
-    seed: u64,
+    seeds: &[u64],
     remeasure: bool,
 ) -> Result<Sensitivity> {
     let declared = scene.compare.well_posed.as_str();
     if !remeasure && (declared == "yes" || declared == "no") {
         return Ok(declared_result(scene, origin));
     }
-    measure(scene, origin, jitter, seed)
+    measure(scene, origin, jitter, seeds)
 }
 
 /// The result a `[compare] well_posed` declaration gives, or None if the scene has none.
@@ -179,10 +217,10 @@ fn declared_result(scene: &Scene, origin: &str) -> Sensitivity {
         source: "declared".into(),
         well_posed: yes,
         jitter: 0.0,
-        seed: 0,
+        seeds: Vec::new(),
         tolerance: String::new(),
-        movement: None,
-        failed: Vec::new(),
+        steps_unjittered: 0,
+        movements: Vec::new(),
         reason: format!(
             "{origin} declares [compare] well_posed = \"{}\" (not rerun)",
             scene.compare.well_posed
