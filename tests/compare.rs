@@ -112,7 +112,10 @@ fn a_changed_contact_force_is_caught_and_named() {
         c.failed
     );
     let worst = c.forces.worst_abs.as_ref().expect("a worst contact");
-    assert_eq!((worst.i.id, worst.j.map(|p| p.id)), (i.min(j), Some(i.max(j))));
+    assert_eq!(
+        (worst.i.id, worst.j.map(|p| p.id)),
+        (i.min(j), Some(i.max(j)))
+    );
     assert_eq!(worst.i.row, a.particles[i.min(j)].row);
     let expect = 1e-3 * a.contacts[k].fn_ / (a.summary.m0 * a.summary.g);
     assert!((c.forces.max_abs - expect).abs() < 1e-9 * expect);
@@ -131,13 +134,18 @@ fn a_dropped_contact_is_caught_and_named() {
     assert_eq!(c.network.only_in_a.len(), 1);
     assert!(c.network.only_in_b.is_empty());
     let named = &c.network.only_in_a[0];
-    let (lo, hi) = (dropped.i.min(dropped.j as usize), dropped.i.max(dropped.j as usize));
+    let (lo, hi) = (
+        dropped.i.min(dropped.j as usize),
+        dropped.i.max(dropped.j as usize),
+    );
     assert_eq!((named.i.id, named.j.map(|p| p.id)), (lo, Some(hi)));
     assert_eq!(c.network.in_both, 419);
     assert!((c.network.jaccard - 419.0 / 420.0).abs() < 1e-15);
     assert!(c.failed.contains(&"contacts only in A".to_string()));
     // B's stress.csv no longer follows from its contacts.csv: caught too.
-    assert!(c.failed.contains(&"B: stress.csv follows from contacts.csv".to_string()));
+    assert!(c
+        .failed
+        .contains(&"B: stress.csv follows from contacts.csv".to_string()));
     assert!(!c.failed.contains(&"B: base force = weight".to_string()));
 }
 
@@ -152,14 +160,21 @@ fn a_moved_particle_stress_is_caught_and_named() {
     assert_eq!(c.verdict, Verdict::Disagree);
     let szz = c.stress.iter().find(|e| e.component == "szz").unwrap();
     let p = szz.worst_abs.expect("a worst particle");
-    assert_eq!((p.id, p.row, p.index), (id, a.particles[id].row, a.particles[id].index));
+    assert_eq!(
+        (p.id, p.row, p.index),
+        (id, a.particles[id].row, a.particles[id].index)
+    );
     assert!((szz.max_abs - 1e-3).abs() < 1e-9);
     for e in c.stress.iter().filter(|e| e.component != "szz") {
         assert_eq!(e.max_abs, 0.0);
     }
     assert!(c.failed.contains(&"szz per particle".to_string()));
-    assert!(c.failed.contains(&"B: stress.csv follows from contacts.csv".to_string()));
-    assert!(!c.failed.contains(&"A: stress.csv follows from contacts.csv".to_string()));
+    assert!(c
+        .failed
+        .contains(&"B: stress.csv follows from contacts.csv".to_string()));
+    assert!(!c
+        .failed
+        .contains(&"A: stress.csv follows from contacts.csv".to_string()));
 }
 
 #[test]
@@ -180,7 +195,11 @@ fn verlet_leapfrog_and_gear5_agree_on_a_well_posed_pile() {
         // allows 1e-6. Asserting 1e-7 here documents the measurement.
         let worst = c.stress.iter().map(|e| e.max_abs).fold(0.0, f64::max);
         assert!(worst < 1e-7, "{name}: {worst:e} m0 g/d0");
-        assert!(c.forces.max_abs < 1e-7, "{name}: {:e} m0 g", c.forces.max_abs);
+        assert!(
+            c.forces.max_abs < 1e-7,
+            "{name}: {:e} m0 g",
+            c.forces.max_abs
+        );
     }
 }
 
@@ -216,13 +235,21 @@ fn a_flipped_buckled_pile_disagrees_per_particle_but_agrees_on_invariants() {
 #[test]
 fn sensitivity_flags_the_buckled_pile_at_g_9_81() {
     let sc = scene(FIG1A, &[]);
-    let s = sensitivity::measure(&sc, FIG1A, 1e-12, &sensitivity::DEFAULT_SEEDS).unwrap();
+    // The cached unjittered run is the baseline (measure_from saves one run; `measure`
+    // itself is exercised on the small-g pile below).
+    let s =
+        sensitivity::measure_from(fig1a(), &sc, FIG1A, 1e-12, &sensitivity::DEFAULT_SEEDS).unwrap();
     assert!(!s.well_posed, "{}", s.reason);
     assert_eq!(s.source, "measured");
     assert_eq!(s.movements.len(), 3);
     // Seeds 1 and 2 keep the pattern (noise ~1e-8), seed 3 flips it (~1 m0 g/d0).
     for m in &s.movements[..2] {
-        assert!(m.within && m.stress_abs < 1e-7, "seed {}: {:e}", m.seed, m.stress_abs);
+        assert!(
+            m.within && m.stress_abs < 1e-7,
+            "seed {}: {:e}",
+            m.seed,
+            m.stress_abs
+        );
     }
     let flip = &s.movements[2];
     assert!(!flip.within);
@@ -244,6 +271,50 @@ fn sensitivity_accepts_the_pile_at_small_g() {
 }
 
 #[test]
+fn a_baseline_of_another_protocol_is_refused() {
+    let sc = scene(SMALLG, &["protocol.integrator=gear5"]);
+    let e = sensitivity::measure_from(smallg(), &sc, SMALLG, 1e-12, &[1]).unwrap_err();
+    assert!(e.to_string().contains("baseline"), "{e}");
+}
+
+#[test]
+fn exactly_touching_pairs_are_below_the_threshold() {
+    // LAMMPS lists the exactly touching pairs of the lattice with |F| ~ 1e-17 N; the
+    // native solver does not list them. Add them to a copy (the 20 neighbour pairs of the
+    // immobile base, spacing exactly d0) with the stress recomputed from the contacts, as
+    // a peer adapter does: they must be ignored, and nothing else may change.
+    let a = smallg();
+    let mut b = a.clone();
+    for k in 0..20 {
+        b.contacts.push(pilestress::observe::Contact {
+            i: k,
+            j: (k + 1) as i64,
+            nx: 1.0,
+            nz: 0.0,
+            overlap: 2e-19,
+            fn_: 1.5e-17,
+            fx: -1.5e-17,
+            fz: 0.0,
+        });
+    }
+    let d: Vec<f64> = b.particles.iter().map(|p| p.d).collect();
+    for (s, sig) in b
+        .stress
+        .iter_mut()
+        .zip(pilestress::observe::sigma(&d, &b.contacts))
+    {
+        (s.sxx, s.szz, s.sxz) = (sig[0], sig[1], sig[2]);
+    }
+    let c = full(a, &b, &tolerance::identical_protocol());
+    assert_eq!(c.verdict, Verdict::Agree, "{:?}", c.failed);
+    assert_eq!((c.network.ignored_b, c.network.counted_b), (20, 420));
+    assert_eq!(c.network.jaccard, 1.0);
+    // Their stress is ~1e-10 m0 g/d0 at g = 0.01 (and 1e3 times less at g = 9.81).
+    let worst = c.stress.iter().map(|e| e.max_abs).fold(0.0, f64::max);
+    assert!(worst > 0.0 && worst < 1e-9, "{worst:e}");
+}
+
+#[test]
 fn a_declared_answer_skips_the_reruns() {
     let s = sensitivity::assess(&scene(FIG1A, &[]), FIG1A, 1e-12, &[1], false).unwrap();
     assert_eq!((s.source.as_str(), s.well_posed), ("declared", false));
@@ -261,7 +332,10 @@ fn mismatched_inputs_are_an_error_naming_both() {
     match compare::compare_labeled(a, "dir_one", &b, "dir_two", &tol, Mode::Full) {
         Err(e @ Error::Mismatch { .. }) => {
             let m = e.to_string();
-            assert!(m.contains("dir_one") && m.contains("dir_two") && m.contains("another_pile"), "{m}");
+            assert!(
+                m.contains("dir_one") && m.contains("dir_two") && m.contains("another_pile"),
+                "{m}"
+            );
         }
         other => panic!("expected a mismatch, got {other:?}"),
     }
@@ -272,7 +346,10 @@ fn mismatched_inputs_are_an_error_naming_both() {
     let mut b = a.clone();
     b.stress[7].sxx = f64::NAN;
     let e = compare::compare_labeled(a, "dir_one", &b, "dir_two", &tol, Mode::Full).unwrap_err();
-    assert!(e.to_string().contains("dir_two") && e.to_string().contains("particle 7"), "{e}");
+    assert!(
+        e.to_string().contains("dir_two") && e.to_string().contains("particle 7"),
+        "{e}"
+    );
     assert!(tolerance::by_name("loose").is_err());
 }
 
@@ -280,7 +357,11 @@ fn mismatched_inputs_are_an_error_naming_both() {
 fn cli_exit_codes_and_compare_json() {
     let bin = env!("CARGO_BIN_EXE_pilestress");
     let tmp = tempfile::tempdir().unwrap();
-    let (da, db, dc) = (tmp.path().join("a"), tmp.path().join("b"), tmp.path().join("c"));
+    let (da, db, dc) = (
+        tmp.path().join("a"),
+        tmp.path().join("b"),
+        tmp.path().join("c"),
+    );
     let a = smallg();
     a.write(&da).unwrap();
     a.write(&db).unwrap();
@@ -296,9 +377,17 @@ fn cli_exit_codes_and_compare_json() {
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert_eq!(out.status.code(), Some(0), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(stdout.contains("Verdict: AGREE"), "{stdout}");
-    assert!(stdout.contains("m0 g/d0") && stdout.contains("threshold"), "{stdout}");
+    assert!(
+        stdout.contains("m0 g/d0") && stdout.contains("threshold"),
+        "{stdout}"
+    );
     let json: serde_json::Value =
         serde_json::from_slice(&std::fs::read(tmp.path().join("compare.json")).unwrap()).unwrap();
     assert_eq!(json["verdict"], "agree");
@@ -336,7 +425,10 @@ fn cli_exit_codes_and_compare_json() {
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(0), "{stdout}");
-    assert!(stdout.contains("declares [compare] well_posed = \"yes\""), "{stdout}");
+    assert!(
+        stdout.contains("declares [compare] well_posed = \"yes\""),
+        "{stdout}"
+    );
 
     // Errors: exit 1 naming the directory; a scene that is not the results' scene.
     let missing = tmp.path().join("no_such_dir");

@@ -371,10 +371,13 @@ fn check_sane(r: &ResultSet, label: &str) -> Result<()> {
         ));
     }
     for (s, p) in r.stress.iter().zip(&r.particles) {
-        if s.id != p.id {
+        if s.id != p.id || s.row != p.row {
             return Err(bad(
                 "stress.csv",
-                format!("row of id {} where id {} was expected", s.id, p.id),
+                format!(
+                    "row of id {} (pile row {}) where id {} (pile row {}) was expected",
+                    s.id, s.row, p.id, p.row
+                ),
             ));
         }
         if !(s.sxx.is_finite() && s.szz.is_finite() && s.sxz.is_finite()) {
@@ -398,6 +401,15 @@ fn check_sane(r: &ResultSet, label: &str) -> Result<()> {
             return Err(bad(
                 "contacts.csv",
                 format!("contact ({}, {}) has a non-finite value", c.i, c.j),
+            ));
+        }
+        if c.i >= r.particles.len() || c.j >= r.particles.len() as i64 || c.j < WALL_RIGHT {
+            return Err(bad(
+                "contacts.csv",
+                format!(
+                    "contact ({}, {}) names a particle or wall that does not exist",
+                    c.i, c.j
+                ),
             ));
         }
         if c.j >= 0 && c.j as usize == c.i {

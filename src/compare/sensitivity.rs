@@ -109,6 +109,40 @@ pub fn measure(scene: &Scene, origin: &str, jitter: f64, seeds: &[u64]) -> Resul
     let mut plain = scene.clone();
     plain.protocol.jitter = 0.0;
     let r0 = run_native(&plain, origin)?;
+    measure_from(&r0, scene, origin, jitter, seeds)
+}
+
+/// As `measure`, with an unjittered native run of `scene` already at hand (saves a run).
+pub fn measure_from(
+    r0: &crate::io::ResultSet,
+    scene: &Scene,
+    origin: &str,
+    jitter: f64,
+    seeds: &[u64],
+) -> Result<Sensitivity> {
+    if !(jitter.is_finite() && jitter > 0.0) {
+        return Err(Error::Other(format!(
+            "well-posedness check: the jitter must be a finite number > 0 m, got {jitter}"
+        )));
+    }
+    if seeds.is_empty() {
+        return Err(Error::Other(
+            "well-posedness check: at least one seed is needed".into(),
+        ));
+    }
+    let base = Scene::from_toml_str(&r0.scene_toml, "baseline scene.toml", &[])?;
+    let mut expected = scene.clone();
+    expected.protocol.jitter = 0.0;
+    expected.protocol.seed = base.protocol.seed;
+    if r0.summary.engine != "native" || base != expected || !r0.summary.converged {
+        return Err(Error::Other(format!(
+            "{origin}: well-posedness check: the baseline must be a static, unjittered native run of this very scene (it is a {} run of {:?}, jitter {:e} m{})",
+            r0.summary.engine,
+            r0.summary.scene,
+            base.protocol.jitter,
+            if r0.summary.converged { "" } else { ", not static" }
+        )));
+    }
     let tol = tolerance::identical_protocol();
     let mut movements = Vec::new();
     for &seed in seeds {
@@ -118,7 +152,7 @@ pub fn measure(scene: &Scene, origin: &str, jitter: f64, seeds: &[u64]) -> Resul
         // The scene's own validation bounds the jitter (below d0/100).
         let jittered = Scene::from_toml_str(&jittered.to_toml(), origin, &[])?;
         let r1 = run_native(&jittered, origin)?;
-        let c = compare_labeled(&r0, "unjittered", &r1, "jittered", &tol, Mode::Full)?;
+        let c = compare_labeled(r0, "unjittered", &r1, "jittered", &tol, Mode::Full)?;
         let worst = c
             .stress
             .iter()
