@@ -251,7 +251,7 @@ pub fn render(c: &Comparison) -> String {
     for k in &c.checks {
         let result = match (k.applied, k.passed) {
             (false, true) => "(ok)",
-            (false, false) => "(n/a)",
+            (false, false) => "(>limit)",
             (true, true) => "pass",
             (true, false) => "FAIL",
         };
@@ -267,7 +267,7 @@ pub fn render(c: &Comparison) -> String {
         );
     }
     if c.checks.iter().any(|k| !k.applied) {
-        let _ = writeln!(o, "  (ok)/(n/a): reported, not judged in this mode");
+        let _ = writeln!(o, "  (ok)/(>limit): reported against the identical-protocol limit, not judged in this mode");
     }
     let _ = writeln!(o, "\nVerdict: {} — {}", c.verdict.label(), c.verdict_reason);
     o
