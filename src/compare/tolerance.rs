@@ -13,6 +13,7 @@
 //! | fig1a (g = 9.81) verlet vs leapfrog vs gear5    | 2.7e-8        | 3.4e-9| 3.2e-8       |
 //! | fig1a jitter seeds 1, 2, 4, 7 (same pattern)    | 9.8e-9        | 1.5e-9| 1.2e-8       |
 //! | fnet_bumpy30_L1_19_c_0 integrators and jitters  | 1.8e-10       | 6.6e-11| 2.0e-10     |
+//! | fig1b_bumpy30_L1_97 (1717 particles) verlet vs leapfrog | 1.1e-10 | 1.8e-11| 9.8e-11     |
 //! | fig1a jitter seeds 3, 5, 6, 8 (mirror pattern)  | 1.15          | 0.185 | 0.76         |
 //! | fig1a ramp 10 000 vs 5 000 / 15 000 / 20 000    | 1.60          | 0.20  | 1.85         |
 //!
