@@ -1,5 +1,6 @@
 //! The command line: parses arguments into typed options and calls the library.
 
+use crate::compare;
 use crate::error::{Error, Result};
 use crate::scene::Scene;
 use crate::solver::{self, RunOptions};
@@ -46,6 +47,33 @@ pub enum Command {
         /// Peers to time besides native (those not installed are skipped and said so).
         #[arg(long, value_delimiter = ',', default_value = "lammps,liggghts,yade")]
         engines: Vec<String>,
+    },
+    /// Compare two result directories of the same scene (exit 0 agree, 2 disagree, 1 error).
+    Compare {
+        /// Result directory A.
+        a: PathBuf,
+        /// Result directory B.
+        b: PathBuf,
+        /// Tolerance set: identical-protocol, cross-integrator or invariants-only
+        /// (default: the scene's [compare] tolerance, else by integrators).
+        #[arg(long)]
+        tolerance: Option<String>,
+        /// Check the well-posedness of this scene (rerun natively with a jitter, unless it
+        /// declares [compare] well_posed).
+        #[arg(long, value_name = "SCENE.toml")]
+        sensitivity: Option<PathBuf>,
+        /// Rerun the well-posedness check even if the scene declares the answer.
+        #[arg(long)]
+        remeasure: bool,
+        /// Jitter amplitude of the well-posedness rerun (m).
+        #[arg(long, default_value_t = compare::sensitivity::DEFAULT_JITTER)]
+        jitter: f64,
+        /// Seed of a jittered rerun (repeatable; default 1, 2, 3).
+        #[arg(long = "seed")]
+        seed: Vec<u64>,
+        /// Where to write the comparison as JSON (default ./compare.json).
+        #[arg(long)]
+        json: Option<PathBuf>,
     },
 }
 
@@ -105,6 +133,25 @@ pub fn run(cli: Cli) -> Result<i32> {
             println!("tables and charts in {}", out.display());
             Ok(0)
         }
+        Command::Compare {
+            a,
+            b,
+            tolerance,
+            sensitivity,
+            remeasure,
+            jitter,
+            seed,
+            json,
+        } => compare::run_cli(&compare::CompareOptions {
+            a,
+            b,
+            tolerance,
+            sensitivity,
+            remeasure,
+            jitter,
+            seeds: seed,
+            json,
+        }),
     }
 }
 

@@ -17,6 +17,7 @@ pub use error::{Error, Result};
 pub mod analytic;
 pub mod bench;
 pub mod cli;
+pub mod compare;
 pub mod engines;
 pub mod io;
 pub mod observe;
