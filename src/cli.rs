@@ -3,8 +3,11 @@
 use crate::error::{Error, Result};
 use crate::scene::Scene;
 use crate::solver::{self, RunOptions};
+use crate::engines::{self, PeerOptions};
+use crate::io::ResultSet;
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -33,6 +36,145 @@ pub enum Command {
         #[arg(long)]
         allow_unstable: bool,
     },
+    /// Write an engine's input deck for a scene (or for every scene of a folder).
+    Export {
+        /// Engine name (lammps, native, ...).
+        engine: String,
+        /// Scene file (TOML); omit with --all.
+        scene: Option<PathBuf>,
+        /// Export every `*.toml` scene of this folder into OUT/<scene name>/.
+        #[arg(long, value_name = "DIR", conflicts_with = "scene")]
+        all: Option<PathBuf>,
+        /// Output folder of the deck.
+        #[arg(long)]
+        out: PathBuf,
+        /// Override a scene key (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+    /// Run a scene in a peer engine and write its result in the common schema.
+    Peer {
+        /// Engine name (lammps, ...).
+        engine: String,
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Result directory (replaced atomically; the peer's log is kept in it).
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        peer: PeerArgs,
+    },
+    /// Run scenes in a peer engine and pin the results (the five standard files) as
+    /// OUT/<scene name>/, for comparisons without the peer installed.
+    Pin {
+        /// Engine name (lammps, ...).
+        engine: String,
+        /// Scene files (TOML).
+        #[arg(required = true)]
+        scenes: Vec<PathBuf>,
+        /// Folder of pinned results, e.g. reference/lammps.
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        peer: PeerArgs,
+    },
+}
+
+/// Options shared by the commands that run a peer.
+#[derive(clap::Args, Debug)]
+pub struct PeerArgs {
+    /// Override a scene key (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// The peer binary (default: the engine's environment variable, e.g. PILESTRESS_LMP, then PATH).
+    #[arg(long = "bin", visible_alias = "lmp", value_name = "PATH")]
+    pub binary: Option<PathBuf>,
+    /// Kill the peer after this many seconds.
+    #[arg(long, default_value_t = 1800)]
+    pub timeout: u64,
+    /// Run under `mpirun --allow-run-as-root -np N`.
+    #[arg(long, value_name = "N")]
+    pub mpi: Option<usize>,
+    /// Keep the peer's working folder (deck, log, dumps) here instead of a temporary one.
+    #[arg(long, value_name = "DIR")]
+    pub keep: Option<PathBuf>,
+}
+
+impl PeerArgs {
+    fn options(&self, scene_file: &Path) -> PeerOptions {
+        PeerOptions {
+            binary: self.binary.clone(),
+            time_limit: Duration::from_secs(self.timeout),
+            mpi: self.mpi,
+            work_dir: self.keep.clone(),
+            scene_file: scene_file.display().to_string(),
+        }
+    }
+}
+
+/// Scene files of a folder, sorted by name (deterministic export order).
+pub fn scene_files(dir: &Path) -> Result<Vec<PathBuf>> {
+    let rd = std::fs::read_dir(dir).map_err(|source| Error::Read {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let mut v: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    v.sort();
+    Ok(v)
+}
+
+/// Export every scene of `dir` into `out/<scene name>/`; scenes the engine cannot run are
+/// skipped with a message. Returns (written, skipped) scene names.
+pub fn export_all(
+    engine: &dyn engines::Engine,
+    dir: &Path,
+    out: &Path,
+    set: &[String],
+) -> Result<(Vec<String>, Vec<(String, String)>)> {
+    let mut done = Vec::new();
+    let mut skipped = Vec::new();
+    for f in scene_files(dir)? {
+        let sc = Scene::load(&f, set)?;
+        let name = sc.display_name();
+        let dest = out.join(&name);
+        match engine.export(&sc, &f.display().to_string(), &dest) {
+            Ok(_) => done.push(name),
+            Err(Error::Engine { message, .. }) => skipped.push((name, message)),
+            Err(e) => return Err(e),
+        }
+    }
+    Ok((done, skipped))
+}
+
+fn print_summary(res: &ResultSet, out: &Path) {
+    let s = &res.summary;
+    println!(
+        "{} [{}]: {} particles, {} steps, {:.2} s wall, {}",
+        s.scene,
+        s.engine,
+        s.n_particles,
+        s.steps,
+        s.wall_seconds,
+        if s.converged {
+            "static"
+        } else {
+            "NOT CONVERGED"
+        }
+    );
+    println!("  {}", s.converged_by);
+    println!(
+        "  base force / weight - 1 = {:.2e}, virial error {:.2e}, max overlap {:.2e} d0",
+        (s.invariants.base_force - s.invariants.weight) / s.invariants.weight,
+        s.invariants.virial_error,
+        s.max_overlap_over_d0
+    );
+    for n in &s.notes {
+        println!("  note: {n}");
+    }
+    println!("  results in {}", out.display());
 }
 
 /// Exit status: 0 success, 1 error, 2 "ran but did not converge / did not agree".
@@ -74,6 +216,78 @@ pub fn run(cli: Cli) -> Result<i32> {
             );
             println!("  results in {}", out.display());
             Ok(if s.converged { 0 } else { 2 })
+        }
+        Command::Export {
+            engine,
+            scene,
+            all,
+            out,
+            set,
+        } => {
+            let eng = engines::by_name(&engine)?;
+            match (scene, all) {
+                (Some(scene), None) => {
+                    let sc = Scene::load(&scene, &set)?;
+                    let files = eng.export(&sc, &scene.display().to_string(), &out)?;
+                    for f in files {
+                        println!("{}", f.display());
+                    }
+                }
+                (None, Some(dir)) => {
+                    let (done, skipped) = export_all(eng.as_ref(), &dir, &out, &set)?;
+                    println!("{} decks written into {}", done.len(), out.display());
+                    for (n, why) in skipped {
+                        println!("  skipped {n}: {why}");
+                    }
+                }
+                _ => {
+                    return Err(Error::Other(
+                        "export needs a SCENE file or --all DIR".into(),
+                    ))
+                }
+            }
+            Ok(0)
+        }
+        Command::Peer {
+            engine,
+            scene,
+            out,
+            peer,
+        } => {
+            let eng = engines::by_name(&engine)?;
+            let sc = Scene::load(&scene, &peer.set)?;
+            let (res, extra) =
+                eng.run_keep(&sc, &scene.display().to_string(), &peer.options(&scene))?;
+            let mut files = res.files();
+            let extra_refs: Vec<(String, Vec<u8>)> = extra;
+            let mut refs: Vec<(&str, &[u8])> =
+                files.iter_mut().map(|(n, b)| (*n, b.as_slice())).collect();
+            for (n, b) in &extra_refs {
+                refs.push((n.as_str(), b.as_slice()));
+            }
+            crate::io::write_dir_atomic(&out, &refs)?;
+            print_summary(&res, &out);
+            Ok(if res.summary.converged { 0 } else { 2 })
+        }
+        Command::Pin {
+            engine,
+            scenes,
+            out,
+            peer,
+        } => {
+            let eng = engines::by_name(&engine)?;
+            let mut code = 0;
+            for scene in scenes {
+                let sc = Scene::load(&scene, &peer.set)?;
+                let res = eng.run(&sc, &scene.display().to_string(), &peer.options(&scene))?;
+                let dest = out.join(sc.display_name());
+                res.write(&dest)?;
+                print_summary(&res, &dest);
+                if !res.summary.converged {
+                    code = 2;
+                }
+            }
+            Ok(code)
         }
     }
 }

@@ -7,6 +7,8 @@
 //! result schema with the same observables code the native solver uses, so stresses of
 //! every engine are computed identically.
 
+pub mod dump;
+pub mod lammps;
 pub mod native;
 
 use crate::error::{Error, Result};
@@ -54,11 +56,21 @@ pub trait Engine {
     fn export(&self, scene: &Scene, origin: &str, dir: &Path) -> Result<Vec<PathBuf>>;
     /// Run `scene` and parse the result into the common schema.
     fn run(&self, scene: &Scene, origin: &str, opts: &PeerOptions) -> Result<ResultSet>;
+    /// Run, and also return extra files to keep beside the result (e.g. the peer's log),
+    /// so that the caller writes result and log in one atomic step.
+    fn run_keep(
+        &self,
+        scene: &Scene,
+        origin: &str,
+        opts: &PeerOptions,
+    ) -> Result<(ResultSet, Vec<(String, Vec<u8>)>)> {
+        Ok((self.run(scene, origin, opts)?, Vec::new()))
+    }
 }
 
 /// Every engine pilestress knows, native first.
 pub fn all() -> Vec<Box<dyn Engine>> {
-    vec![Box::new(native::Native)]
+    vec![Box::new(native::Native), Box::new(lammps::Lammps)]
 }
 
 /// Look an engine up by name.

@@ -1,0 +1,228 @@
+//! Text dumps of the LAMMPS family (LAMMPS and LIGGGHTS write the same layout): per-atom
+//! dumps (`ITEM: ATOMS col ...`) and local dumps (`ITEM: ENTRIES col ...`).
+//!
+//! A dump is a sequence of frames, each
+//! `ITEM: TIMESTEP` / step, `ITEM: NUMBER OF ATOMS|ENTRIES` / count, `ITEM: BOX BOUNDS ...` /
+//! three lines, then the header line naming the columns and `count` rows of numbers.
+//! Parsing is strict because a peer that died mid-write leaves a truncated frame, and a
+//! blown-up run leaves `nan`: both must be errors naming the file and the line, never a
+//! silently short or poisoned state.
+
+use crate::error::{Error, Result};
+use std::path::{Path, PathBuf};
+
+/// Per-atom (`ATOMS`) or local (`ENTRIES`) dump.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DumpKind {
+    Atoms,
+    Entries,
+}
+
+impl DumpKind {
+    fn word(self) -> &'static str {
+        match self {
+            DumpKind::Atoms => "ATOMS",
+            DumpKind::Entries => "ENTRIES",
+        }
+    }
+}
+
+/// One frame of a dump: the step, the column names and the rows (all finite numbers).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    pub path: PathBuf,
+    pub kind: DumpKind,
+    pub timestep: u64,
+    pub columns: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl Frame {
+    /// Index of each named column; an error lists what the dump has instead.
+    pub fn columns_of(&self, names: &[&str]) -> Result<Vec<usize>> {
+        names
+            .iter()
+            .map(|n| {
+                self.columns.iter().position(|c| c == n).ok_or_else(|| Error::Data {
+                    path: self.path.clone(),
+                    message: format!(
+                        "column `{n}` missing from the {} dump (it has: {})",
+                        self.kind.word(),
+                        self.columns.join(" ")
+                    ),
+                })
+            })
+            .collect()
+    }
+}
+
+/// Read every frame of a dump file.
+pub fn read_frames(path: &Path, kind: DumpKind) -> Result<Vec<Frame>> {
+    let text = std::fs::read_to_string(path).map_err(|source| Error::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    parse_frames(&text, path, kind)
+}
+
+/// Read the last frame of a dump file (the final state).
+pub fn read_last_frame(path: &Path, kind: DumpKind) -> Result<Frame> {
+    read_frames(path, kind)?.pop().ok_or_else(|| Error::Data {
+        path: path.to_path_buf(),
+        message: "the dump is empty (the run ended before writing it)".into(),
+    })
+}
+
+/// Parse dump text; `path` names the file in messages.
+pub fn parse_frames(text: &str, path: &Path, kind: DumpKind) -> Result<Vec<Frame>> {
+    let err = |line: usize, message: String| Error::Parse {
+        path: path.to_path_buf(),
+        line,
+        message,
+    };
+    let lines: Vec<&str> = text.lines().collect();
+    let mut frames = Vec::new();
+    let mut k = 0;
+    // Next line or a "truncated" error naming what was expected.
+    let next = |k: &mut usize, what: &str| -> Result<(usize, &str)> {
+        let l = lines.get(*k).ok_or_else(|| {
+            err(
+                *k + 1,
+                format!("truncated dump: end of file where {what} was expected"),
+            )
+        })?;
+        *k += 1;
+        Ok((*k, l.trim()))
+    };
+    while k < lines.len() {
+        if lines[k].trim().is_empty() {
+            k += 1;
+            continue;
+        }
+        let (ln, l) = next(&mut k, "ITEM: TIMESTEP")?;
+        if l != "ITEM: TIMESTEP" {
+            return Err(err(ln, format!("expected `ITEM: TIMESTEP`, found {l:?}")));
+        }
+        let (ln, l) = next(&mut k, "the time step")?;
+        let timestep: u64 = l
+            .parse()
+            .map_err(|_| err(ln, format!("time step {l:?} is not a whole number")))?;
+        let count_item = format!("ITEM: NUMBER OF {}", kind.word());
+        let (ln, l) = next(&mut k, &count_item)?;
+        if l != count_item {
+            return Err(err(
+                ln,
+                format!("expected `{count_item}`, found {l:?} (wrong kind of dump?)"),
+            ));
+        }
+        let (ln, l) = next(&mut k, "the number of rows")?;
+        let count: usize = l
+            .parse()
+            .map_err(|_| err(ln, format!("row count {l:?} is not a whole number")))?;
+        let (ln, l) = next(&mut k, "ITEM: BOX BOUNDS")?;
+        if !l.starts_with("ITEM: BOX BOUNDS") {
+            return Err(err(ln, format!("expected `ITEM: BOX BOUNDS`, found {l:?}")));
+        }
+        for _ in 0..3 {
+            next(&mut k, "a box bound")?;
+        }
+        let header = format!("ITEM: {}", kind.word());
+        let (ln, l) = next(&mut k, &header)?;
+        let cols = l
+            .strip_prefix(&header)
+            .ok_or_else(|| err(ln, format!("expected `{header} ...`, found {l:?}")))?;
+        let columns: Vec<String> = cols.split_whitespace().map(String::from).collect();
+        if columns.is_empty() {
+            return Err(err(ln, "the dump names no columns".into()));
+        }
+        let mut rows = Vec::with_capacity(count);
+        for r in 0..count {
+            let (ln, l) = next(
+                &mut k,
+                &format!("row {} of {count} (the dump is truncated)", r + 1),
+            )?;
+            let mut row = Vec::with_capacity(columns.len());
+            for (c, tok) in l.split_whitespace().enumerate() {
+                let v: f64 = tok.parse().map_err(|_| {
+                    err(
+                        ln,
+                        format!(
+                            "column {} ({}) is not a number: {tok:?}",
+                            c + 1,
+                            columns.get(c).map(String::as_str).unwrap_or("extra")
+                        ),
+                    )
+                })?;
+                if !v.is_finite() {
+                    return Err(err(
+                        ln,
+                        format!(
+                            "column {} ({}) is {tok}: the run blew up",
+                            c + 1,
+                            columns.get(c).map(String::as_str).unwrap_or("extra")
+                        ),
+                    ));
+                }
+                row.push(v);
+            }
+            if row.len() != columns.len() {
+                return Err(err(
+                    ln,
+                    format!(
+                        "{} values where the header names {} columns ({}): truncated or wrong columns",
+                        row.len(),
+                        columns.len(),
+                        columns.join(" ")
+                    ),
+                ));
+            }
+            rows.push(row);
+        }
+        frames.push(Frame {
+            path: path.to_path_buf(),
+            kind,
+            timestep,
+            columns,
+            rows,
+        });
+    }
+    Ok(frames)
+}
+
+/// A value that must be a non-negative whole number (ids, types).
+pub fn as_index(v: f64, frame: &Frame, what: &str) -> Result<usize> {
+    if v >= 0.0 && v.fract() == 0.0 && v < 1e15 {
+        Ok(v as usize)
+    } else {
+        Err(Error::Data {
+            path: frame.path.clone(),
+            message: format!("{what} {v} is not a non-negative whole number"),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const ATOMS: &str = "ITEM: TIMESTEP\n10\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS ff ff pp\n0 1\n0 1\n-0.5 0.5\nITEM: ATOMS id x y\n1 0.25 0.5\n2 0.75 0.5\n";
+
+    #[test]
+    fn parses_atoms() {
+        let f = parse_frames(ATOMS, Path::new("a"), DumpKind::Atoms).unwrap();
+        assert_eq!(f.len(), 1);
+        assert_eq!(f[0].timestep, 10);
+        assert_eq!(f[0].columns_of(&["y", "id"]).unwrap(), vec![2, 0]);
+        assert_eq!(f[0].rows[1], vec![2.0, 0.75, 0.5]);
+    }
+
+    #[test]
+    fn rejects_truncated_nan_and_kind() {
+        let t = &ATOMS[..ATOMS.len() - 12];
+        assert!(parse_frames(t, Path::new("a"), DumpKind::Atoms).is_err());
+        let n = ATOMS.replace("0.75", "nan");
+        let e = parse_frames(&n, Path::new("a"), DumpKind::Atoms).unwrap_err();
+        assert!(e.to_string().contains("blew up"), "{e}");
+        assert!(parse_frames(ATOMS, Path::new("a"), DumpKind::Entries).is_err());
+    }
+}
