@@ -143,6 +143,8 @@ pub fn export_all(
         match engine.export(&sc, &f.display().to_string(), &dest) {
             Ok(_) => done.push(name),
             Err(Error::Engine { message, .. }) => skipped.push((name, message)),
+            // A scene whose start is invalid has no deck in any engine.
+            Err(e @ Error::InitialState { .. }) => skipped.push((name, e.to_string())),
             Err(e) => return Err(e),
         }
     }
@@ -276,15 +278,26 @@ pub fn run(cli: Cli) -> Result<i32> {
             peer,
         } => {
             let eng = engines::by_name(&engine)?;
+            // Every scene is attempted; a failure is reported and makes the exit status 1.
             let mut code = 0;
             for scene in scenes {
-                let sc = Scene::load(&scene, &peer.set)?;
-                let res = eng.run(&sc, &scene.display().to_string(), &peer.options(&scene))?;
-                let dest = out.join(sc.display_name());
-                res.write(&dest)?;
-                print_summary(&res, &dest);
-                if !res.summary.converged {
-                    code = 2;
+                let run = || -> Result<ResultSet> {
+                    let sc = Scene::load(&scene, &peer.set)?;
+                    let res = eng.run(&sc, &scene.display().to_string(), &peer.options(&scene))?;
+                    res.write(&out.join(sc.display_name()))?;
+                    Ok(res)
+                };
+                match run() {
+                    Ok(res) => {
+                        print_summary(&res, &out.join(&res.summary.scene));
+                        if !res.summary.converged && code == 0 {
+                            code = 2;
+                        }
+                    }
+                    Err(e) => {
+                        eprintln!("error: {}: {e}", scene.display());
+                        code = 1;
+                    }
                 }
             }
             Ok(code)
