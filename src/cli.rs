@@ -1,10 +1,10 @@
 //! The command line: parses arguments into typed options and calls the library.
 
+use crate::engines::{self, PeerOptions};
 use crate::error::{Error, Result};
+use crate::io::ResultSet;
 use crate::scene::Scene;
 use crate::solver::{self, RunOptions};
-use crate::engines::{self, PeerOptions};
-use crate::io::ResultSet;
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -126,6 +126,9 @@ pub fn scene_files(dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(v)
 }
 
+/// Scenes an export skipped, with the reason.
+pub type Skipped = Vec<(String, String)>;
+
 /// Export every scene of `dir` into `out/<scene name>/`; scenes the engine cannot run are
 /// skipped with a message. Returns (written, skipped) scene names.
 pub fn export_all(
@@ -133,7 +136,7 @@ pub fn export_all(
     dir: &Path,
     out: &Path,
     set: &[String],
-) -> Result<(Vec<String>, Vec<(String, String)>)> {
+) -> Result<(Vec<String>, Skipped)> {
     let mut done = Vec::new();
     let mut skipped = Vec::new();
     for f in scene_files(dir)? {

@@ -97,9 +97,16 @@ fn run_peer(tmp: &Path, lmp: &Path, extra: &[&str]) -> Outcome {
 fn assert_clean_failure(o: &Outcome, needle: &str) {
     assert_eq!(o.code, 1, "exit status: {}", o.stderr);
     assert!(o.stderr.contains("engine lammps"), "{}", o.stderr);
-    assert!(o.stderr.contains(needle), "expected {needle:?} in:\n{}", o.stderr);
+    assert!(
+        o.stderr.contains(needle),
+        "expected {needle:?} in:\n{}",
+        o.stderr
+    );
     assert!(!o.stderr.contains("panicked"), "{}", o.stderr);
-    assert!(!o.out_exists, "a failed run must not leave a result directory");
+    assert!(
+        !o.out_exists,
+        "a failed run must not leave a result directory"
+    );
 }
 
 #[test]
@@ -119,7 +126,11 @@ fn nonzero_exit_carries_log_tail() {
     );
     let o = run_peer(t.path(), &lmp, &[]);
     assert_clean_failure(&o, "exited with");
-    assert!(o.stderr.contains("Lost atoms"), "log tail missing:\n{}", o.stderr);
+    assert!(
+        o.stderr.contains("Lost atoms"),
+        "log tail missing:\n{}",
+        o.stderr
+    );
 }
 
 #[test]
@@ -133,7 +144,11 @@ fn time_limit_kills_the_process() {
     let o = run_peer(t.path(), &lmp, &["--timeout", "1"]);
     assert_clean_failure(&o, "time limit");
     assert!(o.stderr.contains("thinking"), "{}", o.stderr);
-    assert!(o.seconds < 15.0, "took {} s: the process was not killed", o.seconds);
+    assert!(
+        o.seconds < 15.0,
+        "took {} s: the process was not killed",
+        o.seconds
+    );
 }
 
 #[test]

@@ -43,14 +43,17 @@ impl Frame {
         names
             .iter()
             .map(|n| {
-                self.columns.iter().position(|c| c == n).ok_or_else(|| Error::Data {
-                    path: self.path.clone(),
-                    message: format!(
-                        "column `{n}` missing from the {} dump (it has: {})",
-                        self.kind.word(),
-                        self.columns.join(" ")
-                    ),
-                })
+                self.columns
+                    .iter()
+                    .position(|c| c == n)
+                    .ok_or_else(|| Error::Data {
+                        path: self.path.clone(),
+                        message: format!(
+                            "column `{n}` missing from the {} dump (it has: {})",
+                            self.kind.word(),
+                            self.columns.join(" ")
+                        ),
+                    })
             })
             .collect()
     }

@@ -20,6 +20,9 @@ use crate::scene::Scene;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+/// Extra files kept beside a result (name, contents), e.g. a peer's log.
+pub type ExtraFiles = Vec<(String, Vec<u8>)>;
+
 /// Options of a peer run.
 #[derive(Debug, Clone)]
 pub struct PeerOptions {
@@ -63,7 +66,7 @@ pub trait Engine {
         scene: &Scene,
         origin: &str,
         opts: &PeerOptions,
-    ) -> Result<(ResultSet, Vec<(String, Vec<u8>)>)> {
+    ) -> Result<(ResultSet, ExtraFiles)> {
         Ok((self.run(scene, origin, opts)?, Vec::new()))
     }
 }
