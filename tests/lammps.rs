@@ -233,3 +233,18 @@ fn committed_decks_are_current() {
         }
     }
 }
+
+/// The 1717-particle pile (~90 s native on a loaded machine): `cargo test --release --test
+/// lammps -- --ignored`. Measured: both engines stop at step 407000, stress 2.5e-12,
+/// contact force 4.5e-12.
+#[test]
+#[ignore]
+fn native_agrees_with_pinned_lammps_fig1b() {
+    let case = Case {
+        name: "fig1b_bumpy30_L1_97",
+        stress_tol: 1e-10,
+        force_tol: 1e-10,
+    };
+    let l = pinned(case.name);
+    check_same_step(&case, &l, "pinned");
+}

@@ -108,6 +108,7 @@ fn atom_types(init: &InitialState) -> (Vec<usize>, Vec<(u8, f64, f64)>) {
 }
 
 /// The deck: input script and data file.
+#[derive(Debug, Clone)]
 pub struct Deck {
     pub input: String,
     pub data: String,
@@ -545,6 +546,8 @@ fn parse_state(scene: &Scene, init: &InitialState, dir: &Path) -> Result<(PeerSt
         });
     }
     contacts.sort_by_key(|c| (c.i, c.j));
+    // A pair owned by two MPI ranks (newton off) would be listed twice.
+    contacts.dedup_by_key(|c| (c.i, c.j));
     if let Some(zw) = init.walls.bottom {
         let law = ContactLaw {
             k: scene.material.k(),
@@ -843,5 +846,60 @@ impl Engine for Lammps {
     ) -> Result<(ResultSet, super::ExtraFiles)> {
         let (r, log) = self.run_with_log(scene, origin, opts)?;
         Ok((r, vec![("lammps.log".into(), log)]))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene() -> Scene {
+        Scene::from_toml_str(
+            "[pile]\nslope = 60\nl0 = 3\nbase = \"bumpy\"\n[protocol]\nramp_steps = 1500\nmax_steps = 10000\n",
+            "t",
+            &[],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn criteria_replay_the_native_bookkeeping() {
+        let sc = scene();
+        let ch = |step, a, b, c| Check {
+            step,
+            values: [a, b, c],
+        };
+        // The check at 1000 is inside the ramp and ignored; KE/PE holds from 2000, the
+        // residual fails at 3000 and holds again from 4000.
+        let checks = [
+            ch(1000, 1e-20, 1e-12, 1e-12),
+            ch(2000, 1e-20, 1e-12, 1e300),
+            ch(3000, 1e-20, 1e-6, 1e-12),
+            ch(4000, 1e-20, 1e-12, 1e-12),
+        ];
+        let (done, c) = criteria(&sc, &checks, 4000);
+        assert!(done);
+        assert_eq!(c[0].held_since, Some(2000));
+        assert_eq!(c[1].held_since, Some(4000));
+        assert_eq!(c[2].held_since, Some(3000));
+        let (done, c) = criteria(&sc, &checks, 2000);
+        assert!(!done);
+        assert_eq!(c[2].value, f64::INFINITY);
+        assert_eq!(first_check(&sc), 2000);
+    }
+
+    #[test]
+    fn deck_refuses_other_integrators_and_sets_masses_per_type() {
+        let mut sc = scene();
+        let init = initial_state(&sc, "t").unwrap();
+        let d = deck(&sc, &init).unwrap();
+        assert!(d.input.contains("set             type 1 mass 1e-5"));
+        assert!(d.data.contains("6 atoms"));
+        sc.protocol.integrator = IntegratorKind::Gear5;
+        let e = deck(&sc, &init).unwrap_err().to_string();
+        assert!(
+            e.contains("supports only protocol.integrator = verlet"),
+            "{e}"
+        );
     }
 }
