@@ -581,17 +581,35 @@ fn parse_state(scene: &Scene, init: &InitialState, dir: &Path) -> Result<(PeerSt
     Ok((st, atoms))
 }
 
-/// Largest difference between LAMMPS's `stress/atom` (pair part) and the same moment
-/// computed by pilestress from the dumped pair contacts, relative to the largest component.
-fn stress_atom_discrepancy(atoms: &Frame, st: &PeerState) -> Result<(f64, usize)> {
+/// LAMMPS's `stress/atom` (pair part) against the same moment computed from the dumped
+/// contacts: (largest difference in LAMMPS's own convention, largest difference to
+/// pilestress's σ·V, particle of the latter), both relative to the largest component.
+///
+/// LAMMPS splits each contact at half the branch vector: stress/atom = Σ (dist/2) n ⊗ f_i
+/// (f_i the force on i, n from i to j; compression negative). pilestress uses
+/// q = (r_i − δ/2) n, the same for equal discs, so the second number is rounding except at
+/// particles touching a disc of another diameter (flat-base boundary particles).
+fn stress_atom_discrepancy(atoms: &Frame, st: &PeerState) -> Result<(f64, f64, usize)> {
     let cols = atoms.columns_of(&["id", "c_S[1]", "c_S[2]", "c_S[4]"])?;
+    let n = st.x.len();
     let pairs: Vec<Contact> = st.contacts.iter().filter(|c| c.j >= 0).cloned().collect();
     let radius: Vec<f64> = st.diameter.iter().map(|d| 0.5 * d).collect();
-    // Ours: σ V = −Σ q ⊗ f; LAMMPS: stress/atom = −½ Σ (x_i − x_j) ⊗ F_i, the same for
-    // equal discs (q = half the branch vector), both compression negative in its sign.
-    let m = observe::moment_sums(&radius, &pairs);
-    let mut worst: f64 = 0.0;
-    let mut at = 0;
+    let ours = observe::moment_sums(&radius, &pairs);
+    let mut half = vec![[0.0f64; 3]; n];
+    for c in &pairs {
+        let j = c.j as usize;
+        let h = 0.5 * (radius[c.i] + radius[j] - c.overlap);
+        let t = [
+            h * c.nx * c.fx,
+            h * c.nz * c.fz,
+            0.5 * h * (c.nx * c.fz + c.nz * c.fx),
+        ];
+        for k in 0..3 {
+            half[c.i][k] += t[k];
+            half[j][k] += t[k];
+        }
+    }
+    let (mut worst_half, mut worst_ours, mut at) = (0.0f64, 0.0f64, 0);
     let mut scale: f64 = 0.0;
     for r in &atoms.rows {
         for c in 1..4 {
@@ -600,16 +618,23 @@ fn stress_atom_discrepancy(atoms: &Frame, st: &PeerState) -> Result<(f64, usize)
     }
     for r in &atoms.rows {
         let i = dump::as_index(r[cols[0]], atoms, "atom id")?.saturating_sub(1);
-        let ours = [m[i][0], m[i][1], 0.5 * (m[i][2] + m[i][3])];
+        if i >= n {
+            continue;
+        }
+        let m = &ours[i];
+        let o = [m[0], m[1], 0.5 * (m[2] + m[3])];
         for c in 0..3 {
-            let dv = (ours[c] - r[cols[c + 1]]).abs();
-            if dv > worst {
-                worst = dv;
+            let l = r[cols[c + 1]];
+            worst_half = worst_half.max((half[i][c] - l).abs());
+            let d = (o[c] - l).abs();
+            if d > worst_ours {
+                worst_ours = d;
                 at = i;
             }
         }
     }
-    Ok((if scale > 0.0 { worst / scale } else { worst }, at))
+    let s = if scale > 0.0 { scale } else { 1.0 };
+    Ok((worst_half / s, worst_ours / s, at))
 }
 
 /// Run `cmd` with a time limit in its own process group (mpirun's ranks die with it).
@@ -795,9 +820,9 @@ impl Lammps {
         st.wall_seconds = wall;
         st.engine_version =
             version_of(&binary).unwrap_or_else(|| "LAMMPS (unknown version)".into());
-        let (disc, at) = stress_atom_discrepancy(&atoms, &st).map_err(wrap)?;
+        let (same, ours, at) = stress_atom_discrepancy(&atoms, &st).map_err(wrap)?;
         st.notes.push(format!(
-            "LAMMPS stress/atom (pair part) vs pilestress moment sums from the dumped contacts: largest difference {disc:.3e} of the largest component (particle {at})"
+            "cross-check: LAMMPS stress/atom (pair part) vs the dumped contacts: largest difference {same:.3e} of the largest component in LAMMPS's convention (half branch vector), {ours:.3e} against pilestress's sigma*V (particle {at}; differs where discs of unequal diameter touch)"
         ));
         st.notes.push(
             "criteria evaluated inside LAMMPS: pair PE as sum f_n^2/(2k), residual and stress from the step's forces (half-step velocity)".into(),
