@@ -51,6 +51,31 @@ pub enum Command {
         #[arg(long, value_delimiter = ',', default_value = "lammps,liggghts,yade")]
         engines: Vec<String>,
     },
+    /// Every reference scene on every available engine, compared pairwise, in one report.
+    Validate {
+        /// Engines to run (those not installed are skipped and said so).
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "native,lammps,liggghts,yade"
+        )]
+        engines: Vec<String>,
+        /// Directory of the reference scenes.
+        #[arg(long, default_value = "reference/scenes")]
+        scenes: PathBuf,
+        /// Directory of the pinned peer results (<dir>/<engine>/<scene>/).
+        #[arg(long, default_value = "reference")]
+        pinned: PathBuf,
+        /// The small validation set (see report::validate::QUICK_SCENES).
+        #[arg(long)]
+        quick: bool,
+        /// Report directory (report.md, report.html, validation.json).
+        #[arg(long)]
+        report: PathBuf,
+        /// claims.csv of `pilestress figures`, to include in the report.
+        #[arg(long)]
+        claims: Option<PathBuf>,
+    },
     /// Compare two result directories of the same scene (exit 0 agree, 2 disagree, 1 error).
     Compare {
         /// Result directory A.
@@ -279,6 +304,67 @@ pub fn run(cli: Cli) -> Result<i32> {
             print!("{}", crate::bench::summary_text(&r));
             println!("tables and charts in {}", out.display());
             Ok(0)
+        }
+        Command::Validate {
+            engines,
+            scenes,
+            pinned,
+            quick,
+            report,
+            claims,
+        } => {
+            let opts = crate::report::validate::ValidateOptions {
+                engines,
+                scenes,
+                pinned,
+                quick,
+                report: report.clone(),
+                claims,
+            };
+            let v = crate::report::validate::run(&opts)?;
+            for (e, ver) in &v.engines {
+                println!("engine {e}: {ver}");
+            }
+            for s in &v.skipped {
+                println!("skipped {s}");
+            }
+            for a in v.analytic.iter().filter(|a| !a.passed) {
+                println!(
+                    "analytic check FAILED: {} = {:e} (expected {:e} ± {:e})",
+                    a.name, a.value, a.expected, a.tolerance
+                );
+            }
+            println!(
+                "{} analytic checks, {} passed",
+                v.analytic.len(),
+                v.analytic.iter().filter(|a| a.passed).count()
+            );
+            for s in &v.scenes {
+                let verdicts: Vec<String> = s
+                    .pairs
+                    .iter()
+                    .map(|p| format!("{} vs {}: {}", p.a, p.b, p.verdict))
+                    .collect();
+                println!(
+                    "{:<34} {}{}",
+                    s.scene,
+                    if verdicts.is_empty() {
+                        "native only".to_string()
+                    } else {
+                        verdicts.join("; ")
+                    },
+                    s.error
+                        .as_ref()
+                        .map(|e| format!("  ERROR: {}", e.lines().next().unwrap_or_default()))
+                        .unwrap_or_default()
+                );
+            }
+            println!(
+                "{}: {}",
+                if v.passed { "PASSED" } else { "FAILED" },
+                crate::report::validate::describe(&report)
+            );
+            Ok(if v.passed { 0 } else { 2 })
         }
         Command::Compare {
             a,

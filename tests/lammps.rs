@@ -238,7 +238,6 @@ fn committed_decks_are_current() {
 /// lammps -- --ignored`. Measured: both engines stop at step 407000, stress 2.5e-12,
 /// contact force 4.5e-12.
 #[test]
-#[ignore]
 fn native_agrees_with_pinned_lammps_fig1b() {
     let case = Case {
         name: "fig1b_bumpy30_L1_97",

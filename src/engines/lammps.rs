@@ -248,6 +248,10 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     w!("pair_coeff      * * {law}");
     w!("neighbor        {} bin", num(scene.neighbor.skin * d0));
     w!("neigh_modify    delay 0 every 1 check yes");
+    if init.info.iter().any(|p| p.fixed) {
+        w!("# Immobile particles never interact (a squeezed bumpy base overlaps itself).");
+        w!("neigh_modify    exclude group immobile immobile");
+    }
     w!("timestep        {}", num(pr.dt));
     w!("");
     w!("# Velocity Verlet on mobile particles; immobile ones are in no integrating fix.");
@@ -847,6 +851,9 @@ impl Lammps {
 }
 
 impl Engine for Lammps {
+    fn supports(&self, scene: &Scene) -> Result<()> {
+        check_supported(scene)
+    }
     fn name(&self) -> &'static str {
         "lammps"
     }

@@ -59,6 +59,15 @@ pub trait Engine {
     fn export(&self, scene: &Scene, origin: &str, dir: &Path) -> Result<Vec<PathBuf>>;
     /// Run `scene` and parse the result into the common schema.
     fn run(&self, scene: &Scene, origin: &str, opts: &PeerOptions) -> Result<ResultSet>;
+    /// Whether this engine can run `scene` faithfully; the error says what it lacks.
+    fn supports(&self, _scene: &Scene) -> Result<()> {
+        Ok(())
+    }
+    /// The scene as this engine must run it for a like-for-like comparison (e.g. YADE
+    /// integrates with leapfrog). The native engine is rerun with the same changes.
+    fn adapt(&self, scene: &Scene) -> Scene {
+        scene.clone()
+    }
     /// Run, and also return extra files to keep beside the result (e.g. the peer's log),
     /// so that the caller writes result and log in one atomic step.
     fn run_keep(
@@ -121,7 +130,13 @@ pub fn assemble(
     st: PeerState,
     scene_file: &str,
 ) -> ResultSet {
-    let mut contacts = st.contacts;
+    // Immobile particles never interact in the model (a squeezed bumpy base overlaps
+    // itself); a peer that lists such pairs anyway must not change the observables.
+    let mut contacts: Vec<Contact> = st
+        .contacts
+        .into_iter()
+        .filter(|c| !(c.j >= 0 && init.info[c.i].fixed && init.info[c.j as usize].fixed))
+        .collect();
     observe::add_side_wall_reactions(&mut contacts, &init.info, init.len(), &init.walls);
     let (fx, fz) = observe::contact_force_sums(init.len(), &contacts);
     let records: Vec<ParticleRecord> = init

@@ -1,3 +1,5 @@
 //! Reports: charts and the validation report.
 
+pub mod network;
 pub mod plot;
+pub mod validate;

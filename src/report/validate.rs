@@ -1,0 +1,932 @@
+//! `pilestress validate`: every reference scene on every available engine, compared
+//! pairwise, checked against the analytic results and the pinned peer results, in one
+//! self-contained report (report.md and report.html with inline SVG).
+
+use super::network::{self, escape, NetworkStyle};
+use super::plot::{Chart, Series};
+use crate::analytic;
+use crate::compare::{self, sensitivity, Comparison, Mode, Verdict};
+use crate::engines::{self, PeerOptions};
+use crate::error::{Error, Result};
+use crate::io::{write_dir_atomic, ResultSet};
+use crate::model::ContactLaw;
+use crate::observe::profile;
+use crate::scene::{IntegratorKind, Material, Scene};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The reference scenes of `--quick`: small, and covering every kind the comparison
+/// distinguishes (well-posed diamond, buckled, the four base spacings, flat base, vacancy).
+pub const QUICK_SCENES: &[&str] = &[
+    "bumpy60_L1_20_smallg",
+    "fig1a_bumpy60_L1_20",
+    "fnet_bumpy30_L1_19_c_p1_15",
+    "fnet_bumpy30_L1_19_c_0",
+    "fnet_bumpy30_L1_19_c_m1_750",
+    "fnet_bumpy30_L1_19_c_m1_150",
+    "fig2b_flat30_L0_22",
+    "figt_bumpy60_L1_20_vacancy_R7",
+];
+
+#[derive(Debug, Clone)]
+pub struct ValidateOptions {
+    pub engines: Vec<String>,
+    pub scenes: PathBuf,
+    /// Where pinned peer results live (`<dir>/<engine>/<scene>/`).
+    pub pinned: PathBuf,
+    pub quick: bool,
+    pub report: PathBuf,
+    /// A `claims.csv` written by `pilestress figures`, to include.
+    pub claims: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct EngineRun {
+    pub engine: String,
+    /// "live" or "pinned".
+    pub source: String,
+    pub integrator: String,
+    pub status: String,
+    pub wall_seconds: f64,
+    pub steps: u64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct PairResult {
+    pub a: String,
+    pub b: String,
+    pub verdict: String,
+    pub well_posed_compared: bool,
+    pub max_stress_rel: f64,
+    pub jaccard: f64,
+    pub failed: Vec<String>,
+    pub reason: String,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct SceneResult {
+    pub scene: String,
+    pub description: String,
+    pub particles: usize,
+    pub well_posed: Option<bool>,
+    pub well_posed_reason: String,
+    pub runs: Vec<EngineRun>,
+    pub pairs: Vec<PairResult>,
+    pub error: Option<String>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct AnalyticCheck {
+    pub name: String,
+    pub value: f64,
+    pub expected: f64,
+    pub tolerance: f64,
+    pub passed: bool,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Validation {
+    pub date: String,
+    pub version: String,
+    pub commit: String,
+    pub machine: String,
+    pub engines: Vec<(String, String)>,
+    pub skipped: Vec<String>,
+    pub analytic: Vec<AnalyticCheck>,
+    pub scenes: Vec<SceneResult>,
+    pub stability: Vec<crate::bench::StabilityRow>,
+    pub passed: bool,
+}
+
+/// Labels like "native", "lammps", "lammps (pinned)", "native (leapfrog)".
+struct Labeled {
+    label: String,
+    result: ResultSet,
+}
+
+fn run_native(scene: &Scene, origin: &str) -> Result<ResultSet> {
+    crate::solver::run(
+        scene,
+        origin,
+        &crate::solver::RunOptions {
+            scene_file: origin.into(),
+            ..Default::default()
+        },
+    )
+}
+
+/// Analytic checks of the native solver: collisions against the closed forms for every
+/// integrator (tolerances as in tests/collision.rs: 0.6 dt/t_c for ε, one step for t_c).
+pub fn analytic_checks() -> Vec<AnalyticCheck> {
+    let m = Material::default();
+    let law = ContactLaw {
+        k: m.k(),
+        mu: m.mu(),
+        clip: false,
+    };
+    let mut out = Vec::new();
+    for fixed in [false, true] {
+        let m_ij = if fixed { m.mass } else { 0.5 * m.mass };
+        let cf = analytic::closed_form(law.k, law.mu, m_ij, 0.1);
+        for kind in [
+            IntegratorKind::Gear5,
+            IntegratorKind::Verlet,
+            IntegratorKind::Leapfrog,
+        ] {
+            let dt = cf.t_c / 100.0;
+            let c = analytic::simulate(kind, dt, law, m.mass, m.d0, 0.1, fixed);
+            let partner = if fixed { "immobile" } else { "mobile" };
+            out.push(AnalyticCheck {
+                name: format!(
+                    "collision with a {partner} partner, {}, dt = t_c/100: ε",
+                    kind.name()
+                ),
+                value: c.eps,
+                expected: cf.eps,
+                tolerance: 0.006 * cf.eps,
+                passed: (c.eps - cf.eps).abs() < 0.006 * cf.eps,
+            });
+            out.push(AnalyticCheck {
+                name: format!(
+                    "collision with a {partner} partner, {}, dt = t_c/100: t_c (s)",
+                    kind.name()
+                ),
+                value: c.t_c,
+                expected: cf.t_c,
+                tolerance: dt,
+                passed: (c.t_c - cf.t_c).abs() < dt,
+            });
+        }
+    }
+    out
+}
+
+/// Row-1 loads and V(1) of the 60° bumpy pile at small g against the rigid solution.
+fn diamond_checks(r: &ResultSet) -> Vec<AnalyticCheck> {
+    let row1 = profile::row(&r.stress, 1);
+    let l1 = row1.len() as f64;
+    let tol = 20.0 * r.summary.max_overlap_over_d0;
+    let worst_v = row1
+        .iter()
+        .map(|s| (s.v - l1 / (l1 + 1.0)).abs())
+        .fold(0.0, f64::max);
+    let mean_load =
+        row1.iter().map(|s| r.particles[s.id].fz).sum::<f64>() / l1 / (r.summary.m0 * r.summary.g);
+    vec![
+        AnalyticCheck {
+            name: format!(
+                "60° bumpy pile at small g: V(1) = L1/(L1+1) = {:.6} (largest deviation)",
+                l1 / (l1 + 1.0)
+            ),
+            value: worst_v,
+            expected: 0.0,
+            tolerance: tol,
+            passed: worst_v < tol,
+        },
+        AnalyticCheck {
+            name:
+                "60° bumpy pile at small g: mean contact-force sum of row 1 / m0 g = 1 (own weight)"
+                    .into(),
+            value: mean_load,
+            expected: 1.0,
+            tolerance: 1e-8,
+            passed: (mean_load - 1.0).abs() < 1e-8,
+        },
+    ]
+}
+
+fn scene_list(opts: &ValidateOptions) -> Result<Vec<PathBuf>> {
+    if opts.quick {
+        return Ok(QUICK_SCENES
+            .iter()
+            .map(|n| opts.scenes.join(format!("{n}.toml")))
+            .filter(|p| p.exists())
+            .collect());
+    }
+    let mut v: Vec<PathBuf> = std::fs::read_dir(&opts.scenes)
+        .map_err(|source| Error::Read {
+            path: opts.scenes.clone(),
+            source,
+        })?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    v.sort();
+    Ok(v)
+}
+
+fn pair(a: &Labeled, b: &Labeled, mode: &Mode) -> Result<(PairResult, Comparison)> {
+    let tol = compare::choose_tolerance(None, &a.result, &b.result)?;
+    let c = compare::compare_labeled(&a.result, &a.label, &b.result, &b.label, &tol, mode.clone())?;
+    let max_rel = c.stress.iter().map(|e| e.max_rel).fold(0.0, f64::max);
+    Ok((
+        PairResult {
+            a: a.label.clone(),
+            b: b.label.clone(),
+            verdict: c.verdict.label().into(),
+            well_posed_compared: matches!(c.mode, Mode::Full),
+            max_stress_rel: max_rel,
+            jaccard: c.network.jaccard,
+            failed: c.failed.clone(),
+            reason: c.verdict_reason.clone(),
+        },
+        c,
+    ))
+}
+
+/// Run the validation; returns the report and whether it passed.
+pub fn run(opts: &ValidateOptions) -> Result<Validation> {
+    let mut skipped = Vec::new();
+    let mut versions = vec![(
+        "native".to_string(),
+        format!("pilestress {}", env!("CARGO_PKG_VERSION")),
+    )];
+    let mut peers: Vec<Box<dyn engines::Engine>> = Vec::new();
+    for name in &opts.engines {
+        if name == "native" {
+            continue;
+        }
+        match engines::by_name(name) {
+            Ok(e) => match e.version(None) {
+                Some(v) => {
+                    versions.push((name.clone(), v));
+                    peers.push(e);
+                }
+                None => skipped.push(format!("{name}: not installed (its binary was not found); compared through its pinned results only")),
+            },
+            Err(_) => skipped.push(format!("{name}: no adapter in this version of pilestress; compared through its pinned results only, if any")),
+        }
+    }
+    let mut analytic = analytic_checks();
+    let mut scenes = Vec::new();
+    let mut html_sections = Vec::new();
+    for path in scene_list(opts)? {
+        let origin = path.display().to_string();
+        let scene = match Scene::load(&path, &[]) {
+            Ok(s) => s,
+            Err(e) => {
+                scenes.push(SceneResult {
+                    scene: origin.clone(),
+                    description: String::new(),
+                    particles: 0,
+                    well_posed: None,
+                    well_posed_reason: String::new(),
+                    runs: vec![],
+                    pairs: vec![],
+                    error: Some(e.to_string()),
+                });
+                continue;
+            }
+        };
+        let name = scene.display_name();
+        eprintln!("validate: {name}");
+        let (res, section) = validate_scene(&scene, &origin, &peers, opts, &mut analytic);
+        scenes.push(res);
+        html_sections.push(section);
+    }
+    let stability = crate::bench::stability(
+        &Scene::from_toml_str(
+            "[pile]\nslope = 30\nl0 = 23\nbase = \"bumpy\"\n",
+            "validate",
+            &[],
+        )?,
+        true,
+    );
+    let passed = analytic.iter().all(|a| a.passed)
+        && scenes.iter().all(|s| {
+            s.error.is_none()
+                && s.pairs
+                    .iter()
+                    .all(|p| p.verdict != Verdict::Disagree.label())
+        });
+    let v = Validation {
+        date: utc_now(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        commit: git_commit(),
+        machine: machine(),
+        engines: versions,
+        skipped,
+        analytic,
+        scenes,
+        stability,
+        passed,
+    };
+    let claims = opts
+        .claims
+        .as_ref()
+        .and_then(|p| std::fs::read_to_string(p).ok());
+    let md = markdown(&v, claims.as_deref());
+    let html = html(&v, &html_sections, claims.as_deref());
+    let json = serde_json::to_vec_pretty(&v).unwrap_or_default();
+    write_dir_atomic(
+        &opts.report,
+        &[
+            ("report.md", md.as_bytes()),
+            ("report.html", html.as_bytes()),
+            ("validation.json", &json),
+        ],
+    )?;
+    Ok(v)
+}
+
+fn validate_scene(
+    scene: &Scene,
+    origin: &str,
+    peers: &[Box<dyn engines::Engine>],
+    opts: &ValidateOptions,
+    analytic: &mut Vec<AnalyticCheck>,
+) -> (SceneResult, String) {
+    let name = scene.display_name();
+    let mut out = SceneResult {
+        scene: name.clone(),
+        description: scene.scene.description.clone(),
+        particles: 0,
+        well_posed: None,
+        well_posed_reason: String::new(),
+        runs: vec![],
+        pairs: vec![],
+        error: None,
+    };
+    let t0 = Instant::now();
+    let native = match run_native(scene, origin) {
+        Ok(r) => r,
+        Err(e) => {
+            out.error = Some(format!("native: {e}"));
+            return (out, String::new());
+        }
+    };
+    out.particles = native.particles.len();
+    let native_wall = t0.elapsed().as_secs_f64();
+    if !native.summary.converged {
+        out.error = Some(format!("native: {}", native.summary.converged_by));
+    }
+    if name == "bumpy60_L1_20_smallg" {
+        analytic.extend(diamond_checks(&native));
+    }
+    out.runs.push(EngineRun {
+        engine: "native".into(),
+        source: "live".into(),
+        integrator: native.summary.integrator.clone(),
+        status: if native.summary.converged {
+            "static".into()
+        } else {
+            "not converged".into()
+        },
+        wall_seconds: native_wall,
+        steps: native.summary.steps,
+    });
+    // Well-posedness: the scene's declaration, else three jittered native reruns.
+    let sens = sensitivity::declared(scene, origin)
+        .map(Ok)
+        .unwrap_or_else(|| {
+            sensitivity::measure_from(
+                &native,
+                scene,
+                origin,
+                sensitivity::DEFAULT_JITTER,
+                &sensitivity::DEFAULT_SEEDS,
+            )
+        });
+    let mode = match &sens {
+        Ok(s) => {
+            out.well_posed = Some(s.well_posed);
+            out.well_posed_reason = s.reason.clone();
+            s.mode()
+        }
+        Err(e) => {
+            out.well_posed_reason = format!("could not be measured: {e}");
+            Mode::InvariantsOnly {
+                reason: out.well_posed_reason.clone(),
+            }
+        }
+    };
+    let mut results: Vec<Labeled> = vec![Labeled {
+        label: "native".into(),
+        result: native,
+    }];
+    let mut native_by_integrator: BTreeMap<String, usize> = BTreeMap::new();
+    native_by_integrator.insert(results[0].result.summary.integrator.clone(), 0);
+    let mut native_for =
+        |scene_for: &Scene, results: &mut Vec<Labeled>, out: &mut SceneResult| -> Option<usize> {
+            let key = scene_for.protocol.integrator.name().to_string();
+            if let Some(&k) = native_by_integrator.get(&key) {
+                return Some(k);
+            }
+            let t = Instant::now();
+            match run_native(scene_for, origin) {
+                Ok(r) => {
+                    out.runs.push(EngineRun {
+                        engine: format!("native ({key})"),
+                        source: "live".into(),
+                        integrator: key.clone(),
+                        status: if r.summary.converged {
+                            "static".into()
+                        } else {
+                            "not converged".into()
+                        },
+                        wall_seconds: t.elapsed().as_secs_f64(),
+                        steps: r.summary.steps,
+                    });
+                    results.push(Labeled {
+                        label: format!("native ({key})"),
+                        result: r,
+                    });
+                    native_by_integrator.insert(key, results.len() - 1);
+                    Some(results.len() - 1)
+                }
+                Err(e) => {
+                    out.error = Some(format!("native ({key}): {e}"));
+                    None
+                }
+            }
+        };
+    let mut pairs: Vec<(usize, usize)> = Vec::new();
+    for e in peers {
+        if let Err(why) = e.supports(scene) {
+            out.runs.push(EngineRun {
+                engine: e.name().into(),
+                source: "live".into(),
+                integrator: String::new(),
+                status: format!("not supported: {why}"),
+                wall_seconds: 0.0,
+                steps: 0,
+            });
+            continue;
+        }
+        let adapted = e.adapt(scene);
+        let t = Instant::now();
+        match e.run(
+            &adapted,
+            origin,
+            &PeerOptions {
+                scene_file: origin.into(),
+                ..Default::default()
+            },
+        ) {
+            Ok(r) => {
+                out.runs.push(EngineRun {
+                    engine: e.name().into(),
+                    source: "live".into(),
+                    integrator: r.summary.integrator.clone(),
+                    status: if r.summary.converged {
+                        "static".into()
+                    } else {
+                        "not converged".into()
+                    },
+                    wall_seconds: t.elapsed().as_secs_f64(),
+                    steps: r.summary.steps,
+                });
+                results.push(Labeled {
+                    label: e.name().into(),
+                    result: r,
+                });
+                let me = results.len() - 1;
+                if let Some(k) = native_for(&adapted, &mut results, &mut out) {
+                    pairs.push((k, me));
+                }
+            }
+            Err(err) => {
+                out.runs.push(EngineRun {
+                    engine: e.name().into(),
+                    source: "live".into(),
+                    integrator: adapted.protocol.integrator.name().into(),
+                    status: format!(
+                        "error: {}",
+                        err.to_string().lines().next().unwrap_or_default()
+                    ),
+                    wall_seconds: t.elapsed().as_secs_f64(),
+                    steps: 0,
+                });
+                out.error = Some(format!("{}: {err}", e.name()));
+            }
+        }
+    }
+    // Pinned peer results.
+    if let Ok(dirs) = std::fs::read_dir(&opts.pinned) {
+        let mut dirs: Vec<PathBuf> = dirs
+            .filter_map(|d| d.ok().map(|d| d.path()))
+            .filter(|p| p.is_dir())
+            .collect();
+        dirs.sort();
+        for d in dirs {
+            let eng = d
+                .file_name()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let dir = d.join(&name);
+            if !dir.join("summary.json").exists() || eng == "scenes" {
+                continue;
+            }
+            match ResultSet::read(&dir) {
+                Ok(r) => {
+                    let mut sc = scene.clone();
+                    if let Ok(kind) = toml::Value::String(r.summary.integrator.clone())
+                        .try_into::<IntegratorKind>()
+                    {
+                        sc.protocol.integrator = kind;
+                    }
+                    out.runs.push(EngineRun {
+                        engine: eng.clone(),
+                        source: "pinned".into(),
+                        integrator: r.summary.integrator.clone(),
+                        status: if r.summary.converged {
+                            "static".into()
+                        } else {
+                            "not converged".into()
+                        },
+                        wall_seconds: r.summary.wall_seconds,
+                        steps: r.summary.steps,
+                    });
+                    results.push(Labeled {
+                        label: format!("{eng} (pinned)"),
+                        result: r,
+                    });
+                    let me = results.len() - 1;
+                    if let Some(k) = native_for(&sc, &mut results, &mut out) {
+                        pairs.push((k, me));
+                    }
+                }
+                Err(e) => out.error = Some(format!("pinned {eng}: {e}")),
+            }
+        }
+    }
+    // Live peers against each other when they integrate alike.
+    let live: Vec<usize> = (1..results.len())
+        .filter(|&i| !results[i].label.contains('('))
+        .collect();
+    for (x, &i) in live.iter().enumerate() {
+        for &j in &live[x + 1..] {
+            pairs.push((i, j));
+        }
+    }
+    let mut first_cmp: Option<(usize, usize, Comparison)> = None;
+    for (i, j) in pairs {
+        match pair(&results[i], &results[j], &mode) {
+            Ok((p, c)) => {
+                out.pairs.push(p);
+                if first_cmp.is_none() {
+                    first_cmp = Some((i, j, c));
+                }
+            }
+            Err(e) => {
+                out.error = Some(format!(
+                    "compare {} vs {}: {e}",
+                    results[i].label, results[j].label
+                ))
+            }
+        }
+    }
+    let section = scene_html(&out, &results, first_cmp.as_ref());
+    (out, section)
+}
+
+fn scene_html(
+    s: &SceneResult,
+    results: &[Labeled],
+    cmp: Option<&(usize, usize, Comparison)>,
+) -> String {
+    let mut h = String::new();
+    let _ = write!(
+        h,
+        "<section><h2 id=\"{0}\">{0}</h2><p>{1}</p>",
+        escape(&s.scene),
+        escape(&s.description)
+    );
+    let _ = write!(
+        h,
+        "<p>Well-posed: <b>{}</b> — {}</p>",
+        match s.well_posed {
+            Some(true) => "yes",
+            Some(false) => "no",
+            None => "unknown",
+        },
+        escape(&s.well_posed_reason)
+    );
+    if let Some(first) = results.first() {
+        let lowest = if first.result.particles.first().is_some_and(|p| p.fixed) {
+            1
+        } else {
+            0
+        };
+        for (comp, label) in [("V", "V = S_zz"), ("H", "H = S_xx"), ("Q", "Q = S_xz")] {
+            let mut ch = Chart::new(
+                &format!("{} of row {lowest}: {label}", s.scene),
+                "X = x/l",
+                comp,
+            );
+            ch.size = (520, 320);
+            for r in results {
+                let pts = profile::row(&r.result.stress, lowest)
+                    .iter()
+                    .map(|st| {
+                        (
+                            st.x_scaled,
+                            match comp {
+                                "V" => st.v,
+                                "H" => st.h,
+                                _ => st.q,
+                            },
+                        )
+                    })
+                    .collect();
+                ch = ch.with(Series::new(r.label.clone(), pts));
+            }
+            h.push_str(&ch.svg());
+        }
+    }
+    if let Some((i, j, c)) = cmp {
+        let mut style = NetworkStyle {
+            title: format!(
+                "contact network of {} (red: only in {}, blue: only in {})",
+                results[*i].label, results[*i].label, results[*j].label
+            ),
+            ..Default::default()
+        };
+        style.red = c.network.only_in_a.iter().map(contact_ref_key).collect();
+        style.blue = c.network.only_in_b.iter().map(contact_ref_key).collect();
+        let _ = write!(
+            h,
+            "<div>{}</div>",
+            network::svg(&results[*i].result, Some(&results[*j].result), &style)
+        );
+        let _ = write!(h, "<h3>Largest deviations ({} vs {})</h3><table><tr><th>component</th><th>max |Δσ| (m0 g/d0)</th><th>particle</th><th>relative to row</th></tr>", escape(&results[*i].label), escape(&results[*j].label));
+        for e in &c.stress {
+            let _ = write!(
+                h,
+                "<tr><td>{}</td><td>{:.3e}</td><td>{}</td><td>{:.3e}</td></tr>",
+                e.component,
+                e.max_abs,
+                e.worst_abs
+                    .as_ref()
+                    .map(|p| p.to_string())
+                    .unwrap_or_default(),
+                e.max_rel
+            );
+        }
+        h.push_str("</table>");
+    }
+    h.push_str("<h3>Invariants</h3><table><tr><th>engine</th><th>|base/W − 1|</th><th>virial error</th><th>steps</th><th>converged by</th></tr>");
+    for r in results {
+        let inv = r.result.summary.invariants;
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{:.2e}</td><td>{:.2e}</td><td>{}</td><td>{}</td></tr>",
+            escape(&r.label),
+            inv.base_error,
+            inv.virial_error,
+            r.result.summary.steps,
+            escape(&r.result.summary.converged_by)
+        );
+    }
+    h.push_str("</table></section>");
+    h
+}
+
+/// The `observe::contact_key` of a contact named in a comparison.
+fn contact_ref_key(c: &compare::ContactRef) -> (i64, i64) {
+    let i = c.i.id as i64;
+    match &c.j {
+        Some(j) => (i.min(j.id as i64), i.max(j.id as i64)),
+        None => (
+            i,
+            match c.partner.as_str() {
+                "left wall" => crate::model::WALL_LEFT,
+                "right wall" => crate::model::WALL_RIGHT,
+                _ => crate::model::WALL_BOTTOM,
+            },
+        ),
+    }
+}
+
+fn verdict_cell(p: &PairResult) -> String {
+    if p.verdict == Verdict::Agree.label() {
+        format!("agree ({:.1e})", p.max_stress_rel)
+    } else if p.verdict == Verdict::AgreeOnInvariantsOnly.label() {
+        "invariants only: agree (state not unique)".into()
+    } else {
+        format!("DISAGREE: {}", p.failed.join(", "))
+    }
+}
+
+fn markdown(v: &Validation, claims: Option<&str>) -> String {
+    let mut m = String::new();
+    let _ = writeln!(m, "# pilestress validation report\n");
+    let _ = writeln!(
+        m,
+        "**Result: {}**\n",
+        if v.passed {
+            "PASSED — every well-posed comparison agrees"
+        } else {
+            "FAILED — see the disagreements below"
+        }
+    );
+    let _ = writeln!(m, "## Engines\n\n| engine | version |\n|---|---|");
+    for (e, ver) in &v.engines {
+        let _ = writeln!(m, "| {e} | {ver} |");
+    }
+    for s in &v.skipped {
+        let _ = writeln!(m, "\n- skipped {s}");
+    }
+    let _ = writeln!(m, "\n## Summary matrix\n\n| scene | particles | well-posed | comparisons |\n|---|---|---|---|");
+    for s in &v.scenes {
+        let cells: Vec<String> = s
+            .pairs
+            .iter()
+            .map(|p| format!("{} vs {}: {}", p.a, p.b, verdict_cell(p)))
+            .collect();
+        let wp = match s.well_posed {
+            Some(true) => "yes".to_string(),
+            Some(false) => "no".to_string(),
+            None => "?".to_string(),
+        };
+        let mut row = cells.join("<br>");
+        if let Some(e) = &s.error {
+            row.push_str(&format!(
+                "<br>ERROR: {}",
+                e.lines().next().unwrap_or_default()
+            ));
+        }
+        let _ = writeln!(
+            m,
+            "| {} | {} | {} | {} |",
+            s.scene,
+            s.particles,
+            wp,
+            if row.is_empty() {
+                "native only".into()
+            } else {
+                row
+            }
+        );
+    }
+    let _ = writeln!(m, "\n## Analytic checks of the native solver\n\n| check | value | expected | tolerance | result |\n|---|---|---|---|---|");
+    for a in &v.analytic {
+        let _ = writeln!(
+            m,
+            "| {} | {:.6e} | {:.6e} | {:.1e} | {} |",
+            a.name,
+            a.value,
+            a.expected,
+            a.tolerance,
+            if a.passed { "pass" } else { "FAIL" }
+        );
+    }
+    let _ = writeln!(m, "\n## Engine runs\n\n| scene | engine | source | integrator | status | steps | wall s |\n|---|---|---|---|---|---|---|");
+    for s in &v.scenes {
+        for r in &s.runs {
+            let _ = writeln!(
+                m,
+                "| {} | {} | {} | {} | {} | {} | {:.2} |",
+                s.scene, r.engine, r.source, r.integrator, r.status, r.steps, r.wall_seconds
+            );
+        }
+    }
+    let _ = writeln!(m, "\n## Stability limits (largest stable ω·dt)\n\n| integrator | undamped | theory | damped (ζ) | pile | enforced by `run` |\n|---|---|---|---|---|---|");
+    for s in &v.stability {
+        let _ = writeln!(
+            m,
+            "| {} | {:.4} | {:.4} | {:.4} ({:.2}) | {:.4} | {:.4} |",
+            s.integrator, s.undamped, s.undamped_theory, s.damped, s.zeta, s.pile, s.enforced
+        );
+    }
+    let _ = writeln!(
+        m,
+        "\nSpeed against accuracy in full: `pilestress bench --out DIR`."
+    );
+    match claims {
+        Some(c) => {
+            let _ = writeln!(m, "\n## Paper claims\n\n```\n{c}\n```");
+        }
+        None => {
+            let _ = writeln!(m, "\n## Paper claims\n\nNot included: run `pilestress figures --out DIR` and pass `--claims DIR/claims.csv`.");
+        }
+    }
+    let _ = writeln!(m, "\n## Environment\n\n- date (UTC): {}\n- pilestress {} (commit {})\n- machine: {}\n- scene parameters: every scene file of `reference/scenes/` with its defaults is in each result's `scene.toml`; the scenes run here are listed above.", v.date, v.version, v.commit, v.machine);
+    m
+}
+
+fn html(v: &Validation, sections: &[String], claims: Option<&str>) -> String {
+    let md = markdown(v, claims);
+    let mut h = String::new();
+    h.push_str("<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>pilestress validation</title><style>body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em}table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 6px;font-size:13px;vertical-align:top}th{background:#eee}.pass{color:#070}.fail{color:#b00;font-weight:bold}svg{margin:4px}pre{background:#f6f6f6;padding:1em;overflow:auto}</style></head><body>");
+    let _ = write!(
+        h,
+        "<h1>pilestress validation report</h1><p class=\"{}\">{}</p>",
+        if v.passed { "pass" } else { "fail" },
+        if v.passed {
+            "PASSED — every well-posed comparison agrees"
+        } else {
+            "FAILED — see the disagreements below"
+        }
+    );
+    h.push_str("<h2>Summary matrix</h2><table><tr><th>scene</th><th>particles</th><th>well-posed</th><th>comparisons</th></tr>");
+    for s in &v.scenes {
+        let mut cells = String::new();
+        for p in &s.pairs {
+            let cls = if p.verdict == Verdict::Disagree.label() {
+                "fail"
+            } else {
+                "pass"
+            };
+            let _ = write!(
+                cells,
+                "<div class=\"{cls}\">{} vs {}: {}</div>",
+                escape(&p.a),
+                escape(&p.b),
+                escape(&verdict_cell(p))
+            );
+        }
+        if let Some(e) = &s.error {
+            let _ = write!(
+                cells,
+                "<div class=\"fail\">ERROR: {}</div>",
+                escape(e.lines().next().unwrap_or_default())
+            );
+        }
+        let _ = write!(
+            h,
+            "<tr><td><a href=\"#{0}\">{0}</a></td><td>{1}</td><td>{2}</td><td>{3}</td></tr>",
+            escape(&s.scene),
+            s.particles,
+            match s.well_posed {
+                Some(true) => "yes",
+                Some(false) => "no",
+                None => "?",
+            },
+            if cells.is_empty() {
+                "native only".into()
+            } else {
+                cells
+            }
+        );
+    }
+    h.push_str("</table>");
+    let _ = write!(h, "<h2>Full text</h2><pre>{}</pre>", escape(&md));
+    for s in sections {
+        h.push_str(s);
+    }
+    h.push_str("</body></html>");
+    h
+}
+
+fn git_commit() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "--short=12", "HEAD"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    format!(
+        "{} {}, {cpu}, {cores} cores",
+        std::env::consts::OS,
+        std::env::consts::ARCH
+    )
+}
+
+/// The current UTC time as YYYY-MM-DD HH:MM:SS (civil-from-days, no time-zone database).
+pub fn utc_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs() as i64)
+        .unwrap_or(0);
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + if m <= 2 { 1 } else { 0 };
+    format!(
+        "{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02}",
+        rem / 3600,
+        (rem % 3600) / 60,
+        rem % 60
+    )
+}
+
+/// Where a report directory will be written, for messages.
+pub fn describe(dir: &Path) -> String {
+    format!("{}/report.html and report.md", dir.display())
+}
