@@ -1,0 +1,88 @@
+//! The main job: `pilestress validate --quick` passes on this machine, says which peers it
+//! skipped, and writes a self-contained report that renders in a browser.
+
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+
+fn required(what: &str) -> bool {
+    std::env::var("PILESTRESS_REQUIRE_PEERS").is_ok_and(|v| v.split(',').any(|p| p.trim() == what))
+}
+
+fn chromium() -> Option<std::path::PathBuf> {
+    ["/usr/bin/chromium", "/usr/bin/chromium-browser"].iter().map(Path::new).find(|p| p.exists()).map(|p| p.to_path_buf())
+}
+
+#[test]
+fn validate_quick_passes_and_writes_a_rendering_report() {
+    let tmp = tempfile::tempdir().unwrap();
+    let report = tmp.path().join("report");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let o = Command::new(common::bin())
+        .current_dir(root)
+        .args(["validate", "--quick", "--report", report.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "validate failed:\n{stdout}\n{stderr}");
+    assert!(stdout.contains("PASSED"), "{stdout}");
+    // Every engine is either run (its version is reported) or said to be skipped.
+    for e in ["lammps", "liggghts", "yade"] {
+        assert!(stdout.contains(&format!("engine {e}:")) || stdout.contains(&format!("skipped {e}:")), "{e} neither run nor skipped:\n{stdout}");
+    }
+    let html = std::fs::read_to_string(report.join("report.html")).unwrap();
+    let md = std::fs::read_to_string(report.join("report.md")).unwrap();
+    assert!(md.contains("## Summary matrix") && md.contains("## Environment"), "{md}");
+    assert!(html.matches("<svg").count() >= 8 * 4, "too few charts in the report");
+    // Self-contained: nothing is loaded from elsewhere (the SVG namespace URI is not a load).
+    assert!(!html.contains("src=\"") && !html.contains("<link") && !html.contains("@import"), "the report must not load anything");
+    // The buckled pile is compared on invariants only, and the report says why.
+    assert!(md.contains("fig1a_bumpy60_L1_20") && md.contains("invariants only"), "{md}");
+
+    match chromium() {
+        None => {
+            assert!(!required("chromium"), "chromium is required (PILESTRESS_REQUIRE_PEERS) but not installed");
+            println!("chromium not installed: the rendering check did not run");
+        }
+        Some(bin) => {
+            let png = tmp.path().join("report.png");
+            let profile = tmp.path().join("chromium-profile");
+            let url = format!("file://{}", report.join("report.html").display());
+            let common_args = [
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-quic",
+                "--no-first-run",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+            ];
+            let dom = Command::new(&bin)
+                .args(common_args)
+                .arg(format!("--user-data-dir={}", profile.display()))
+                .args(["--dump-dom", &url])
+                .output()
+                .unwrap();
+            let dom_text = String::from_utf8_lossy(&dom.stdout);
+            assert!(dom.status.success(), "chromium failed: {}", String::from_utf8_lossy(&dom.stderr));
+            // The rendered DOM holds the charts (SVG parsed into elements with polylines).
+            assert!(dom_text.matches("<svg").count() >= 8 * 4, "charts missing in the rendered DOM");
+            assert!(dom_text.contains("<polyline") || dom_text.contains("<path"), "no chart lines rendered");
+            let shot = Command::new(&bin)
+                .args(common_args)
+                .arg(format!("--user-data-dir={}", profile.display()))
+                .args([&format!("--screenshot={}", png.display()), "--window-size=1200,2400", &url])
+                .output()
+                .unwrap();
+            assert!(shot.status.success(), "chromium screenshot failed: {}", String::from_utf8_lossy(&shot.stderr));
+            let bytes = std::fs::read(&png).unwrap();
+            assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 20_000, "screenshot is empty ({} bytes)", bytes.len());
+            if let Ok(keep) = std::env::var("PILESTRESS_KEEP_SCREENSHOT") {
+                let _ = std::fs::copy(&png, keep);
+            }
+        }
+    }
+}
