@@ -33,6 +33,41 @@ pub enum Command {
         #[arg(long)]
         allow_unstable: bool,
     },
+    /// Write a peer engine's input deck for a scene (engines: yade).
+    Export {
+        /// Engine name.
+        engine: String,
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Directory of the deck.
+        #[arg(long)]
+        out: PathBuf,
+        /// Override a scene key (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+    /// Run a scene in a peer engine and write its result in the common schema (engines: yade).
+    Peer {
+        /// Engine name.
+        engine: String,
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Result directory (replaced atomically).
+        #[arg(long)]
+        out: PathBuf,
+        /// Override a scene key (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// The YADE binary (else $PILESTRESS_YADE, else `yade` on PATH).
+        #[arg(long)]
+        yade: Option<PathBuf>,
+        /// Kill the peer after this many seconds.
+        #[arg(long, default_value_t = 1800.0)]
+        timeout: f64,
+        /// Keep the peer's working directory (deck, log, raw outputs) here.
+        #[arg(long)]
+        keep: Option<PathBuf>,
+    },
 }
 
 /// Exit status: 0 success, 1 error, 2 "ran but did not converge / did not agree".
@@ -75,6 +110,31 @@ pub fn run(cli: Cli) -> Result<i32> {
             println!("  results in {}", out.display());
             Ok(if s.converged { 0 } else { 2 })
         }
+        Command::Export {
+            engine,
+            scene,
+            out,
+            set,
+        } => match engine.as_str() {
+            "yade" => crate::engines::yade::cli_export(&scene, &set, &out),
+            other => Err(Error::Other(format!(
+                "export: engine {other:?} is not available here (known: yade)"
+            ))),
+        },
+        Command::Peer {
+            engine,
+            scene,
+            out,
+            set,
+            yade,
+            timeout,
+            keep,
+        } => match engine.as_str() {
+            "yade" => crate::engines::yade::cli_peer(&scene, &out, &set, yade, timeout, keep),
+            other => Err(Error::Other(format!(
+                "peer: engine {other:?} is not available here (known: yade)"
+            ))),
+        },
     }
 }
 

@@ -8,6 +8,7 @@
 //! every engine are computed identically.
 
 pub mod native;
+pub mod yade;
 
 use crate::error::{Error, Result};
 use crate::io::{Criterion, ResultSet, Summary};
@@ -58,7 +59,7 @@ pub trait Engine {
 
 /// Every engine pilestress knows, native first.
 pub fn all() -> Vec<Box<dyn Engine>> {
-    vec![Box::new(native::Native)]
+    vec![Box::new(native::Native), Box::new(yade::Yade)]
 }
 
 /// Look an engine up by name.

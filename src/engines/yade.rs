@@ -1,0 +1,748 @@
+//! YADE adapter: the pile as spheres in the x–z plane, run with `yade -n -x pile.py OUT`.
+//!
+//! Mapping of the model (each fact measured on Debian's YADE 2023.02a, see
+//! ../shared/notes/peers.md and the header of the generated script):
+//! - Contact law: `LudingMat` with `Law2_ScGeom_LudingPhys_Basic` gives F = k1 δ + G0 v_n
+//!   (v_n the approach speed), not clipped: k1 = k, G0 = mu, kp = k (1 + 1e-6), kc = 0,
+//!   PhiF = 1, ks = k, frictionAngle = 0. `ViscElMat` clips the total force and is not
+//!   the paper's law. All contacts are between equal materials, so the mixing rule
+//!   2 a1 a2 / (a1 + a2) returns k and mu.
+//! - The flat bottom wall is a force applied by the script (F = k pen − mu v_z on every
+//!   mobile particle below the wall's reach), not a YADE `Wall`: with a non-sphere partner
+//!   the Luding law's plastic limit DeltPMax is zero and its spring force is lost
+//!   (LudingPM.cpp divides by it). Side walls are the x constraint of the outermost row-0
+//!   particles, as natively; their reactions are added by `engines::assemble`.
+//! - YADE's `NewtonIntegrator` is leapfrog, so a scene must say
+//!   `protocol.integrator = "leapfrog"` to be run: a result labelled "verlet" but computed
+//!   with leapfrog would make `compare` mix two trajectories. `export` always works (the
+//!   deck can only be leapfrog) and says so in its header.
+//! - The gravity ramp, the growth phase of polydisperse scenes and the static test are the
+//!   native solver's (solver.rs), re-implemented in the script; the stress of the final
+//!   state is computed here from YADE's contacts by the common observables code.
+//!
+//! Outputs of the script (in OUT): `particles.csv`, `contacts.csv` (YADE's interactions
+//! with f on id1 and the floor contacts as id2 = −1), `body_stress.csv` (YADE's
+//! `bodyStressTensors()`, a cross-check) and `status.json` (written last).
+
+use super::{assemble, bottom_wall_contact, find_binary, tail_lines, Engine, PeerOptions, PeerState};
+use crate::error::{Error, Result};
+use crate::io::{write_file_atomic, Criterion, ResultSet};
+use crate::model::{ContactLaw, WALL_BOTTOM};
+use crate::observe::{self, Contact};
+use crate::scene::build::{self, InitialState};
+use crate::scene::{IntegratorKind, Scene};
+use serde::Deserialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Environment variable naming the YADE binary.
+pub const ENV_VAR: &str = "PILESTRESS_YADE";
+
+/// The scene-independent part of the script.
+const DRIVER: &str = include_str!("yade_driver.py");
+
+/// Lines of YADE's start-up banner, dropped from logs shown to the user.
+const BANNER: [&str; 5] = [
+    "Welcome to Yade",
+    "Using python version",
+    "TCP python prompt on",
+    "XMLRPC info provider on",
+    "Running script",
+];
+
+pub struct Yade;
+
+fn engine_err(message: impl Into<String>, log: &str) -> Error {
+    Error::Engine {
+        engine: "yade".into(),
+        message: message.into(),
+        log_tail: tail_lines(&filter_banner(log), 25),
+    }
+}
+
+/// A log without YADE's banner lines.
+pub fn filter_banner(log: &str) -> String {
+    log.lines()
+        .filter(|l| !BANNER.iter().any(|b| l.trim_start().starts_with(b)))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// Reject what the YADE mapping cannot represent, before anything runs.
+pub fn check_exportable(scene: &Scene, origin: &str) -> Result<()> {
+    if scene.material.clip_attractive {
+        return Err(Error::SceneKey {
+            path: origin.into(),
+            key: "material.clip_attractive".into(),
+            message: "is not supported by the YADE adapter: Law2_ScGeom_LudingPhys_Basic does not \
+                      clip the dashpot pull, and YADE's clipping law (ViscElMat) is not the paper's"
+                .into(),
+        });
+    }
+    Ok(())
+}
+
+/// A run needs the integrator YADE has.
+pub fn check_runnable(scene: &Scene, origin: &str) -> Result<()> {
+    check_exportable(scene, origin)?;
+    if scene.protocol.integrator != IntegratorKind::Leapfrog {
+        return Err(Error::SceneKey {
+            path: origin.into(),
+            key: "protocol.integrator".into(),
+            message: format!(
+                "is {:?}, but YADE's NewtonIntegrator is leapfrog; run with --set protocol.integrator=leapfrog \
+                 (and compare with the native solver under the same setting)",
+                scene.protocol.integrator.name()
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Shortest text that reads back as the same f64 in Python.
+fn num(v: f64) -> String {
+    format!("{v:?}")
+}
+
+/// The initial state every engine starts from (build, then jitter).
+pub fn initial_state(scene: &Scene, origin: &str) -> Result<InitialState> {
+    let mut st = build::build(scene, origin)?;
+    build::jitter(&mut st, scene.protocol.jitter, scene.protocol.seed);
+    Ok(st)
+}
+
+/// The deck: `pile.py` (parameters + driver), `initial.csv` (the pile), `scene.toml`.
+pub fn deck(scene: &Scene, origin: &str) -> Result<Vec<(&'static str, String)>> {
+    check_exportable(scene, origin)?;
+    let init = initial_state(scene, origin)?;
+    let pr = &scene.protocol;
+    let st = &scene.stop;
+    let mat = &scene.material;
+    let mut py = String::new();
+    let _ = writeln!(py, "# pilestress deck for YADE: scene {:?}", scene.display_name());
+    let _ = writeln!(py, "# Generated by `pilestress export yade {origin}`; do not edit (regenerate instead).");
+    let _ = writeln!(py, "#");
+    let _ = writeln!(py, "# Run by hand:  yade -n -x pile.py OUTDIR");
+    let _ = writeln!(py, "# It reads initial.csv beside it and writes particles.csv, contacts.csv,");
+    let _ = writeln!(py, "# body_stress.csv and status.json into OUTDIR (default ./yade_out).");
+    let _ = writeln!(py, "# `pilestress peer yade SCENE --out DIR` runs it and computes the stresses.");
+    if pr.integrator != IntegratorKind::Leapfrog {
+        let _ = writeln!(py, "#");
+        let _ = writeln!(
+            py,
+            "# NOTE: the scene asks for protocol.integrator = {:?}; YADE integrates with leapfrog",
+            pr.integrator.name()
+        );
+        let _ = writeln!(py, "# only, so this deck is the scene under --set protocol.integrator=leapfrog.");
+    }
+    let _ = writeln!(py, "\n# --- parameters (SI units) ---");
+    let _ = writeln!(py, "SCENE = {:?}", scene.display_name());
+    let _ = writeln!(py, "K = {}  # spring constant k = (k/m) m0 (N/m)", num(mat.k()));
+    let _ = writeln!(py, "MU = {}  # dashpot mu = gamma m0 (kg/s)", num(mat.mu()));
+    let _ = writeln!(py, "D0 = {}  # reference diameter (m)", num(mat.d0));
+    let _ = writeln!(py, "M0 = {}  # mass of a particle of diameter d0 (kg)", num(mat.mass));
+    let _ = writeln!(py, "G = {}  # final gravity (m/s^2)", num(pr.g));
+    let _ = writeln!(py, "RAMP = {}  # gravity g min(n/RAMP, 1) at step n", pr.ramp_steps);
+    let _ = writeln!(py, "DT = {}  # time step (s)", num(pr.dt));
+    let _ = writeln!(py, "MAX_STEPS = {}  # give up (not converged) here", pr.max_steps);
+    let _ = writeln!(py, "CHECK_EVERY = {}  # steps between static checks", st.check_every);
+    let _ = writeln!(py, "KE_OVER_PE = {}  # static: kinetic / elastic energy below", num(st.ke_over_pe));
+    let _ = writeln!(py, "RESIDUAL = {}  # static: max |net force| / (m_i g) below", num(st.residual));
+    let _ = writeln!(py, "STRESS_CHANGE = {}  # static: max stress change between checks / max stress below", num(st.stress_change));
+    match init.walls.bottom {
+        Some(z) => {
+            let _ = writeln!(py, "FLOOR_Z = {}  # flat bottom wall height (m)", num(z));
+        }
+        None => {
+            let _ = writeln!(py, "FLOOR_Z = None  # bumpy base: row 0 fixed, no wall");
+        }
+    }
+    let grow = scene
+        .pile
+        .polydispersity
+        .as_ref()
+        .map(|p| p.ramp_steps)
+        .unwrap_or(0);
+    let _ = writeln!(py, "GROW_STEPS = {grow}  # polydisperse growth after the first relaxation (0: none)");
+    py.push('\n');
+    py.push_str(DRIVER);
+
+    let mut csv = String::from("id,row,index,fixed,x_fixed,x,z,d,mass,target_d\n");
+    for (i, p) in init.info.iter().enumerate() {
+        let target = init
+            .target_diameter
+            .as_ref()
+            .map(|t| num(t[i]))
+            .unwrap_or_default();
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{}",
+            p.id,
+            p.row,
+            p.index,
+            p.fixed as u8,
+            p.x_fixed as u8,
+            num(init.x[i]),
+            num(init.z[i]),
+            num(init.diameter[i]),
+            num(init.mass[i]),
+            target
+        );
+    }
+    Ok(vec![
+        ("pile.py", py),
+        ("initial.csv", csv),
+        ("scene.toml", scene.to_toml()),
+    ])
+}
+
+/// Run a child with a time limit; stdout and stderr go to `log`. The child leads its own
+/// process group so that a kill reaches everything it started.
+fn run_with_limit(mut cmd: Command, log: &Path, limit: Duration) -> Result<(Option<i32>, String)> {
+    use std::os::unix::process::CommandExt;
+    let file = std::fs::File::create(log).map_err(|source| Error::Write {
+        path: log.to_path_buf(),
+        source,
+    })?;
+    let err = file.try_clone().map_err(|source| Error::Write {
+        path: log.to_path_buf(),
+        source,
+    })?;
+    cmd.stdin(Stdio::null())
+        .stdout(Stdio::from(file))
+        .stderr(Stdio::from(err))
+        .process_group(0);
+    let program = cmd.get_program().to_string_lossy().into_owned();
+    let mut child = cmd
+        .spawn()
+        .map_err(|e| engine_err(format!("cannot start {program}: {e}"), ""))?;
+    let t0 = Instant::now();
+    let status = loop {
+        match child.try_wait() {
+            Ok(Some(s)) => break s,
+            Ok(None) => {}
+            Err(e) => return Err(engine_err(format!("waiting for {program}: {e}"), "")),
+        }
+        if t0.elapsed() > limit {
+            kill_group(child.id());
+            let _ = child.kill();
+            let _ = child.wait();
+            let text = std::fs::read_to_string(log).unwrap_or_default();
+            return Err(engine_err(
+                format!(
+                    "{program} did not finish within the time limit of {:.0} s and was killed \
+                     (raise it with --timeout)",
+                    limit.as_secs_f64()
+                ),
+                &text,
+            ));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let text = std::fs::read_to_string(log).unwrap_or_default();
+    Ok((status.code(), text))
+}
+
+/// SIGKILL the process group led by `pid` (the child and anything it started).
+fn kill_group(pid: u32) {
+    let _ = Command::new("kill")
+        .arg("-KILL")
+        .arg("--")
+        .arg(format!("-{pid}"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status();
+}
+
+#[derive(Debug, Deserialize)]
+struct ParticleRow {
+    id: usize,
+    x: f64,
+    y: f64,
+    z: f64,
+    vx: f64,
+    vy: f64,
+    vz: f64,
+    mass: f64,
+    d: f64,
+}
+
+#[derive(Debug, Deserialize)]
+struct ContactRowY {
+    id1: usize,
+    id2: i64,
+    nx: f64,
+    ny: f64,
+    nz: f64,
+    pen: f64,
+    fx: f64,
+    fy: f64,
+    fz: f64,
+}
+
+#[derive(Debug, Deserialize)]
+struct BodyStressRow {
+    id: usize,
+    r: f64,
+    xx: f64,
+    xz: f64,
+    zx: f64,
+    zz: f64,
+}
+
+#[derive(Debug, Deserialize)]
+struct CriterionY {
+    name: String,
+    threshold: String,
+    value: String,
+    held: bool,
+    held_since: Option<u64>,
+}
+
+#[derive(Debug, Deserialize)]
+struct StatusY {
+    yade_version: String,
+    steps: u64,
+    converged: bool,
+    criteria: Vec<CriterionY>,
+    wall_seconds: String,
+    #[serde(default)]
+    notes: Vec<String>,
+}
+
+/// Parse a CSV of the script; every value must be finite.
+fn parse_csv<T: for<'de> Deserialize<'de>>(
+    name: &str,
+    text: &str,
+    finite: impl Fn(&T) -> bool,
+) -> std::result::Result<Vec<T>, String> {
+    let mut r = csv::Reader::from_reader(text.as_bytes());
+    let mut out = Vec::new();
+    for (k, rec) in r.deserialize::<T>().enumerate() {
+        let line = k + 2;
+        let rec = rec.map_err(|e| format!("{name}: line {line}: {e}"))?;
+        if !finite(&rec) {
+            return Err(format!("{name}: line {line}: a value is not finite (NaN or infinite)"));
+        }
+        out.push(rec);
+    }
+    Ok(out)
+}
+
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+fn parse_f64(name: &str, s: &str) -> std::result::Result<f64, String> {
+    s.trim()
+        .parse::<f64>()
+        .map_err(|_| format!("status.json: {name}: not a number: {s:?}"))
+}
+
+/// Everything the script wrote, parsed and checked against the initial state.
+pub struct Outputs {
+    pub state: PeerState,
+    /// Particle velocities (for the wall and law cross-checks).
+    pub vx: Vec<f64>,
+    pub vz: Vec<f64>,
+}
+
+/// Read the script's outputs in `out` into a `PeerState` (notes include the cross-checks).
+pub fn parse_outputs(scene: &Scene, init: &InitialState, out: &Path) -> std::result::Result<Outputs, String> {
+    let read = |name: &str| {
+        std::fs::read_to_string(out.join(name)).map_err(|e| format!("cannot read {name}: {e}"))
+    };
+    // status.json is written last: without it the others may be stale or partial.
+    let status_text = read("status.json")?;
+    let status: StatusY =
+        serde_json::from_str(&status_text).map_err(|e| format!("status.json: {e}"))?;
+    let n = init.len();
+    let parts: Vec<ParticleRow> = parse_csv("particles.csv", &read("particles.csv")?, |p: &ParticleRow| {
+        all_finite(&[p.x, p.y, p.z, p.vx, p.vy, p.vz, p.mass, p.d])
+    })?;
+    if parts.len() != n {
+        return Err(format!("particles.csv: {} particles, the scene has {n}", parts.len()));
+    }
+    for (k, p) in parts.iter().enumerate() {
+        if p.id != k {
+            return Err(format!("particles.csv: line {}: id {} where {k} was expected", k + 2, p.id));
+        }
+    }
+    let rows: Vec<ContactRowY> = parse_csv("contacts.csv", &read("contacts.csv")?, |c: &ContactRowY| {
+        all_finite(&[c.nx, c.ny, c.nz, c.pen, c.fx, c.fy, c.fz])
+    })?;
+    let law = ContactLaw {
+        k: scene.material.k(),
+        mu: scene.material.mu(),
+        clip: false,
+    };
+    let mut contacts = Vec::with_capacity(rows.len());
+    let (mut off_plane, mut wall_dev, mut law_dev, mut fmax) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for (k, c) in rows.iter().enumerate() {
+        let line = k + 2;
+        if c.id1 >= n || c.id2 >= n as i64 || c.id2 < -1 || c.id2 == c.id1 as i64 {
+            return Err(format!(
+                "contacts.csv: line {line}: contact ({}, {}) names a particle that does not exist",
+                c.id1, c.id2
+            ));
+        }
+        if !(c.pen > 0.0) {
+            continue;
+        }
+        off_plane = off_plane.max(c.ny.abs()).max(c.fy.abs() / (c.fx.hypot(c.fz)).max(f64::MIN_POSITIVE));
+        if c.id2 == -1 {
+            let i = c.id1;
+            let native = bottom_wall_contact(i, parts[i].z, parts[i].vz, 0.5 * parts[i].d, init.walls.bottom.unwrap_or(0.0), &law);
+            match native {
+                Some(w) => wall_dev = wall_dev.max((w.fz - c.fz).abs() / w.fz.abs().max(f64::MIN_POSITIVE)),
+                None => wall_dev = f64::INFINITY,
+            }
+            fmax = fmax.max(c.fz.abs());
+            contacts.push(Contact {
+                i,
+                j: WALL_BOTTOM,
+                nx: 0.0,
+                nz: -1.0,
+                overlap: c.pen,
+                fn_: c.fz,
+                fx: 0.0,
+                fz: c.fz,
+            });
+        } else {
+            let (i, j) = (c.id1, c.id2 as usize);
+            // f on i is −F n: the normal force (positive repels) is −f·n.
+            let fn_ = -(c.fx * c.nx + c.fz * c.nz);
+            let vn = (parts[j].vx - parts[i].vx) * c.nx + (parts[j].vz - parts[i].vz) * c.nz;
+            law_dev = law_dev.max((law.normal_force(c.pen, vn) - fn_).abs());
+            fmax = fmax.max(fn_.abs());
+            contacts.push(Contact {
+                i,
+                j: j as i64,
+                nx: c.nx,
+                nz: c.nz,
+                overlap: c.pen,
+                fn_,
+                fx: c.fx,
+                fz: c.fz,
+            });
+        }
+    }
+    let mut criteria = Vec::new();
+    for c in &status.criteria {
+        criteria.push(Criterion {
+            name: c.name.clone(),
+            threshold: parse_f64("threshold", &c.threshold)?,
+            value: parse_f64("value", &c.value)?,
+            held: c.held,
+            held_since: c.held_since,
+        });
+    }
+    if criteria.len() != 3 {
+        return Err(format!("status.json: {} criteria, expected 3", criteria.len()));
+    }
+    let wall_seconds = parse_f64("wall_seconds", &status.wall_seconds)?;
+    let mut notes = vec![
+        "YADE NewtonIntegrator (leapfrog, damping 0); LudingMat + Law2_ScGeom_LudingPhys_Basic \
+         (k1 = k, G0 = mu, kp = k(1+1e-6), kc = 0, frictionAngle = 0); flat floor as a script force"
+            .to_string(),
+    ];
+    notes.extend(status.notes.iter().cloned());
+    notes.push(format!(
+        "cross-check: YADE contact force vs the pilestress law at YADE's overlap and velocities: max |dF| / max |F| = {:.3e}",
+        law_dev / fmax.max(f64::MIN_POSITIVE)
+    ));
+    if init.walls.bottom.is_some() {
+        notes.push(format!(
+            "cross-check: floor force vs engines::bottom_wall_contact at the same penetration: max relative deviation {wall_dev:.3e}"
+        ));
+    }
+    notes.push(format!("cross-check: largest out-of-plane normal/force component {off_plane:.3e}"));
+    if let Ok(text) = read("body_stress.csv") {
+        match body_stress_deviation(init, &parts, &contacts, &text) {
+            Ok(d) => notes.push(format!(
+                "cross-check: YADE bodyStressTensors() x (4/3) pi r^3 vs pilestress's sum of q (x) f over particle contacts: \
+                 max |difference| / max |entry| = {d:.3e}"
+            )),
+            Err(e) => notes.push(format!("cross-check: bodyStressTensors not compared: {e}")),
+        }
+    }
+    let _ = fmax;
+    let state = PeerState {
+        x: parts.iter().map(|p| p.x).collect(),
+        z: parts.iter().map(|p| p.z).collect(),
+        diameter: parts.iter().map(|p| p.d).collect(),
+        mass: parts.iter().map(|p| p.mass).collect(),
+        contacts,
+        steps: status.steps,
+        converged: status.converged,
+        converged_by: converged_by(&criteria, status.converged, scene.protocol.max_steps),
+        ke_over_pe: criteria[0].value,
+        criteria,
+        wall_seconds,
+        engine_version: format!("yade {}", status.yade_version),
+        notes,
+    };
+    Ok(Outputs {
+        state,
+        vx: parts.iter().map(|p| p.vx).collect(),
+        vz: parts.iter().map(|p| p.vz).collect(),
+    })
+}
+
+/// YADE's per-body stress is Σ f ⊗ l / ((4/3) π r³) with σ_ab = f_a l_b (compression
+/// negative) over its interactions only (not the script's floor, not the side walls).
+/// Undo the volume and compare with pilestress's Σ q ⊗ f over particle contacts.
+fn body_stress_deviation(
+    init: &InitialState,
+    parts: &[ParticleRow],
+    contacts: &[Contact],
+    text: &str,
+) -> std::result::Result<f64, String> {
+    let rows: Vec<BodyStressRow> = parse_csv("body_stress.csv", text, |b: &BodyStressRow| {
+        all_finite(&[b.r, b.xx, b.xz, b.zx, b.zz])
+    })?;
+    if rows.len() != init.len() {
+        return Err(format!("{} rows for {} particles", rows.len(), init.len()));
+    }
+    let pairs: Vec<Contact> = contacts.iter().filter(|c| c.j >= 0).cloned().collect();
+    let radius: Vec<f64> = parts.iter().map(|p| 0.5 * p.d).collect();
+    let m = observe::moment_sums(&radius, &pairs);
+    let (mut dev, mut scale) = (0.0f64, 0.0f64);
+    for (b, mi) in rows.iter().zip(&m) {
+        let _ = b.id;
+        let v3 = 4.0 / 3.0 * std::f64::consts::PI * b.r.powi(3);
+        // ours: [q_x f_x, q_z f_z, q_x f_z, q_z f_x]; YADE: [xx, xz, zx, zz] = f_a l_b.
+        let y = [b.xx * v3, b.zz * v3, b.zx * v3, b.xz * v3];
+        for k in 0..4 {
+            dev = dev.max((y[k] - mi[k]).abs());
+            scale = scale.max(mi[k].abs());
+        }
+    }
+    Ok(dev / scale.max(f64::MIN_POSITIVE))
+}
+
+/// The native solver's wording of how a run ended (solver.rs).
+pub fn converged_by(criteria: &[Criterion], converged: bool, max_steps: u64) -> String {
+    if converged {
+        criteria
+            .iter()
+            .map(|c| {
+                format!(
+                    "{} = {:.3e} < {:.1e} since step {}",
+                    c.name,
+                    c.value,
+                    c.threshold,
+                    c.held_since.unwrap_or(0)
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+    } else {
+        format!(
+            "not converged: step limit protocol.max_steps = {max_steps} reached; {}",
+            criteria
+                .iter()
+                .map(|c| format!(
+                    "{} = {:.3e} ({} {:.1e})",
+                    c.name,
+                    c.value,
+                    if c.held { "<" } else { "not <" },
+                    c.threshold
+                ))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    }
+}
+
+impl Yade {
+    fn binary(opts_binary: Option<&Path>) -> Result<PathBuf> {
+        find_binary(opts_binary, ENV_VAR, &["yade"]).ok_or_else(|| {
+            engine_err(
+                format!(
+                    "the yade binary was not found: pass --yade PATH, set ${ENV_VAR}, or install \
+                     Debian's yade (apt-get install yade) so that `yade` is on PATH"
+                ),
+                "",
+            )
+        })
+    }
+}
+
+impl Engine for Yade {
+    fn name(&self) -> &'static str {
+        "yade"
+    }
+
+    fn version(&self, binary: Option<&Path>) -> Option<String> {
+        let bin = Yade::binary(binary).ok()?;
+        let dir = tempfile::tempdir().ok()?;
+        let mut cmd = Command::new(&bin);
+        cmd.arg("--version").current_dir(dir.path());
+        let (code, text) = run_with_limit(cmd, &dir.path().join("version.log"), Duration::from_secs(20)).ok()?;
+        if code != Some(0) {
+            return None;
+        }
+        let line = text.lines().find(|l| !l.trim().is_empty())?.trim();
+        Some(match line.strip_prefix("Yade version:") {
+            Some(v) => format!("yade {}", v.trim()),
+            None => line.to_string(),
+        })
+    }
+
+    fn export(&self, scene: &Scene, origin: &str, dir: &Path) -> Result<Vec<PathBuf>> {
+        let files = deck(scene, origin)?;
+        let mut written = Vec::new();
+        for (name, text) in files {
+            let p = dir.join(name);
+            write_file_atomic(&p, text.as_bytes())?;
+            written.push(p);
+        }
+        Ok(written)
+    }
+
+    fn run(&self, scene: &Scene, origin: &str, opts: &PeerOptions) -> Result<ResultSet> {
+        check_runnable(scene, origin)?;
+        let bin = Yade::binary(opts.binary.as_deref())?;
+        let t0 = Instant::now();
+        let init = initial_state(scene, origin)?;
+        let _tmp;
+        let work: PathBuf = match &opts.work_dir {
+            Some(d) => {
+                std::fs::create_dir_all(d).map_err(|source| Error::Write {
+                    path: d.clone(),
+                    source,
+                })?;
+                d.clone()
+            }
+            None => {
+                let t = tempfile::Builder::new()
+                    .prefix("pilestress-yade-")
+                    .tempdir()
+                    .map_err(|source| Error::Write {
+                        path: std::env::temp_dir(),
+                        source,
+                    })?;
+                let p = t.path().to_path_buf();
+                _tmp = t;
+                p
+            }
+        };
+        self.export(scene, origin, &work)?;
+        let out = work.join("out");
+        if out.exists() {
+            std::fs::remove_dir_all(&out).map_err(|source| Error::Write {
+                path: out.clone(),
+                source,
+            })?;
+        }
+        let mut cmd = Command::new(&bin);
+        cmd.args(["-n", "-x", "pile.py", "out"]).current_dir(&work);
+        let (code, log) = run_with_limit(cmd, &work.join("yade.log"), opts.time_limit)?;
+        match code {
+            Some(0) => {}
+            Some(c) => {
+                return Err(engine_err(
+                    format!("{} exited with status {c} running {}", bin.display(), work.join("pile.py").display()),
+                    &log,
+                ))
+            }
+            None => {
+                return Err(engine_err(
+                    format!("{} was killed by a signal running {}", bin.display(), work.join("pile.py").display()),
+                    &log,
+                ))
+            }
+        }
+        let mut parsed = parse_outputs(scene, &init, &out)
+            .map_err(|e| engine_err(format!("malformed output in {}: {e}", out.display()), &log))?;
+        parsed.state.notes.push(format!(
+            "YADE process wall time {:.2} s (script {:.2} s)",
+            t0.elapsed().as_secs_f64(),
+            parsed.state.wall_seconds
+        ));
+        let scene_file = if opts.scene_file.is_empty() {
+            origin.to_string()
+        } else {
+            opts.scene_file.clone()
+        };
+        Ok(assemble("yade", scene, &init, parsed.state, &scene_file))
+    }
+}
+
+/// `pilestress export yade SCENE --out DIR`.
+pub fn cli_export(scene_path: &Path, set: &[String], out: &Path) -> Result<i32> {
+    let sc = Scene::load(scene_path, set)?;
+    let files = Yade.export(&sc, &scene_path.display().to_string(), out)?;
+    for f in files {
+        println!("wrote {}", f.display());
+    }
+    Ok(0)
+}
+
+/// `pilestress peer yade SCENE --out DIR [--set k=v] [--yade PATH] [--timeout S] [--keep DIR]`.
+pub fn cli_peer(
+    scene_path: &Path,
+    out: &Path,
+    set: &[String],
+    yade: Option<PathBuf>,
+    timeout_s: f64,
+    keep: Option<PathBuf>,
+) -> Result<i32> {
+    if !(timeout_s.is_finite() && timeout_s > 0.0) {
+        return Err(Error::Other(format!("--timeout must be a positive number of seconds, got {timeout_s}")));
+    }
+    let sc = Scene::load(scene_path, set)?;
+    let origin = scene_path.display().to_string();
+    let opts = PeerOptions {
+        binary: yade,
+        time_limit: Duration::from_secs_f64(timeout_s),
+        mpi: None,
+        work_dir: keep,
+        scene_file: origin.clone(),
+    };
+    let res = Yade.run(&sc, &origin, &opts)?;
+    res.write(out)?;
+    let s = &res.summary;
+    println!(
+        "{} (yade): {} particles, {} steps, {:.2} s wall, {}",
+        s.scene,
+        s.n_particles,
+        s.steps,
+        s.wall_seconds,
+        if s.converged { "static" } else { "NOT CONVERGED" }
+    );
+    println!("  {}", s.converged_by);
+    for n in &s.notes {
+        println!("  {n}");
+    }
+    println!("  results in {}", out.display());
+    Ok(if s.converged { 0 } else { 2 })
+}
+
+/// Write the decks of every scene file in `scenes` into `root/<scene name>/`.
+pub fn export_all(scenes: &Path, root: &Path) -> Result<Vec<PathBuf>> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(scenes)
+        .map_err(|source| Error::Read {
+            path: scenes.to_path_buf(),
+            source,
+        })?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    let mut dirs = Vec::new();
+    for f in files {
+        let sc = Scene::load(&f, &[])?;
+        let dir = root.join(sc.display_name());
+        let origin = format!(
+            "reference/scenes/{}",
+            f.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+        );
+        Yade.export(&sc, &origin, &dir)?;
+        dirs.push(dir);
+    }
+    Ok(dirs)
+}
