@@ -67,6 +67,9 @@ pub enum Command {
         /// Keep the peer's working directory (deck, log, raw outputs) here.
         #[arg(long)]
         keep: Option<PathBuf>,
+        /// Do not run: parse the finished run kept in --keep DIR again.
+        #[arg(long)]
+        reuse: bool,
     },
 }
 
@@ -129,8 +132,11 @@ pub fn run(cli: Cli) -> Result<i32> {
             yade,
             timeout,
             keep,
+            reuse,
         } => match engine.as_str() {
-            "yade" => crate::engines::yade::cli_peer(&scene, &out, &set, yade, timeout, keep),
+            "yade" => {
+                crate::engines::yade::cli_peer(&scene, &out, &set, yade, timeout, keep, reuse)
+            }
             other => Err(Error::Other(format!(
                 "peer: engine {other:?} is not available here (known: yade)"
             ))),

@@ -124,6 +124,8 @@ def current_contacts():
     out = []
     for I in O.interactions.all(False):
         i, j = I.id1, I.id2
+        if FIXED[i] and FIXED[j]:
+            continue  # immobile neighbours carry no force in pilestress
         a, b = O.bodies[i].state, O.bodies[j].state
         dx = b.pos[0] - a.pos[0]
         dz = b.pos[2] - a.pos[2]
@@ -165,8 +167,8 @@ def yade_contacts():
         notes.append("the final force evaluation changed positions or velocities")
     out = []
     for I in O.interactions:
-        if not I.isReal:
-            continue
+        if not I.isReal or (FIXED[I.id1] and FIXED[I.id2]):
+            continue  # (touching immobile neighbours: not a contact in pilestress)
         pen = I.geom.penetrationDepth
         if not pen > 0.0:
             continue
@@ -313,6 +315,10 @@ def settle(ramp):
             sane(c, step)
             if step - start >= ramp and det.check(c, step):
                 return True
+            if step % (100 * CHECK_EVERY) == 0:
+                m = det.last
+                print("pilestress-yade: step %d%s" % (step, "" if m is None else
+                      "  KE/PE %.2e  residual %.2e  dsigma %.2e" % m), flush=True)
     return False
 
 

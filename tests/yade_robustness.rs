@@ -1,0 +1,278 @@
+//! The YADE adapter against fake `yade` binaries (shell scripts; no YADE needed): every
+//! failure is a clear `Error::Engine` carrying the tail of the peer's own output with the
+//! banner filtered, never a panic or a hang, and no result directory is left behind.
+
+use pilestress::engines::{yade, Engine, PeerOptions};
+use pilestress::error::Error;
+use pilestress::scene::Scene;
+use std::os::unix::fs::PermissionsExt;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// A small pile (15 particles), leapfrog.
+fn scene() -> Scene {
+    Scene::from_toml_str(
+        "[pile]\nslope = 60\nl0 = 5\nbase = \"bumpy\"\n[protocol]\nintegrator = \"leapfrog\"\n",
+        "small.toml",
+        &[],
+    )
+    .unwrap()
+}
+
+const BANNER: &str = "echo 'Welcome to Yade 2023.02a'
+echo 'TCP python prompt on localhost:9000, auth cookie `abc`'
+echo 'XMLRPC info provider on http://localhost:21000'
+echo 'Running script pile.py'
+";
+
+/// Write an executable fake yade; it is called as `yade -n -x pile.py out` in the deck dir.
+fn fake(dir: &Path, body: &str) -> PathBuf {
+    let p = dir.join("yade");
+    std::fs::write(&p, format!("#!/bin/sh\n{BANNER}{body}\n")).unwrap();
+    std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+    p
+}
+
+fn run(bin: &Path, limit: Duration) -> Result<pilestress::io::ResultSet, Error> {
+    let opts = PeerOptions {
+        binary: Some(bin.to_path_buf()),
+        time_limit: limit,
+        ..PeerOptions::default()
+    };
+    yade::Yade.run(&scene(), "small.toml", &opts)
+}
+
+fn engine_error(r: Result<pilestress::io::ResultSet, Error>) -> (String, String) {
+    match r {
+        Err(Error::Engine {
+            engine,
+            message,
+            log_tail,
+        }) => {
+            assert_eq!(engine, "yade");
+            assert!(
+                !log_tail.contains("TCP python prompt"),
+                "banner not filtered: {log_tail}"
+            );
+            (message, log_tail)
+        }
+        Err(e) => panic!("expected an engine error, got {e}"),
+        Ok(_) => panic!("expected an engine error, got a result"),
+    }
+}
+
+/// Outputs a well-formed run would write: particles at rest where they started, no
+/// contacts, three criteria. `particles` replaces the particle rows when given.
+const GOOD_OUTPUTS: &str = r#"mkdir -p "$4"
+awk -F, 'NR==1 {print "id,x,y,z,vx,vy,vz,mass,d"; next} {print $1","$6",0.0,"$7",0.0,0.0,0.0,"$9","$8}' initial.csv > "$4/particles.csv"
+echo 'id1,id2,nx,ny,nz,pen,fx,fy,fz' > "$4/contacts.csv"
+cat > "$4/status.json" <<'J'
+{"scene": "small", "yade_version": "2023.02a", "steps": 11000, "converged": false,
+ "criteria": [{"name": "ke_over_pe", "threshold": "1e-14", "value": "inf", "held": false, "held_since": null},
+              {"name": "residual", "threshold": "1e-08", "value": "1.0", "held": false, "held_since": null},
+              {"name": "stress_change", "threshold": "1e-09", "value": "inf", "held": false, "held_since": null}],
+ "wall_seconds": "0.5", "notes": []}
+J
+"#;
+
+#[test]
+fn a_well_formed_fake_run_parses() {
+    let dir = tempfile::tempdir().unwrap();
+    let bin = fake(dir.path(), GOOD_OUTPUTS);
+    let res = run(&bin, Duration::from_secs(30)).unwrap();
+    assert_eq!(res.summary.engine, "yade");
+    assert_eq!(res.summary.engine_version, "yade 2023.02a");
+    assert_eq!(res.particles.len(), 15);
+    assert_eq!(res.summary.steps, 11000);
+    assert!(!res.summary.converged);
+    assert!(res.summary.converged_by.starts_with("not converged"));
+    assert!(res.summary.criteria[0].value.is_infinite());
+}
+
+#[test]
+fn missing_binary_is_a_clear_error() {
+    let (msg, _) = engine_error(run(
+        Path::new("/nonexistent/bin/yade"),
+        Duration::from_secs(5),
+    ));
+    assert!(msg.contains("cannot start /nonexistent/bin/yade"), "{msg}");
+}
+
+#[test]
+fn nonzero_exit_carries_the_log_tail() {
+    let dir = tempfile::tempdir().unwrap();
+    let bin = fake(
+        dir.path(),
+        "echo 'Traceback (most recent call last):' >&2\necho 'NameError: name LudingMat is not defined' >&2\nexit 1",
+    );
+    let (msg, tail) = engine_error(run(&bin, Duration::from_secs(30)));
+    assert!(msg.contains("exited with status 1"), "{msg}");
+    assert!(
+        tail.contains("NameError: name LudingMat is not defined"),
+        "{tail}"
+    );
+}
+
+#[test]
+fn a_blow_up_reported_by_the_script_is_shown() {
+    let dir = tempfile::tempdir().unwrap();
+    let bin = fake(
+        dir.path(),
+        "echo 'pilestress-yade: error: the simulation blew up at step 3000: particle 7 overlaps by 2.500e-1 d0 (limit 0.2 d0)' >&2\nexit 4",
+    );
+    let (msg, tail) = engine_error(run(&bin, Duration::from_secs(30)));
+    assert!(msg.contains("status 4"), "{msg}");
+    assert!(tail.contains("blew up at step 3000"), "{tail}");
+}
+
+#[test]
+fn a_hang_is_killed_at_the_time_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    // The child of the fake must die too (process group kill): `wait` would block on it.
+    let bin = fake(dir.path(), "echo 'step 1000' \nsleep 300 &\nwait");
+    let t0 = Instant::now();
+    let (msg, tail) = engine_error(run(&bin, Duration::from_millis(1500)));
+    let took = t0.elapsed();
+    assert!(took < Duration::from_secs(20), "took {took:?}");
+    assert!(
+        msg.contains("did not finish within the time limit"),
+        "{msg}"
+    );
+    assert!(tail.contains("step 1000"), "{tail}");
+}
+
+#[test]
+fn exit_zero_without_outputs_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let bin = fake(dir.path(), "echo 'all done'");
+    let (msg, tail) = engine_error(run(&bin, Duration::from_secs(30)));
+    assert!(
+        msg.contains("malformed output") && msg.contains("status.json"),
+        "{msg}"
+    );
+    assert!(tail.contains("all done"));
+}
+
+#[test]
+fn truncated_particles_csv_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let body = format!("{GOOD_OUTPUTS}\nhead -c 300 \"$4/particles.csv\" > \"$4/p\" && mv \"$4/p\" \"$4/particles.csv\"");
+    let bin = fake(dir.path(), &body);
+    let (msg, _) = engine_error(run(&bin, Duration::from_secs(30)));
+    assert!(msg.contains("particles.csv"), "{msg}");
+}
+
+#[test]
+fn nan_in_outputs_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let body =
+        format!("{GOOD_OUTPUTS}\nsed -i '5s/^\\([0-9]*\\),[^,]*,/\\1,nan,/' \"$4/particles.csv\"");
+    let bin = fake(dir.path(), &body);
+    let (msg, _) = engine_error(run(&bin, Duration::from_secs(30)));
+    assert!(
+        msg.contains("particles.csv: line 5") && msg.contains("not finite"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn a_contact_with_an_unknown_particle_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let body =
+        format!("{GOOD_OUTPUTS}\necho '3,99,1.0,0.0,0.0,1e-6,0.0,0.0,0.0' >> \"$4/contacts.csv\"");
+    let bin = fake(dir.path(), &body);
+    let (msg, _) = engine_error(run(&bin, Duration::from_secs(30)));
+    assert!(
+        msg.contains("contacts.csv: line 2") && msg.contains("does not exist"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn malformed_status_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let body = format!("{GOOD_OUTPUTS}\necho '{{\"steps\": ' > \"$4/status.json\"");
+    let bin = fake(dir.path(), &body);
+    let (msg, _) = engine_error(run(&bin, Duration::from_secs(30)));
+    assert!(msg.contains("status.json"), "{msg}");
+}
+
+#[test]
+fn failed_peer_leaves_no_result_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    let bin = fake(dir.path(), "exit 2");
+    let scene_file = dir.path().join("small.toml");
+    std::fs::write(
+        &scene_file,
+        "[pile]\nslope = 60\nl0 = 5\nbase = \"bumpy\"\n",
+    )
+    .unwrap();
+    let out = dir.path().join("result");
+    let r = yade::cli_peer(
+        &scene_file,
+        &out,
+        &["protocol.integrator=leapfrog".into()],
+        Some(bin),
+        30.0,
+        None,
+        false,
+    );
+    assert!(matches!(r, Err(Error::Engine { .. })));
+    assert!(!out.exists());
+}
+
+#[test]
+fn unsupported_scenes_fail_before_running() {
+    let dir = tempfile::tempdir().unwrap();
+    // Would hang if it ran.
+    let bin = fake(dir.path(), "sleep 300");
+    let opts = PeerOptions {
+        binary: Some(bin),
+        time_limit: Duration::from_secs(600),
+        ..PeerOptions::default()
+    };
+    let verlet = Scene::from_toml_str(
+        "[pile]\nslope = 60\nl0 = 5\nbase = \"bumpy\"\n",
+        "v.toml",
+        &[],
+    )
+    .unwrap();
+    match yade::Yade.run(&verlet, "v.toml", &opts) {
+        Err(Error::SceneKey { key, message, .. }) => {
+            assert_eq!(key, "protocol.integrator");
+            assert!(
+                message.contains("--set protocol.integrator=leapfrog"),
+                "{message}"
+            );
+        }
+        _ => panic!("a verlet scene must be refused"),
+    }
+    let clip = Scene::from_toml_str(
+        "[pile]\nslope = 60\nl0 = 5\nbase = \"bumpy\"\n[material]\nclip_attractive = true\n[protocol]\nintegrator = \"leapfrog\"\n",
+        "c.toml",
+        &[],
+    )
+    .unwrap();
+    match yade::Yade.run(&clip, "c.toml", &opts) {
+        Err(Error::SceneKey { key, .. }) => assert_eq!(key, "material.clip_attractive"),
+        _ => panic!("clip_attractive must be refused"),
+    }
+    let d = tempfile::tempdir().unwrap();
+    assert!(yade::Yade.export(&clip, "c.toml", d.path()).is_err());
+}
+
+#[test]
+fn version_of_a_fake() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("yade");
+    std::fs::write(&p, "#!/bin/sh\necho 'Yade version: 2023.02a '\n").unwrap();
+    std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+    assert_eq!(
+        yade::Yade.version(Some(&p)).as_deref(),
+        Some("yade 2023.02a")
+    );
+    assert_eq!(
+        yade::Yade.version(Some(Path::new("/nonexistent/yade"))),
+        None
+    );
+}
