@@ -216,6 +216,47 @@ fn yade_runs_agree_with_native_leapfrog() {
     }
 }
 
+#[test]
+fn yade_polydisperse_growth_agrees_with_native_leapfrog() {
+    let Some(bin) = yade_binary() else { return };
+    // The growth phase (diameters ramped after the first relaxation) on a 35-particle
+    // 30° pile: ~10 s in YADE. Measured: 1.8e-13 (relative S), same stop step.
+    let path = format!("{ROOT}/reference/scenes/fdis_bumpy30_L1_97_r_1_30.toml");
+    let set: Vec<String> = [
+        "protocol.integrator=leapfrog",
+        "pile.l0=13",
+        "scene.name=fdis_small",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let sc = Scene::load(Path::new(&path), &set).unwrap();
+    let origin = "reference/scenes/fdis_bumpy30_L1_97_r_1_30.toml";
+    let opts = PeerOptions {
+        binary: Some(bin),
+        time_limit: Duration::from_secs(600),
+        ..PeerOptions::default()
+    };
+    let y = yade::Yade.run(&sc, origin, &opts).unwrap();
+    assert!(y
+        .summary
+        .notes
+        .iter()
+        .any(|n| n.contains("diameters grown")));
+    let nat = native(&sc, origin);
+    let case = Case {
+        name: "fdis_small",
+        tol: 1e-8,
+        step_checks: 1,
+    };
+    assert_agree(
+        &nat,
+        &y,
+        &case,
+        "polydisperse 30° pile, l0 = 13: native leapfrog vs yade",
+    );
+}
+
 /// Two mobile discs head-on at 0.1 m/s, 1e-9 m apart, integrated by the native leapfrog
 /// with the scene's default law: the restitution coefficient.
 fn native_collision_e() -> f64 {
@@ -264,7 +305,7 @@ O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb()]),
              NewtonIntegrator(damping=0.0, gravity=(0, 0, 0))]
 O.dt = 1e-5
 O.run(400, True)
-print("E=%r" % ((O.bodies[0].state.vel[0] - O.bodies[1].state.vel[0]) / v0))
+print("E=%r" % ((O.bodies[1].state.vel[0] - O.bodies[0].state.vel[0]) / v0))
 "#
 }
 

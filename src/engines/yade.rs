@@ -461,9 +461,9 @@ pub fn parse_outputs(
                 c.id1, c.id2
             ));
         }
-        // Immobile neighbours touching within rounding are no contact natively.
-        if !(c.pen > 0.0)
-            || (c.id2 >= 0 && init.info[c.id1].fixed && init.info[c.id2 as usize].fixed)
+        // Immobile neighbours touching within rounding are no contact natively (pen is
+        // finite here, checked by parse_csv).
+        if c.pen <= 0.0 || (c.id2 >= 0 && init.info[c.id1].fixed && init.info[c.id2 as usize].fixed)
         {
             continue;
         }
@@ -614,9 +614,9 @@ fn body_stress_deviation(
         let v3 = 4.0 / 3.0 * std::f64::consts::PI * b.r.powi(3);
         // ours: [q_x f_x, q_z f_z, q_x f_z, q_z f_x]; YADE: [xx, xz, zx, zz] = f_a l_b.
         let y = [b.xx * v3, b.zz * v3, b.zx * v3, b.xz * v3];
-        for k in 0..4 {
-            dev = dev.max((y[k] - mi[k]).abs());
-            scale = scale.max(mi[k].abs());
+        for (a, b) in y.iter().zip(mi) {
+            dev = dev.max((a - b).abs());
+            scale = scale.max(b.abs());
         }
     }
     Ok(dev / scale.max(f64::MIN_POSITIVE))
