@@ -564,7 +564,6 @@ pub fn parse_outputs(
             Err(e) => notes.push(format!("cross-check: bodyStressTensors not compared: {e}")),
         }
     }
-    let _ = fmax;
     let state = PeerState {
         x: parts.iter().map(|p| p.x).collect(),
         z: parts.iter().map(|p| p.z).collect(),
