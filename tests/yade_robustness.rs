@@ -276,3 +276,61 @@ fn version_of_a_fake() {
         None
     );
 }
+
+#[test]
+fn cli_without_yade_on_path_says_how_to_get_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene_file = dir.path().join("small.toml");
+    std::fs::write(
+        &scene_file,
+        "[pile]\nslope = 60\nl0 = 5\nbase = \"bumpy\"\n",
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_pilestress"))
+        .args(["peer", "yade"])
+        .arg(&scene_file)
+        .args(["--set", "protocol.integrator=leapfrog", "--out"])
+        .arg(dir.path().join("res"))
+        .env_clear()
+        .env("PATH", "/nonexistent")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("yade binary was not found") && err.contains("PILESTRESS_YADE"),
+        "{err}"
+    );
+    assert!(!dir.path().join("res").exists());
+}
+
+#[test]
+fn cli_export_writes_the_deck() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene_file = dir.path().join("small.toml");
+    std::fs::write(&scene_file, "[pile]\nslope = 60\nl0 = 5\nbase = \"flat\"\n").unwrap();
+    let deck = dir.path().join("deck");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_pilestress"))
+        .args(["export", "yade"])
+        .arg(&scene_file)
+        .arg("--out")
+        .arg(&deck)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let py = std::fs::read_to_string(deck.join("pile.py")).unwrap();
+    assert!(
+        py.contains("FLOOR_Z = 0.0"),
+        "flat base: the floor is in the deck"
+    );
+    assert!(
+        py.contains("YADE integrates with leapfrog"),
+        "a verlet scene says what runs"
+    );
+    let csv = std::fs::read_to_string(deck.join("initial.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 15);
+}

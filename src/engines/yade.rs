@@ -769,6 +769,13 @@ impl Engine for Yade {
         }
         let mut parsed = parse_outputs(scene, &init, &out)
             .map_err(|e| engine_err(format!("malformed output in {}: {e}", out.display()), &log))?;
+        if opts.mpi.is_some() {
+            // One thread was much faster than -j2 on 2 shared cores (peers.md).
+            parsed
+                .state
+                .notes
+                .push("the MPI option does not apply to YADE: it ran on one thread".into());
+        }
         parsed.state.notes.push(format!(
             "YADE process wall time {:.2} s (script {:.2} s)",
             t0.elapsed().as_secs_f64(),
