@@ -838,7 +838,7 @@ pub fn cli_peer(
     keep: Option<PathBuf>,
     reuse: bool,
 ) -> Result<i32> {
-    if !(timeout_s.is_finite() && timeout_s > 0.0) {
+    if !timeout_s.is_finite() || timeout_s <= 0.0 {
         return Err(Error::Other(format!(
             "--timeout must be a positive number of seconds, got {timeout_s}"
         )));
