@@ -154,7 +154,7 @@ pub struct PeerArgs {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// The peer binary (default: the engine's environment variable, e.g. PILESTRESS_LMP, then PATH).
-    #[arg(long = "bin", visible_alias = "lmp", value_name = "PATH")]
+    #[arg(long = "bin", visible_aliases = ["lmp", "yade", "liggghts"], value_name = "PATH")]
     pub binary: Option<PathBuf>,
     /// Kill the peer after this many seconds.
     #[arg(long, default_value_t = 1800)]

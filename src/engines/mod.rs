@@ -10,6 +10,7 @@
 pub mod dump;
 pub mod lammps;
 pub mod native;
+pub mod yade;
 
 use crate::error::{Error, Result};
 use crate::io::{Criterion, ResultSet, Summary};
@@ -82,7 +83,11 @@ pub trait Engine {
 
 /// Every engine pilestress knows, native first.
 pub fn all() -> Vec<Box<dyn Engine>> {
-    vec![Box::new(native::Native), Box::new(lammps::Lammps)]
+    vec![
+        Box::new(native::Native),
+        Box::new(lammps::Lammps),
+        Box::new(yade::Yade),
+    ]
 }
 
 /// Look an engine up by name.
