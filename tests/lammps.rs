@@ -32,9 +32,11 @@ use pilestress::io::ResultSet;
 use pilestress::scene::Scene;
 use std::path::Path;
 
-/// A well-posed scene (the static state does not move under a 1e-12 m jitter: measured
-/// 1e-13..1e-10, or 2e-8 for fig2b where the jitter only moves the stop step) and its
-/// same-step tolerances (stress, contact force).
+/// A scene compared per particle at the same step, and its tolerances (stress, contact
+/// force). All are well-posed (a 1e-12 m jitter moves the state by 1e-13..1e-10) except
+/// fig2b, whose flat-base state is ill-conditioned at g = 0.1 (a jitter can select another
+/// state): with the identical start and protocol both engines still follow the same
+/// trajectory to the same step, which is what this comparison checks.
 struct Case {
     name: &'static str,
     stress_tol: f64,
@@ -62,8 +64,23 @@ const WELL_POSED: &[Case] = &[
         stress_tol: 1e-8,
         force_tol: 1e-8,
     },
+    // At g = 0.01 (like the smallg pile) the loads are 1000 times smaller while the
+    // rounding of positions is not, so the same-step noise is ~100 times that of g = 9.81:
+    // measured 1.4e-10 (pinned) and 4.7e-11 (live); the smallg tolerance applies.
     Case {
         name: "figt_bumpy60_L1_20_vacancy_R7",
+        stress_tol: 2e-9,
+        force_tol: 2e-9,
+    },
+    // Squeezed bases (immobile row-0 discs overlapping each other, excluded from
+    // interacting in both engines): measured 1.9e-12 and 3.6e-12, as c = 0.
+    Case {
+        name: "fnet_bumpy30_L1_19_c_m1_750",
+        stress_tol: 1e-11,
+        force_tol: 2e-11,
+    },
+    Case {
+        name: "fnet_bumpy30_L1_19_c_m1_150",
         stress_tol: 1e-11,
         force_tol: 2e-11,
     },

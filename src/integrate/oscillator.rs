@@ -39,7 +39,10 @@ fn one_particle(x0: f64) -> Particles {
 }
 
 /// Does the scheme stay bounded for `steps` steps at ω0·dt = `w_dt` with damping ratio
-/// γ/ω0 = `zeta`? Growth beyond 10× the start counts as unstable.
+/// γ/ω0 = `zeta`? Energy growth beyond 1e8 × the start counts as unstable: a stable scheme
+/// near its limit oscillates with a bounded but large amplitude (1/√(1 − (ω dt/2)²) for
+/// Störmer), while beyond the limit the growth is exponential and passes 1e8 in a few
+/// hundred steps.
 pub fn is_stable(kind: IntegratorKind, w_dt: f64, zeta: f64, steps: usize) -> bool {
     let dt = w_dt; // ω0 = 1
     let mut field = Oscillator {
@@ -53,7 +56,7 @@ pub fn is_stable(kind: IntegratorKind, w_dt: f64, zeta: f64, steps: usize) -> bo
     for _ in 0..steps {
         integ.step(&mut p, &mut field, dt);
         let e = p.x[0] * p.x[0] + p.vx[0] * p.vx[0];
-        if e.is_nan() || e >= 100.0 {
+        if e.is_nan() || e >= 1e8 {
             return false;
         }
     }

@@ -15,13 +15,13 @@ K = 66.7  # spring constant k = (k/m) m0 (N/m)
 MU = 0.016700000000000003  # dashpot mu = gamma m0 (kg/s)
 D0 = 0.0015  # reference diameter (m)
 M0 = 1e-5  # mass of a particle of diameter d0 (kg)
-G = 9.81  # final gravity (m/s^2)
+G = 0.1  # final gravity (m/s^2)
 RAMP = 10000  # gravity g min(n/RAMP, 1) at step n
 DT = 1e-5  # time step (s)
 MAX_STEPS = 5000000  # give up (not converged) here
 CHECK_EVERY = 1000  # steps between static checks
 KE_OVER_PE = 1e-14  # static: kinetic / elastic energy below
-RESIDUAL = 1e-8  # static: max |net force| / (m_i g) below
+RESIDUAL = 1e-9  # static: max |net force| / (m_i g) below
 STRESS_CHANGE = 1e-9  # static: max stress change between checks / max stress below
 FLOOR_Z = 0.0  # flat bottom wall height (m)
 GROW_STEPS = 0  # polydisperse growth after the first relaxation (0: none)
