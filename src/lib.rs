@@ -20,3 +20,4 @@ pub mod engines;
 pub mod io;
 pub mod observe;
 pub mod solver;
+pub mod static_solver;

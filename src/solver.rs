@@ -302,7 +302,11 @@ impl Detector {
         };
         self.last = Some(m);
         let values = [m.ke_over_pe, m.residual, m.stress_change];
-        for ((value, threshold), held) in values.iter().zip(self.thresholds).zip(self.held_since.iter_mut()) {
+        for ((value, threshold), held) in values
+            .iter()
+            .zip(self.thresholds)
+            .zip(self.held_since.iter_mut())
+        {
             if *value < threshold {
                 held.get_or_insert(pile.step);
             } else {
@@ -334,6 +338,9 @@ impl Detector {
 
 /// Run a scene with the native engine to its static state.
 pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> {
+    if scene.protocol.method == crate::scene::Method::Static {
+        return crate::static_solver::run(scene, origin, opts);
+    }
     let t0 = Instant::now();
     let state = build::initial_state(scene, origin)?;
     let mut pile = Pile::new(scene, origin, state, opts.allow_unstable)?;
@@ -470,6 +477,7 @@ pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> 
         neighbor_builds: pile.field.neighbors.builds,
         force_evaluations: pile.field.evaluations,
         notes,
+        static_solver: None,
     };
     Ok(ResultSet {
         particles: records,

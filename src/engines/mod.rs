@@ -166,6 +166,7 @@ pub fn assemble(
         neighbor_builds: 0,
         force_evaluations: 0,
         notes: st.notes,
+        static_solver: None,
     };
     ResultSet {
         particles: records,

@@ -56,6 +56,30 @@ pub struct Summary {
     pub force_evaluations: u64,
     #[serde(default)]
     pub notes: Vec<String>,
+    /// Quasi-static solver diagnostics (`protocol.method = "static"`); absent for MD and peers.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub static_solver: Option<StaticReport>,
+}
+
+/// What the quasi-static solver did along the gravity path, and the buckling indicator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StaticReport {
+    /// Gravity stages solved (after adaptive halving).
+    pub stages: usize,
+    pub newton_iterations: usize,
+    /// Contacts lost and gained between the ends of successive stages.
+    pub contacts_opened: usize,
+    pub contacts_closed: usize,
+    /// Smallest eigenvalue of the final stiffness matrix over k (near zero: near buckling).
+    pub min_eigenvalue_over_k: f64,
+    /// min_eigenvalue_over_k below `static_solver::NEAR_BUCKLING`.
+    pub near_buckling: bool,
+    /// The stiffness was not positive definite somewhere on the path (a buckling point
+    /// was passed: the state reached depends on the path).
+    pub path_indefinite: bool,
+    /// Gravity at which that first happened (m/s²).
+    pub first_indefinite_g: Option<f64>,
+    pub negative_curvature_steps: usize,
 }
 
 /// A row of `contacts.csv`. `j` is a particle id or a wall code (−1 bottom, −2 left,

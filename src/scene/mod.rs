@@ -184,7 +184,7 @@ impl IntegratorKind {
 pub enum Method {
     /// Molecular dynamics with the gravity ramp (the paper's method).
     Md,
-    /// Quasi-static continuation in g (not implemented yet: rejected at validation).
+    /// Quasi-static continuation in g with Newton force balance (`static_solver`).
     Static,
 }
 
@@ -511,12 +511,6 @@ impl Scene {
             return Err(bad(
                 "protocol.jitter",
                 format!("must be between 0 and d0/100, got {}", pr.jitter),
-            ));
-        }
-        if pr.method == Method::Static {
-            return Err(bad(
-                "protocol.method",
-                "\"static\" (the quasi-static solver) is not available yet; use \"md\"".into(),
             ));
         }
         let s = &self.stop;

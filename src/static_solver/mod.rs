@@ -1,0 +1,648 @@
+//! Quasi-static solver (`protocol.method = "static"`): the static state without the
+//! dynamics.
+//!
+//! Gravity is raised in stages g_s = g·s/K (continuation in g) and at every stage the force
+//! balance ∇E = 0 is solved by Newton's method on the energy of `system` (springs plus
+//! gravity), with the stiffness of the contacts that currently overlap. The contact set is
+//! updated at every Newton iterate (a primal active-set method: a contact is active when
+//! its overlap is positive), and a backtracking line search on E keeps every step downhill,
+//! so the iteration can only end in a stable state (a local minimum), like MD's damping.
+//! When the stiffness is not positive definite (the path passes a buckling point) the step
+//! follows the direction of negative curvature; the notes say so, because the state reached
+//! past such a point depends on the path, in MD as here.
+//!
+//! Polydisperse scenes: after the monodisperse pile is static, the diameters grow to their
+//! targets in stages, each solved the same way (MD grows them over `ramp_steps` steps).
+//!
+//! The result goes through the same observables code as MD (`observe`), with zero
+//! velocities, and the same three static criteria: residual force below `static.residual`
+//! m_i g, KE/PE = 0, and the stress change between the last two Newton iterates below
+//! `static.stress_change`.
+
+pub mod eigen;
+pub mod skyline;
+pub mod system;
+
+use crate::error::Result;
+use crate::io::{Criterion, ResultSet, StaticReport, Summary};
+use crate::model::{ContactLaw, Particles};
+use crate::observe::{self, Contact, ParticleRecord, Scale};
+use crate::scene::build::{self, InitialState};
+use crate::scene::Scene;
+use crate::solver::RunOptions;
+use std::time::Instant;
+use system::{Eval, System};
+
+/// Gravity stages of the continuation (before any adaptive halving).
+pub const STAGES: usize = 8;
+/// Diameter-growth stages of a polydisperse scene.
+pub const GROW_STAGES: usize = 8;
+/// Residual (in m_i g) at which an intermediate stage is considered solved: it only has to
+/// put the path on the right branch with the right contacts.
+const STAGE_RESIDUAL: f64 = 1e-6;
+/// Newton iterations allowed per stage before the stage is halved.
+const MAX_NEWTON: usize = 60;
+/// Smallest stage, as a fraction of the full ramp, before giving up ("not converged").
+const MIN_STAGE: f64 = 1.0 / 4096.0;
+/// λ_min/k below which the final stiffness is reported as near buckling.
+pub const NEAR_BUCKLING: f64 = 1e-3;
+/// Lanczos steps for the smallest eigenvalue.
+const LANCZOS_STEPS: usize = 60;
+
+/// Counters of the whole path.
+#[derive(Debug, Default, Clone)]
+struct Stats {
+    newton: usize,
+    line_search_cuts: usize,
+    negative_curvature_steps: usize,
+    first_indefinite_g: Option<f64>,
+    opened: usize,
+    closed: usize,
+    per_stage: Vec<String>,
+    halvings: usize,
+    stages: usize,
+    singular_steps: usize,
+    /// Residual accepted at the rounding floor (above `static.residual`).
+    rounding_floor: Option<f64>,
+}
+
+/// Outcome of one Newton solve.
+struct Solve {
+    converged: bool,
+    stress_change: f64,
+    held_since: [Option<u64>; 2],
+}
+
+pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> {
+    let t0 = Instant::now();
+    let state = build::initial_state(scene, origin)?;
+    let mat = &scene.material;
+    let k = mat.k();
+    let g = scene.protocol.g;
+    let mut sys = make_system(scene, &state);
+    let mut stats = Stats::default();
+    let mut notes = Vec::new();
+
+    let mut prev_set = sys.contact_set();
+    let start_contacts = prev_set.len();
+    // Continuation in g with adaptive halving of a stage that does not converge.
+    let mut g_done = 0.0;
+    let mut step = g / STAGES as f64;
+    let mut solve: Option<Solve> = None;
+    let mut converged = true;
+    while g_done < g {
+        let last = g_done + step >= g * (1.0 - 1e-12);
+        let g_try = if last { g } else { g_done + step };
+        let (x0, z0) = sys.positions();
+        let final_stage = last && state.target_diameter.is_none();
+        let s = newton(&mut sys, g_try, scene, final_stage, &mut stats);
+        if !s.converged {
+            if step > MIN_STAGE * g {
+                sys.set_positions(&x0, &z0);
+                step *= 0.5;
+                stats.halvings += 1;
+                continue;
+            }
+            converged = false;
+            solve = Some(s);
+            break;
+        }
+        stats.stages += 1;
+        record_changes(&sys, &mut prev_set, &mut stats, &format!("g={g_try:.4e}"));
+        g_done = g_try;
+        solve = Some(s);
+    }
+    if let (Some(target), true) = (&state.target_diameter, converged) {
+        notes.push(format!(
+            "monodisperse pile static after {} Newton iterations; diameters grown in {GROW_STAGES} stages",
+            stats.newton
+        ));
+        let d0 = mat.d0;
+        for s in 1..=GROW_STAGES {
+            let frac = s as f64 / GROW_STAGES as f64;
+            for (i, t) in target.iter().enumerate().skip(sys.p.first_mobile) {
+                let d = d0 + (t - d0) * frac;
+                sys.p.radius[i] = 0.5 * d;
+                sys.p.mass[i] = build::mass_of(d, d0, mat.mass);
+            }
+            let r = newton(&mut sys, g, scene, s == GROW_STAGES, &mut stats);
+            record_changes(&sys, &mut prev_set, &mut stats, &format!("grow {s}"));
+            let ok = r.converged;
+            solve = Some(r);
+            if !ok {
+                converged = false;
+                break;
+            }
+        }
+    }
+    let solve = solve.unwrap_or(Solve {
+        converged: false,
+        stress_change: f64::INFINITY,
+        held_since: [None, None],
+    });
+
+    // Smallest eigenvalue of the final stiffness (the buckling indicator).
+    sys.eval(g, true);
+    let (shift, _) = factor_shifted(&mut sys);
+    let (lambda, _) = eigen::smallest(&sys.l, shift, LANCZOS_STEPS);
+    let lambda_over_k = lambda / k;
+    let near = lambda_over_k < NEAR_BUCKLING;
+    let path_indefinite = stats.first_indefinite_g.is_some();
+
+    let law = ContactLaw {
+        k,
+        mu: mat.mu(),
+        clip: mat.clip_attractive,
+    };
+    let contacts = observe::contacts(&sys.p, &sys.nl, &law, &state.walls, &sys.info);
+    let records = records(&sys.p, &sys.info, &contacts);
+    let mass: f64 = records.iter().filter(|r| !r.fixed).map(|r| r.mass).sum();
+    let geo = state.geometry;
+    let scale = Scale {
+        l: geo.l,
+        x_left: geo.x_left,
+        mass,
+        g,
+    };
+    let stress = observe::stress_records(&records, &contacts, &scale);
+    let inv = observe::invariants(&records, &contacts, g);
+    let residual = observed_residual(&sys.p, &contacts, g);
+    let st = &scene.stop;
+    let floor_ok = stats.rounding_floor.is_some() && residual < STAGE_RESIDUAL;
+    if floor_ok {
+        notes.push(format!(
+            "residual {residual:.3e} m_i g is the rounding floor of the f64 positions (Newton made no progress below it), above static.residual = {:.1e}: accepted. MD meets that threshold here only because its dashpot forces on residual velocities are in the sum; its spring-only residual is larger",
+            st.residual
+        ));
+    }
+    let iters = stats.newton as u64;
+    let criteria = vec![
+        Criterion {
+            name: "ke_over_pe".into(),
+            threshold: st.ke_over_pe,
+            value: 0.0,
+            held: true,
+            held_since: Some(0),
+        },
+        Criterion {
+            name: "residual".into(),
+            threshold: st.residual,
+            value: residual,
+            held: residual < st.residual || floor_ok,
+            held_since: if residual < st.residual || floor_ok {
+                solve.held_since[0]
+            } else {
+                None
+            },
+        },
+        Criterion {
+            name: "stress_change".into(),
+            threshold: st.stress_change,
+            value: solve.stress_change,
+            held: solve.stress_change < st.stress_change,
+            held_since: solve.held_since[1],
+        },
+    ];
+    let converged = converged && solve.converged && criteria.iter().all(|c| c.held);
+    let converged_by = if converged {
+        let floor = if floor_ok {
+            " (residual at the rounding floor, see notes)"
+        } else {
+            ""
+        };
+        criteria
+            .iter()
+            .map(|c| {
+                format!(
+                    "{} = {:.3e} {} {:.1e} since iteration {}",
+                    c.name,
+                    c.value,
+                    if c.value < c.threshold {
+                        "<"
+                    } else {
+                        "(rounding floor) >="
+                    },
+                    c.threshold,
+                    c.held_since.unwrap_or(0)
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+            + floor
+    } else {
+        format!(
+            "not converged: the quasi-static path stopped after {} Newton iterations (stage halved to {:.1e} g); {}",
+            iters,
+            step / g,
+            criteria
+                .iter()
+                .map(|c| format!(
+                    "{} = {:.3e} ({} {:.1e})",
+                    c.name,
+                    c.value,
+                    if c.held { "<" } else { "not <" },
+                    c.threshold
+                ))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    };
+    notes.push(format!(
+        "method static: {} stages ({} halvings), {} Newton iterations ({} with a singular stiffness), {} line-search cuts; contacts {} at the start, {} opened and {} closed along the path ({})",
+        stats.stages,
+        stats.halvings,
+        stats.newton,
+        stats.singular_steps,
+        stats.line_search_cuts,
+        start_contacts,
+        stats.opened,
+        stats.closed,
+        stats.per_stage.join(", ")
+    ));
+    notes.push(format!(
+        "smallest eigenvalue of the final stiffness: {:.6e} k{}",
+        lambda_over_k,
+        if near {
+            format!(" (below {NEAR_BUCKLING:e} k: the pile is near buckling, its static state is sensitive to the path)")
+        } else {
+            String::new()
+        }
+    ));
+    if let Some(gi) = stats.first_indefinite_g {
+        notes.push(format!(
+            "buckling: the stiffness lost positive definiteness at g = {gi:.4e} m/s² on the path; {} negative-curvature steps left the unstable branch, so this state is one of several the ramp can reach (MD's depends on its ramp)",
+            stats.negative_curvature_steps
+        ));
+    }
+    let max_overlap = contacts.iter().map(|c| c.overlap).fold(0.0, f64::max) / geo.d0;
+    let pr = &scene.protocol;
+    let summary = Summary {
+        scene: scene.display_name(),
+        scene_file: opts.scene_file.clone(),
+        engine: "native".into(),
+        engine_version: format!("pilestress {}", env!("CARGO_PKG_VERSION")),
+        integrator: "static".into(),
+        dt: 0.0,
+        g: pr.g,
+        ramp_steps: stats.stages as u64,
+        steps: iters,
+        converged,
+        converged_by,
+        ke_over_pe: 0.0,
+        criteria,
+        wall_seconds: t0.elapsed().as_secs_f64(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        n_particles: records.len(),
+        n_mobile: records.iter().filter(|r| !r.fixed).count(),
+        n_contacts: contacts.len(),
+        l: geo.l,
+        mass,
+        d0: geo.d0,
+        m0: geo.m0,
+        max_overlap_over_d0: max_overlap,
+        invariants: inv,
+        neighbor_builds: sys.nl.builds,
+        force_evaluations: sys.evaluations,
+        notes,
+        static_solver: Some(StaticReport {
+            stages: stats.stages,
+            newton_iterations: stats.newton,
+            contacts_opened: stats.opened,
+            contacts_closed: stats.closed,
+            min_eigenvalue_over_k: lambda_over_k,
+            near_buckling: near,
+            path_indefinite,
+            first_indefinite_g: stats.first_indefinite_g,
+            negative_curvature_steps: stats.negative_curvature_steps,
+        }),
+    };
+    Ok(ResultSet {
+        particles: records,
+        contacts,
+        stress,
+        summary,
+        scene_toml: scene.to_toml(),
+    })
+}
+
+fn make_system(scene: &Scene, state: &InitialState) -> System {
+    let n = state.len();
+    let first_mobile = state.n_fixed();
+    let p = Particles {
+        x: state.x.clone(),
+        z: state.z.clone(),
+        vx: vec![0.0; n],
+        vz: vec![0.0; n],
+        fx: vec![0.0; n],
+        fz: vec![0.0; n],
+        radius: state.diameter.iter().map(|d| 0.5 * d).collect(),
+        mass: state.mass.clone(),
+        inv_mx: vec![0.0; n],
+        inv_mz: vec![0.0; n],
+        first_mobile,
+    };
+    System::new(
+        p,
+        state.info.clone(),
+        state.walls,
+        scene.material.k(),
+        scene.neighbor.skin * scene.material.d0,
+    )
+}
+
+/// Factor the assembled stiffness, shifting it until it is positive definite. Returns the
+/// shift (0 when the stiffness itself is positive definite) and whether it was needed.
+fn factor_shifted(sys: &mut System) -> (f64, bool) {
+    if sys.l.factor_from(&sys.a, 0.0).is_ok() {
+        return (0.0, false);
+    }
+    let mut shift = 1e-10 * sys.k;
+    loop {
+        if sys.l.factor_from(&sys.a, shift).is_ok() || shift > 1e6 * sys.k {
+            return (shift, true);
+        }
+        shift *= 10.0;
+    }
+}
+
+/// λ/k below which the stiffness has a genuinely negative direction (not rounding on a
+/// singular one).
+const NEGATIVE: f64 = -1e-8;
+
+/// The Newton step −K⁻¹∇E. If K (overlapping contacts) is not positive definite: with a
+/// clearly negative eigenvalue, add the direction of negative curvature (buckling); if
+/// only singular (a mechanism of touching-but-not-overlapping contacts, as at the start),
+/// put the touching pairs' springs in K; if still singular, shift K.
+fn direction(
+    sys: &mut System,
+    ev: &Eval,
+    g_stage: f64,
+    d0: f64,
+    stats: &mut Stats,
+) -> Option<Vec<f64>> {
+    let rhs: Vec<f64> = ev.grad.iter().map(|v| -v).collect();
+    let (shift, shifted) = factor_shifted(sys);
+    if !shifted {
+        let mut d = rhs;
+        sys.l.solve(&mut d);
+        return Some(d);
+    }
+    let (lam, v) = eigen::smallest(&sys.l, shift, 30);
+    // Confirm with the Rayleigh quotient on K itself: the Lanczos value of a singular K
+    // factored with a shift carries the shift's rounding.
+    let mut kv = vec![0.0; v.len()];
+    sys.a.matvec(&v, &mut kv);
+    let rayleigh = skyline::dot(&v, &kv) / skyline::dot(&v, &v).max(f64::MIN_POSITIVE);
+    if lam < NEGATIVE * sys.k && rayleigh < NEGATIVE * sys.k {
+        let mut d = rhs;
+        sys.l.solve(&mut d);
+        stats.negative_curvature_steps += 1;
+        // A buckling point of the path is an equilibrium that is unstable; far from
+        // equilibrium (the first iterates of a stage) a particle resting on one neighbour is
+        // an inverted pendulum for a moment, which says nothing about the pile.
+        if ev.residual < UNSTABLE_NEAR {
+            stats.first_indefinite_g.get_or_insert(g_stage);
+        }
+        let gv: f64 = skyline::dot(&ev.grad, &v);
+        // Deterministic sign: downhill, or towards the largest component when flat.
+        let sign = if gv.abs() > 1e-12 * norm(&ev.grad) * norm(&v) {
+            -gv.signum()
+        } else {
+            let imax = v
+                .iter()
+                .enumerate()
+                .fold(
+                    (0, 0.0f64),
+                    |a, (i, x)| if x.abs() > a.1 { (i, x.abs()) } else { a },
+                )
+                .0;
+            v[imax].signum()
+        };
+        let beta = 1e-3 * d0;
+        d.iter_mut()
+            .zip(&v)
+            .for_each(|(a, b)| *a += sign * beta * b);
+        return Some(d);
+    }
+    sys.eval_near(g_stage, true, NEAR * d0);
+    let (_, shifted) = factor_shifted(sys);
+    if shifted {
+        stats.singular_steps += 1;
+    }
+    let mut d = rhs;
+    sys.l.solve(&mut d);
+    if d.iter().all(|x| x.is_finite()) {
+        Some(d)
+    } else {
+        None
+    }
+}
+
+/// Residual (in m_i g) below which an iterate counts as an equilibrium for the buckling
+/// indicator.
+const UNSTABLE_NEAR: f64 = 1e-3;
+
+/// Pairs within this distance (in d0) of touching join a singular stiffness.
+const NEAR: f64 = 1e-6;
+
+/// Newton iterations at gravity `g_stage` (criteria relative to the final `g`).
+fn newton(
+    sys: &mut System,
+    g_stage: f64,
+    scene: &Scene,
+    final_stage: bool,
+    stats: &mut Stats,
+) -> Solve {
+    let tol = if final_stage {
+        // The MD residual is relative to the final weight; at the final stage g_stage = g.
+        scene.stop.residual
+    } else {
+        STAGE_RESIDUAL
+    };
+    let d0 = 2.0 * sys.p.radius[sys.p.len() - 1].max(sys.p.radius[0]);
+    let mut ev = sys.eval(g_stage, true);
+    let mut prev_sigma: Option<Vec<[f64; 3]>> = None;
+    let mut stress_change = f64::INFINITY;
+    let mut held: [Option<u64>; 2] = [None, None];
+    let mut history: Vec<f64> = Vec::new();
+    for _ in 0..MAX_NEWTON {
+        // Criteria at the current iterate. At small g the residual can stall above
+        // `static.residual` at the rounding floor of f64 positions (k·ulp(x) against m g):
+        // when Newton makes no progress for four iterations below STAGE_RESIDUAL, the floor
+        // is accepted and reported.
+        history.push(ev.residual);
+        let stalled = history.len() > 4 && {
+            let h = &history[history.len() - 5..];
+            h[4] < STAGE_RESIDUAL && h[1..].iter().all(|&r| r > 0.5 * h[0])
+        };
+        if final_stage && stalled && ev.residual >= tol {
+            stats.rounding_floor = Some(ev.residual);
+        }
+        let res_ok = ev.residual < tol || (final_stage && stalled);
+        if final_stage {
+            held[0] = if res_ok {
+                held[0].or(Some(stats.newton as u64))
+            } else {
+                None
+            };
+            if res_ok {
+                let sig = sigma_of(sys);
+                stress_change = match &prev_sigma {
+                    Some(prev) => change(prev, &sig),
+                    None => f64::INFINITY,
+                };
+                prev_sigma = Some(sig);
+                if stress_change < scene.stop.stress_change {
+                    held[1] = held[1].or(Some(stats.newton as u64));
+                    return Solve {
+                        converged: true,
+                        stress_change,
+                        held_since: held,
+                    };
+                }
+                held[1] = None;
+            } else {
+                prev_sigma = Some(sigma_of(sys));
+            }
+        } else if res_ok {
+            return Solve {
+                converged: true,
+                stress_change,
+                held_since: held,
+            };
+        }
+        // Newton direction from the factor of the stiffness.
+        let d = match direction(sys, &ev, g_stage, d0, stats) {
+            Some(d) => d,
+            None => break,
+        };
+        // Backtracking line search on E (rounding-aware).
+        let slope = skyline::dot(&ev.grad, &d);
+        let (x0, z0) = sys.positions();
+        let mut alpha = 1.0;
+        let mut accepted = None;
+        for _ in 0..40 {
+            sys.displace(&d, alpha);
+            let trial = sys.eval(g_stage, false);
+            let tol_e = ev.energy_scale.max(trial.energy_scale);
+            if trial.energy <= ev.energy + 1e-4 * alpha * slope.min(0.0) + tol_e {
+                accepted = Some(());
+                break;
+            }
+            sys.set_positions(&x0, &z0);
+            alpha *= 0.5;
+            stats.line_search_cuts += 1;
+        }
+        if accepted.is_none() {
+            // No descent even for tiny steps: the state is a minimum to rounding; keep it.
+            stats.newton += 1;
+            ev = sys.eval(g_stage, true);
+            continue;
+        }
+        stats.newton += 1;
+        ev = sys.eval(g_stage, true);
+    }
+    Solve {
+        converged: false,
+        stress_change,
+        held_since: held,
+    }
+}
+
+fn norm(v: &[f64]) -> f64 {
+    skyline::dot(v, v).sqrt()
+}
+
+fn sigma_of(sys: &System) -> Vec<[f64; 3]> {
+    let cs = pair_contacts(sys);
+    let d: Vec<f64> = sys.p.radius.iter().map(|r| 2.0 * r).collect();
+    observe::sigma(&d, &cs)
+}
+
+/// Contacts of the current state without side-wall reactions (enough for the stress-change
+/// criterion, whose side-wall terms converge with the rest).
+fn pair_contacts(sys: &System) -> Vec<Contact> {
+    let law = ContactLaw {
+        k: sys.k,
+        mu: 0.0,
+        clip: false,
+    };
+    observe::contacts(&sys.p, &sys.nl, &law, &sys.walls, &sys.info)
+}
+
+fn change(prev: &[[f64; 3]], sig: &[[f64; 3]]) -> f64 {
+    let scale = sig
+        .iter()
+        .flat_map(|s| s.iter())
+        .map(|v| v.abs())
+        .fold(0.0, f64::max);
+    if scale == 0.0 || prev.len() != sig.len() {
+        return f64::INFINITY;
+    }
+    sig.iter()
+        .zip(prev)
+        .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs()))
+        .fold(0.0, f64::max)
+        / scale
+}
+
+fn record_changes(sys: &System, prev: &mut Vec<(i64, i64)>, stats: &mut Stats, label: &str) {
+    let now = sys.contact_set();
+    let (mut opened, mut closed) = (0, 0);
+    let (mut a, mut b) = (0, 0);
+    while a < prev.len() || b < now.len() {
+        if b == now.len() || (a < prev.len() && prev[a] < now[b]) {
+            opened += 1;
+            a += 1;
+        } else if a == prev.len() || now[b] < prev[a] {
+            closed += 1;
+            b += 1;
+        } else {
+            a += 1;
+            b += 1;
+        }
+    }
+    stats.opened += opened;
+    stats.closed += closed;
+    stats
+        .per_stage
+        .push(format!("{label}: {} (+{closed} −{opened})", now.len()));
+    *prev = now;
+}
+
+/// The residual as MD's detector measures it, from the observed contacts (side-wall
+/// reactions included).
+fn observed_residual(p: &Particles, contacts: &[Contact], g: f64) -> f64 {
+    let (fx, fz) = observe::contact_force_sums(p.len(), contacts);
+    let mut residual: f64 = 0.0;
+    for i in p.first_mobile..p.len() {
+        let w = p.mass[i] * g;
+        let rz = fz[i] - w;
+        residual = residual.max((fx[i] * fx[i] + rz * rz).sqrt() / w);
+    }
+    residual
+}
+
+fn records(
+    p: &Particles,
+    info: &[crate::model::ParticleInfo],
+    contacts: &[Contact],
+) -> Vec<ParticleRecord> {
+    let (fx, fz) = observe::contact_force_sums(p.len(), contacts);
+    info.iter()
+        .enumerate()
+        .map(|(i, inf)| ParticleRecord {
+            id: inf.id,
+            row: inf.row,
+            index: inf.index,
+            x: p.x[i],
+            z: p.z[i],
+            d: 2.0 * p.radius[i],
+            mass: p.mass[i],
+            fixed: inf.fixed,
+            x_fixed: inf.x_fixed,
+            fx: fx[i],
+            fz: fz[i],
+        })
+        .collect()
+}

@@ -1,0 +1,302 @@
+//! The pile as an energy minimisation problem: degrees of freedom, energy, gradient and
+//! the stiffness (Hessian) in skyline storage.
+//!
+//! E = Σ_contacts ½ k δ² (δ > 0 only) + Σ_mobile m_i g (z_i − z_i⁰). In a static state the
+//! dashpot carries nothing (v = 0), so the force balance of the MD model is exactly ∇E = 0,
+//! and a state MD can settle into is a local minimum of E.
+//!
+//! The stiffness of a contact between i and j with unit normal n (i → j), centre distance r
+//! and force f = k δ is, on the relative displacement, K_c = k n nᵀ − (f/r)(I − n nᵀ): the
+//! second term is the geometric (prestress) stiffness. It is negative for compressed
+//! contacts, which is what lets a frictionless pile buckle as g/k grows.
+
+use super::skyline::Skyline;
+use crate::model::{ParticleInfo, Particles, Walls};
+use crate::neighbor::NeighborList;
+
+const NONE: usize = usize::MAX;
+
+/// Energy, gradient and residual of one state.
+#[derive(Debug, Clone)]
+pub struct Eval {
+    /// E relative to the reference heights (J).
+    pub energy: f64,
+    /// Rounding error of E from the positions' last bits: Σ |force| · |position| · ε (J).
+    /// Below it, two energies cannot be told apart.
+    pub energy_scale: f64,
+    /// ∇E per degree of freedom (N), i.e. minus the net force.
+    pub grad: Vec<f64>,
+    /// Largest |net force| on a mobile particle over its weight m_i g.
+    pub residual: f64,
+    /// Contacts with positive overlap (pairs and bottom wall).
+    pub active: usize,
+}
+
+pub struct System {
+    pub p: Particles,
+    pub info: Vec<ParticleInfo>,
+    pub walls: Walls,
+    pub k: f64,
+    /// Include the geometric stiffness (true for the physics; false only for experiments).
+    pub geometric: bool,
+    pub nl: NeighborList,
+    dof_x: Vec<usize>,
+    dof_z: Vec<usize>,
+    pub ndof: usize,
+    z_ref: Vec<f64>,
+    /// Assembled stiffness and its factor (same profile).
+    pub a: Skyline,
+    pub l: Skyline,
+    pub evaluations: u64,
+}
+
+impl System {
+    pub fn new(p: Particles, info: Vec<ParticleInfo>, walls: Walls, k: f64, skin: f64) -> System {
+        let n = p.len();
+        // Order the mobile particles by x, then z: every contact couples particles at most
+        // about d0 apart in x, so the profile stays as narrow as the local pile height.
+        let mut order: Vec<usize> = (p.first_mobile..n).collect();
+        order.sort_by(|&a, &b| p.x[a].total_cmp(&p.x[b]).then(p.z[a].total_cmp(&p.z[b])));
+        let (mut dof_x, mut dof_z) = (vec![NONE; n], vec![NONE; n]);
+        let mut ndof = 0;
+        for &i in &order {
+            if !info[i].x_fixed {
+                dof_x[i] = ndof;
+                ndof += 1;
+            }
+            dof_z[i] = ndof;
+            ndof += 1;
+        }
+        let z_ref = p.z.clone();
+        let mut nl = NeighborList::new(skin);
+        nl.build(&p);
+        let mut s = System {
+            p,
+            info,
+            walls,
+            k,
+            geometric: true,
+            nl,
+            dof_x,
+            dof_z,
+            ndof,
+            z_ref,
+            a: Skyline::new(Vec::new()),
+            l: Skyline::new(Vec::new()),
+            evaluations: 0,
+        };
+        s.rebuild_profile();
+        s
+    }
+
+    fn dofs(&self, i: usize) -> [usize; 2] {
+        [self.dof_x[i], self.dof_z[i]]
+    }
+
+    /// Profile of the stiffness from every pair of the Verlet list (potential contacts), so
+    /// that contacts opening and closing never change the storage.
+    fn rebuild_profile(&mut self) {
+        let mut first: Vec<usize> = (0..self.ndof).collect();
+        for i in self.p.first_mobile..self.p.len() {
+            let [a, b] = self.dofs(i);
+            if a != NONE {
+                first[b] = first[b].min(a);
+            }
+        }
+        for &(i, j) in &self.nl.pairs {
+            let (di, dj) = (self.dofs(i as usize), self.dofs(j as usize));
+            for &a in di.iter().filter(|&&a| a != NONE) {
+                for &b in dj.iter().filter(|&&b| b != NONE) {
+                    let (hi, lo) = (a.max(b), a.min(b));
+                    first[hi] = first[hi].min(lo);
+                }
+            }
+        }
+        self.a = Skyline::new(first);
+        self.l = self.a.clone();
+    }
+
+    /// Keep the Verlet list valid; a rebuild changes the profile.
+    fn refresh_neighbors(&mut self) {
+        if self.nl.needs_rebuild(&self.p) {
+            self.nl.build(&self.p);
+            self.rebuild_profile();
+        }
+    }
+
+    /// Move every degree of freedom by `alpha · d`.
+    pub fn displace(&mut self, d: &[f64], alpha: f64) {
+        for i in self.p.first_mobile..self.p.len() {
+            if self.dof_x[i] != NONE {
+                self.p.x[i] += alpha * d[self.dof_x[i]];
+            }
+            self.p.z[i] += alpha * d[self.dof_z[i]];
+        }
+    }
+
+    pub fn positions(&self) -> (Vec<f64>, Vec<f64>) {
+        (self.p.x.clone(), self.p.z.clone())
+    }
+
+    pub fn set_positions(&mut self, x: &[f64], z: &[f64]) {
+        self.p.x.copy_from_slice(x);
+        self.p.z.copy_from_slice(z);
+    }
+
+    /// Energy and gradient at gravity g; with `hessian`, also assemble the stiffness of
+    /// the contacts with positive overlap into `self.a`.
+    pub fn eval(&mut self, g: f64, hessian: bool) -> Eval {
+        self.eval_near(g, hessian, 0.0)
+    }
+
+    /// As `eval`, with pairs closer than touching + `near` (m) also in the stiffness (their
+    /// spring only: they carry no force). Used when the stiffness of the overlapping
+    /// contacts alone is singular, as at the start, where every contact touches to within
+    /// rounding and which of them overlap is noise.
+    pub fn eval_near(&mut self, g: f64, hessian: bool, near: f64) -> Eval {
+        self.evaluations += 1;
+        self.refresh_neighbors();
+        let k = self.k;
+        let mut grad = vec![0.0; self.ndof];
+        let (mut e, mut escale) = (0.0, 0.0);
+        let mut active = 0;
+        if hessian {
+            self.a.clear();
+        }
+        let first = self.p.first_mobile;
+        for i in first..self.p.len() {
+            let w = self.p.mass[i] * g * (self.p.z[i] - self.z_ref[i]);
+            e += w;
+            escale += self.p.mass[i] * g * self.p.z[i].abs();
+            grad[self.dof_z[i]] += self.p.mass[i] * g;
+        }
+        let geometric = self.geometric;
+        for pi in 0..self.nl.pairs.len() {
+            let (i, j) = self.nl.pairs[pi];
+            let (i, j) = (i as usize, j as usize);
+            let dx = self.p.x[j] - self.p.x[i];
+            let dz = self.p.z[j] - self.p.z[i];
+            let reach = self.p.radius[i] + self.p.radius[j];
+            let r2 = dx * dx + dz * dz;
+            let overlapping = r2 < reach * reach;
+            let near_pair = hessian && near > 0.0 && r2 < (reach + near) * (reach + near);
+            if !(overlapping || near_pair) {
+                continue;
+            }
+            let r = r2.sqrt();
+            let (nx, nz) = (dx / r, dz / r);
+            let delta = if overlapping { reach - r } else { 0.0 };
+            if overlapping {
+                active += 1;
+            }
+            let f = k * delta;
+            let ei = 0.5 * k * delta * delta;
+            e += ei;
+            escale +=
+                f * (self.p.x[i].abs() + self.p.z[i].abs() + self.p.x[j].abs() + self.p.z[j].abs());
+            // Force on j is f n, on i −f n; the gradient is minus the force.
+            let (di, dj) = (self.dofs(i), self.dofs(j));
+            let fv = [f * nx, f * nz];
+            for c in 0..2 {
+                if di[c] != NONE {
+                    grad[di[c]] += fv[c];
+                }
+                if dj[c] != NONE {
+                    grad[dj[c]] -= fv[c];
+                }
+            }
+            if hessian {
+                let gk = if geometric { f / r } else { 0.0 };
+                let nn = [nx, nz];
+                let mut h = [[0.0; 2]; 2];
+                for (a, row) in h.iter_mut().enumerate() {
+                    for (b, v) in row.iter_mut().enumerate() {
+                        let id = if a == b { 1.0 } else { 0.0 };
+                        *v = k * nn[a] * nn[b] - gk * (id - nn[a] * nn[b]);
+                    }
+                }
+                self.add_block(di, di, &h, 1.0);
+                self.add_block(dj, dj, &h, 1.0);
+                self.add_block(di, dj, &h, -1.0);
+            }
+        }
+        if let Some(zw) = self.walls.bottom {
+            for i in first..self.p.len() {
+                let pen = self.p.radius[i] - (self.p.z[i] - zw);
+                if pen > 0.0 {
+                    active += 1;
+                    let ei = 0.5 * k * pen * pen;
+                    e += ei;
+                    escale += k * pen * self.p.z[i].abs();
+                    let dz = self.dof_z[i];
+                    grad[dz] -= k * pen;
+                    if hessian {
+                        self.a.add(dz, dz, k);
+                    }
+                }
+            }
+        }
+        let mut residual: f64 = 0.0;
+        for i in first..self.p.len() {
+            let w = self.p.mass[i] * g;
+            let rx = if self.dof_x[i] != NONE {
+                grad[self.dof_x[i]]
+            } else {
+                0.0
+            };
+            let rz = grad[self.dof_z[i]];
+            residual = residual.max((rx * rx + rz * rz).sqrt() / w);
+        }
+        Eval {
+            energy: e,
+            energy_scale: 8.0 * f64::EPSILON * escale,
+            grad,
+            residual,
+            active,
+        }
+    }
+
+    /// Add s·h to the block of the dofs `da` × `db` (both directions when da ≠ db).
+    fn add_block(&mut self, da: [usize; 2], db: [usize; 2], h: &[[f64; 2]; 2], s: f64) {
+        let same = da == db;
+        for a in 0..2 {
+            for b in 0..2 {
+                let (ra, cb) = (da[a], db[b]);
+                if ra == NONE || cb == NONE {
+                    continue;
+                }
+                if same {
+                    // Symmetric block on the diagonal: store each lower entry once.
+                    if ra >= cb {
+                        self.a.add(ra, cb, s * h[a][b]);
+                    }
+                } else {
+                    self.a.add(ra, cb, s * h[a][b]);
+                }
+            }
+        }
+    }
+
+    /// Contacts with positive overlap as sorted keys (pairs, then wall contacts as (i, −1)).
+    pub fn contact_set(&self) -> Vec<(i64, i64)> {
+        let mut out = Vec::new();
+        for &(i, j) in &self.nl.pairs {
+            let (i, j) = (i as usize, j as usize);
+            let dx = self.p.x[j] - self.p.x[i];
+            let dz = self.p.z[j] - self.p.z[i];
+            let reach = self.p.radius[i] + self.p.radius[j];
+            if dx * dx + dz * dz < reach * reach {
+                out.push((i as i64, j as i64));
+            }
+        }
+        if let Some(zw) = self.walls.bottom {
+            for i in self.p.first_mobile..self.p.len() {
+                if self.p.radius[i] - (self.p.z[i] - zw) > 0.0 {
+                    out.push((i as i64, crate::model::WALL_BOTTOM));
+                }
+            }
+        }
+        out.sort_unstable();
+        out
+    }
+}
