@@ -1,0 +1,174 @@
+//! The quasi-static solver against MD: same static state on well-posed scenes, the buckling
+//! indicator, exact invariants, determinism, and (ignored) the speed-up.
+
+mod common;
+
+use pilestress::io::ResultSet;
+use pilestress::observe::contact_key;
+use std::collections::HashMap;
+use std::time::Instant;
+
+fn run_static(name: &str) -> ResultSet {
+    common::run(name, &["protocol.method=static"])
+}
+
+/// Largest per-particle stress difference over the largest stress component, and the
+/// largest contact-force difference over the largest contact force; contacts whose force is
+/// below `weak` × the largest may be missing on either side (returned as a count).
+fn differences(a: &ResultSet, b: &ResultSet, weak: f64) -> (f64, f64, usize) {
+    let scale = a
+        .stress
+        .iter()
+        .flat_map(|s| [s.sxx, s.szz, s.sxz])
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let ds = a
+        .stress
+        .iter()
+        .zip(&b.stress)
+        .flat_map(|(s, t)| {
+            assert_eq!(s.id, t.id);
+            [s.sxx - t.sxx, s.szz - t.szz, s.sxz - t.sxz]
+        })
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+        / scale;
+    let fmax = a.contacts.iter().fold(0.0f64, |m, c| m.max(c.fn_.abs()));
+    let map = |r: &ResultSet| -> HashMap<(i64, i64), f64> {
+        r.contacts.iter().map(|c| (contact_key(c), c.fn_)).collect()
+    };
+    let (ma, mb) = (map(a), map(b));
+    let mut df: f64 = 0.0;
+    let mut weak_only = 0;
+    for (k, fa) in &ma {
+        match mb.get(k) {
+            Some(fb) => df = df.max((fa - fb).abs() / fmax),
+            None => {
+                assert!(fa.abs() < weak * fmax, "contact {k:?} ({fa} N) only in the first state");
+                weak_only += 1;
+            }
+        }
+    }
+    for (k, fb) in &mb {
+        if !ma.contains_key(k) {
+            assert!(fb.abs() < weak * fmax, "contact {k:?} ({fb} N) only in the second state");
+            weak_only += 1;
+        }
+    }
+    (ds, df, weak_only)
+}
+
+fn check_invariants(r: &ResultSet, name: &str) {
+    let inv = &r.summary.invariants;
+    assert!(inv.base_error < 1e-9, "{name}: base force error {}", inv.base_error);
+    assert!(inv.virial_error < 1e-12, "{name}: virial error {}", inv.virial_error);
+}
+
+/// Well-posed scenes: MD with and without a 1e-12 m jitter reaches the same state (measured:
+/// stress differences 1.5e-9 for bumpy60 at small g, ≤ 1e-12 for the others), so the state
+/// is unique and both methods must find it.
+///
+/// Tolerance 5e-9 of the largest stress (and contact force), contact networks identical:
+/// the MD state is static to residual < 1e-9 m_i g, a force error that the pile's
+/// stiffness turns into stress errors of the same relative order (measured MD vs static:
+/// 1.2e-9 bumpy60 small g — where the spring-only residual of the f64 positions is itself
+/// ~5e-9 m g —, 1.4e-10 fnet c = 1/15, 1.1e-9 vacancy R7, 5.5e-10 fig1b L1 = 20). 5e-9 is four
+/// times the worst and still seven orders below the ±6 % that a buckled pile spreads.
+#[test]
+fn static_matches_md_on_well_posed_scenes() {
+    for name in [
+        "bumpy60_L1_20_smallg",
+        "fnet_bumpy30_L1_19_c_p1_15",
+        "figt_bumpy60_L1_20_vacancy_R7",
+        "fig1b_bumpy30_L1_20",
+    ] {
+        let md = common::run(name, &[]);
+        let st = run_static(name);
+        check_invariants(&st, name);
+        assert_eq!(st.contacts.len(), md.contacts.len(), "{name}: contact count");
+        let (ds, df, only) = differences(&md, &st, 0.0);
+        assert_eq!(only, 0);
+        assert!(ds < 5e-9, "{name}: stress difference {ds:e}");
+        assert!(df < 5e-9, "{name}: contact force difference {df:e}");
+        let rep = st.summary.static_solver.as_ref().expect("static report");
+        assert!(!rep.path_indefinite, "{name}: no buckling on this path");
+        assert!(rep.min_eigenvalue_over_k > 0.0, "{name}: stable final state");
+    }
+}
+
+/// The flat 30° pile L0 = 22 is only well-posed to about 5e-4: MD with a 1e-12 m jitter
+/// differs from MD without by 4.4e-4 of the largest stress, through one contact carrying
+/// 4e-4 of the largest force that closes in one state and not the other. The static state
+/// must agree with MD to that level (measured 4.8e-4) and differ only in such weak contacts.
+#[test]
+fn static_matches_md_on_the_flat_pile_to_its_well_posedness() {
+    let name = "fig2b_flat30_L0_22";
+    let md = common::run(name, &[]);
+    let st = run_static(name);
+    check_invariants(&st, name);
+    let (ds, df, only) = differences(&md, &st, 1e-3);
+    assert!(ds < 2e-3, "{name}: stress difference {ds:e}");
+    assert!(df < 2e-3, "{name}: contact force difference {df:e}");
+    assert!(only <= 4, "{name}: {only} weak contacts differ");
+}
+
+/// The 60° bumpy pile L1 = 20 at g = 9.81 passes a buckling point on the gravity path (the
+/// stiffness of the equilibrium loses positive definiteness, measured at the stage
+/// g = 7.36), while at g = 0.01 it stays positive definite all the way (final λ_min =
+/// 3.8e-3 k). Past the buckling point the state depends on the path: the static state
+/// differs from MD's by about 10 % of the largest stress.
+#[test]
+fn buckling_indicator_fires_at_g_9_81_not_at_small_g() {
+    let buckled = run_static("fig1a_bumpy60_L1_20");
+    check_invariants(&buckled, "fig1a");
+    let rep = buckled.summary.static_solver.clone().unwrap();
+    assert!(rep.path_indefinite, "{rep:?}");
+    let gi = rep.first_indefinite_g.unwrap();
+    assert!(gi > 1.0 && gi < 9.81, "buckling at g = {gi}");
+    assert!(rep.min_eigenvalue_over_k > 0.0, "the buckled state itself is stable");
+    assert!(buckled
+        .summary
+        .notes
+        .iter()
+        .any(|n| n.contains("buckling")));
+
+    let small = run_static("bumpy60_L1_20_smallg");
+    let rep = small.summary.static_solver.clone().unwrap();
+    assert!(!rep.path_indefinite, "{rep:?}");
+    assert!(rep.negative_curvature_steps == 0);
+    assert!(rep.min_eigenvalue_over_k > 1e-3, "{rep:?}");
+    assert!(!small.summary.notes.iter().any(|n| n.contains("buckling")));
+}
+
+/// Same scene, bit-identical result files (the wall time aside).
+#[test]
+fn static_solver_is_deterministic() {
+    let files = |r: &ResultSet| {
+        let mut r = r.clone();
+        r.summary.wall_seconds = 0.0;
+        r.files()
+    };
+    let a = run_static("fig1a_bumpy60_L1_20");
+    let b = run_static("fig1a_bumpy60_L1_20");
+    assert_eq!(files(&a), files(&b));
+}
+
+/// Time to static of the 1717-particle pile, static solver against MD, in one run:
+/// `cargo test --release --test static_solver -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn speed_up_on_the_1717_particle_pile() {
+    let name = "fig1b_bumpy30_L1_97";
+    let t = Instant::now();
+    let st = run_static(name);
+    let t_static = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let md = common::run(name, &[]);
+    let t_md = t.elapsed().as_secs_f64();
+    let (ds, df, only) = differences(&md, &st, 1.0);
+    println!(
+        "{name}: static {t_static:.3} s ({} Newton iterations), MD {t_md:.3} s ({} steps): speed-up {:.0}x; stress difference {ds:.2e}, force difference {df:.2e}, {only} contacts differ; static notes: {:?}",
+        st.summary.steps,
+        md.summary.steps,
+        t_md / t_static,
+        st.summary.notes
+    );
+}
