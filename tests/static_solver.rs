@@ -42,14 +42,20 @@ fn differences(a: &ResultSet, b: &ResultSet, weak: f64) -> (f64, f64, usize) {
         match mb.get(k) {
             Some(fb) => df = df.max((fa - fb).abs() / fmax),
             None => {
-                assert!(fa.abs() < weak * fmax, "contact {k:?} ({fa} N) only in the first state");
+                assert!(
+                    fa.abs() < weak * fmax,
+                    "contact {k:?} ({fa} N) only in the first state"
+                );
                 weak_only += 1;
             }
         }
     }
     for (k, fb) in &mb {
         if !ma.contains_key(k) {
-            assert!(fb.abs() < weak * fmax, "contact {k:?} ({fb} N) only in the second state");
+            assert!(
+                fb.abs() < weak * fmax,
+                "contact {k:?} ({fb} N) only in the second state"
+            );
             weak_only += 1;
         }
     }
@@ -58,8 +64,16 @@ fn differences(a: &ResultSet, b: &ResultSet, weak: f64) -> (f64, f64, usize) {
 
 fn check_invariants(r: &ResultSet, name: &str) {
     let inv = &r.summary.invariants;
-    assert!(inv.base_error < 1e-9, "{name}: base force error {}", inv.base_error);
-    assert!(inv.virial_error < 1e-12, "{name}: virial error {}", inv.virial_error);
+    assert!(
+        inv.base_error < 1e-9,
+        "{name}: base force error {}",
+        inv.base_error
+    );
+    assert!(
+        inv.virial_error < 1e-12,
+        "{name}: virial error {}",
+        inv.virial_error
+    );
 }
 
 /// Well-posed scenes: MD with and without a 1e-12 m jitter reaches the same state (measured:
@@ -83,14 +97,22 @@ fn static_matches_md_on_well_posed_scenes() {
         let md = common::run(name, &[]);
         let st = run_static(name);
         check_invariants(&st, name);
-        assert_eq!(st.contacts.len(), md.contacts.len(), "{name}: contact count");
+        assert_eq!(
+            st.contacts.len(),
+            md.contacts.len(),
+            "{name}: contact count"
+        );
         let (ds, df, only) = differences(&md, &st, 0.0);
         assert_eq!(only, 0);
         assert!(ds < 5e-9, "{name}: stress difference {ds:e}");
         assert!(df < 5e-9, "{name}: contact force difference {df:e}");
         let rep = st.summary.static_solver.as_ref().expect("static report");
         assert!(!rep.path_indefinite, "{name}: no buckling on this path");
-        assert!(rep.min_eigenvalue_over_k > 0.0, "{name}: stable final state");
+        assert!(!rep.near_buckling, "{name}: {rep:?}");
+        assert!(
+            rep.min_eigenvalue_over_k > 0.0,
+            "{name}: stable final state"
+        );
     }
 }
 
@@ -123,18 +145,22 @@ fn buckling_indicator_fires_at_g_9_81_not_at_small_g() {
     assert!(rep.path_indefinite, "{rep:?}");
     let gi = rep.first_indefinite_g.unwrap();
     assert!(gi > 1.0 && gi < 9.81, "buckling at g = {gi}");
-    assert!(rep.min_eigenvalue_over_k > 0.0, "the buckled state itself is stable");
-    assert!(buckled
-        .summary
-        .notes
-        .iter()
-        .any(|n| n.contains("buckling")));
+    assert!(
+        rep.min_eigenvalue_over_k > 0.0,
+        "the buckled state itself is stable"
+    );
+    // λ_min falls to near zero on the way (measured 1.5e-4 k at g = 6.13 from 3.8e-3 k).
+    assert!(rep.near_buckling, "{rep:?}");
+    assert!(rep.min_eigenvalue_path_over_k < 0.1 * rep.min_eigenvalue_first_stage_over_k);
+    assert!(buckled.summary.notes.iter().any(|n| n.contains("buckling")));
 
     let small = run_static("bumpy60_L1_20_smallg");
     let rep = small.summary.static_solver.clone().unwrap();
     assert!(!rep.path_indefinite, "{rep:?}");
     assert!(rep.negative_curvature_steps == 0);
     assert!(rep.min_eigenvalue_over_k > 1e-3, "{rep:?}");
+    assert!(!rep.near_buckling, "{rep:?}");
+    assert!(rep.min_eigenvalue_path_over_k > 0.9 * rep.min_eigenvalue_first_stage_over_k);
     assert!(!small.summary.notes.iter().any(|n| n.contains("buckling")));
 }
 

@@ -72,7 +72,13 @@ pub struct StaticReport {
     pub contacts_closed: usize,
     /// Smallest eigenvalue of the final stiffness matrix over k (near zero: near buckling).
     pub min_eigenvalue_over_k: f64,
-    /// min_eigenvalue_over_k below `static_solver::NEAR_BUCKLING`.
+    /// Smallest λ_min/k over the solved equilibria of the path (final one included), and
+    /// the gravity where it occurred (m/s²).
+    pub min_eigenvalue_path_over_k: f64,
+    pub min_eigenvalue_path_g: f64,
+    /// λ_min/k at the end of the first gravity stage (nearly the unloaded stiffness).
+    pub min_eigenvalue_first_stage_over_k: f64,
+    /// min_eigenvalue_path_over_k below `static_solver::NEAR_BUCKLING` × the first stage's.
     pub near_buckling: bool,
     /// The stiffness was not positive definite somewhere on the path (a buckling point
     /// was passed: the state reached depends on the path).

@@ -204,6 +204,9 @@ pub struct Protocol {
     pub integrator: IntegratorKind,
     #[serde(default = "d_method")]
     pub method: Method,
+    /// Gravity stages of the quasi-static solver (method "static"): g_s = g s/K.
+    #[serde(default = "d_static_stages")]
+    pub static_stages: usize,
     /// Give up (exit non-zero, "not converged") after this many steps.
     #[serde(default = "d_max_steps")]
     pub max_steps: u64,
@@ -231,6 +234,9 @@ fn d_integrator() -> IntegratorKind {
 fn d_method() -> Method {
     Method::Md
 }
+fn d_static_stages() -> usize {
+    8
+}
 fn d_max_steps() -> u64 {
     5_000_000
 }
@@ -243,6 +249,7 @@ impl Default for Protocol {
             dt: d_dt(),
             integrator: d_integrator(),
             method: d_method(),
+            static_stages: d_static_stages(),
             max_steps: d_max_steps(),
             jitter: 0.0,
             seed: 0,
@@ -511,6 +518,12 @@ impl Scene {
             return Err(bad(
                 "protocol.jitter",
                 format!("must be between 0 and d0/100, got {}", pr.jitter),
+            ));
+        }
+        if pr.static_stages == 0 || pr.static_stages > 100_000 {
+            return Err(bad(
+                "protocol.static_stages",
+                format!("must be between 1 and 100000, got {}", pr.static_stages),
             ));
         }
         let s = &self.stop;

@@ -33,8 +33,6 @@ use crate::solver::RunOptions;
 use std::time::Instant;
 use system::{Eval, System};
 
-/// Gravity stages of the continuation (before any adaptive halving).
-pub const STAGES: usize = 8;
 /// Diameter-growth stages of a polydisperse scene.
 pub const GROW_STAGES: usize = 8;
 /// Residual (in m_i g) at which an intermediate stage is considered solved: it only has to
@@ -44,8 +42,11 @@ const STAGE_RESIDUAL: f64 = 1e-6;
 const MAX_NEWTON: usize = 60;
 /// Smallest stage, as a fraction of the full ramp, before giving up ("not converged").
 const MIN_STAGE: f64 = 1.0 / 4096.0;
-/// λ_min/k below which the final stiffness is reported as near buckling.
-pub const NEAR_BUCKLING: f64 = 1e-3;
+/// The path is reported as near buckling when λ_min of an equilibrium on it falls below
+/// this fraction of λ_min at the first stage (nearly the unloaded stiffness). Measured:
+/// 0.04 on the 60° L1 = 20 pile at g = 9.81 (λ_min 3.8e-3 k → 1.5e-4 k at g = 6.13); 0.47
+/// to 1 on the others (contacts closing under load and the vacancy halve it at most).
+pub const NEAR_BUCKLING: f64 = 0.1;
 /// Lanczos steps for the smallest eigenvalue.
 const LANCZOS_STEPS: usize = 60;
 
@@ -62,6 +63,10 @@ struct Stats {
     halvings: usize,
     stages: usize,
     singular_steps: usize,
+    /// Smallest λ_min/k of the solved intermediate equilibria, and its g.
+    path_min: Option<(f64, f64)>,
+    /// λ_min/k at the end of the first stage.
+    first_lambda: Option<f64>,
     /// Residual accepted at the rounding floor (above `static.residual`).
     rounding_floor: Option<f64>,
 }
@@ -87,7 +92,7 @@ pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> 
     let start_contacts = prev_set.len();
     // Continuation in g with adaptive halving of a stage that does not converge.
     let mut g_done = 0.0;
-    let mut step = g / STAGES as f64;
+    let mut step = g / scene.protocol.static_stages as f64;
     let mut solve: Option<Solve> = None;
     let mut converged = true;
     while g_done < g {
@@ -109,6 +114,18 @@ pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> 
         }
         stats.stages += 1;
         record_changes(&sys, &mut prev_set, &mut stats, &format!("g={g_try:.4e}"));
+        // λ_min of every equilibrium on the path: it falls towards zero as g nears a
+        // buckling point of the branch.
+        if !last {
+            let lam = smallest_eigenvalue(&mut sys, g_try) / k;
+            stats.first_lambda.get_or_insert(lam);
+            if let Some(last) = stats.per_stage.last_mut() {
+                last.push_str(&format!(" λmin {lam:.3e} k"));
+            }
+            if stats.path_min.is_none_or(|(l, _)| lam < l) {
+                stats.path_min = Some((lam, g_try));
+            }
+        }
         g_done = g_try;
         solve = Some(s);
     }
@@ -142,11 +159,13 @@ pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> 
     });
 
     // Smallest eigenvalue of the final stiffness (the buckling indicator).
-    sys.eval(g, true);
-    let (shift, _) = factor_shifted(&mut sys);
-    let (lambda, _) = eigen::smallest(&sys.l, shift, LANCZOS_STEPS);
-    let lambda_over_k = lambda / k;
-    let near = lambda_over_k < NEAR_BUCKLING;
+    let lambda_over_k = smallest_eigenvalue(&mut sys, g) / k;
+    let (path_min, path_min_g) = match stats.path_min {
+        Some((l, gl)) if l < lambda_over_k => (l, gl),
+        _ => (lambda_over_k, g),
+    };
+    let first_lambda = stats.first_lambda.unwrap_or(lambda_over_k);
+    let near = path_min < NEAR_BUCKLING * first_lambda;
     let path_indefinite = stats.first_indefinite_g.is_some();
 
     let law = ContactLaw {
@@ -260,10 +279,13 @@ pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> 
         stats.per_stage.join(", ")
     ));
     notes.push(format!(
-        "smallest eigenvalue of the final stiffness: {:.6e} k{}",
+        "smallest eigenvalue of the stiffness: {:.6e} k in the final state, {:.6e} k at the first stage, {:.6e} k at least along the path (at g = {:.4e} m/s²){}",
         lambda_over_k,
+        first_lambda,
+        path_min,
+        path_min_g,
         if near {
-            format!(" (below {NEAR_BUCKLING:e} k: the pile is near buckling, its static state is sensitive to the path)")
+            format!("; below {NEAR_BUCKLING} of the first stage's: the path comes near a buckling point (near-zero eigenvalue), the static state is sensitive to the path")
         } else {
             String::new()
         }
@@ -310,6 +332,9 @@ pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> 
             contacts_opened: stats.opened,
             contacts_closed: stats.closed,
             min_eigenvalue_over_k: lambda_over_k,
+            min_eigenvalue_path_over_k: path_min,
+            min_eigenvalue_path_g: path_min_g,
+            min_eigenvalue_first_stage_over_k: first_lambda,
             near_buckling: near,
             path_indefinite,
             first_indefinite_g: stats.first_indefinite_g,
@@ -323,6 +348,13 @@ pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> 
         summary,
         scene_toml: scene.to_toml(),
     })
+}
+
+/// Smallest eigenvalue of the stiffness of the current state (N/m).
+fn smallest_eigenvalue(sys: &mut System, g: f64) -> f64 {
+    sys.eval(g, true);
+    let (shift, _) = factor_shifted(sys);
+    eigen::smallest(&sys.l, shift, LANCZOS_STEPS).0
 }
 
 fn make_system(scene: &Scene, state: &InitialState) -> System {

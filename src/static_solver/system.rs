@@ -134,6 +134,21 @@ impl System {
         }
     }
 
+    /// Largest displacement of a particle under the dof vector d (m).
+    pub fn max_displacement(&self, d: &[f64]) -> f64 {
+        let mut m: f64 = 0.0;
+        for i in self.p.first_mobile..self.p.len() {
+            let dx = if self.dof_x[i] != NONE {
+                d[self.dof_x[i]]
+            } else {
+                0.0
+            };
+            let dz = d[self.dof_z[i]];
+            m = m.max((dx * dx + dz * dz).sqrt());
+        }
+        m
+    }
+
     pub fn positions(&self) -> (Vec<f64>, Vec<f64>) {
         (self.p.x.clone(), self.p.z.clone())
     }
