@@ -177,6 +177,63 @@ fn static_solver_is_deterministic() {
     assert_eq!(files(&a), files(&b));
 }
 
+/// FIRE on the same energy, at full g from the built pile (no continuation), to a residual
+/// of 1e-9 m g: a state and its cost.
+fn fire_state(
+    name: &str,
+) -> (
+    Vec<[f64; 3]>,
+    pilestress::static_solver::fire::FireResult,
+    f64,
+) {
+    use pilestress::model::ContactLaw;
+    use pilestress::observe;
+    use pilestress::static_solver::{fire, system_of};
+    let scene = common::load(name, &["protocol.method=static"]);
+    let mut sys = system_of(&scene, name).unwrap();
+    let t = Instant::now();
+    let r = fire::relax(&mut sys, scene.protocol.g, 1e-9, 200_000);
+    let secs = t.elapsed().as_secs_f64();
+    let law = ContactLaw {
+        k: sys.k,
+        mu: 0.0,
+        clip: false,
+    };
+    let c = observe::contacts(&sys.p, &sys.nl, &law, &sys.walls, &sys.info);
+    let d: Vec<f64> = sys.p.radius.iter().map(|r| 2.0 * r).collect();
+    (observe::sigma(&d, &c), r, secs)
+}
+
+fn stress_difference(r: &ResultSet, sig: &[[f64; 3]]) -> f64 {
+    let sn: Vec<[f64; 3]> = r.stress.iter().map(|s| [s.sxx, s.szz, s.sxz]).collect();
+    let scale = sn.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    sn.iter()
+        .zip(sig)
+        .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs()))
+        .fold(0.0f64, f64::max)
+        / scale
+}
+
+/// FIRE is the measured alternative: on well-posed scenes it finds the same state as Newton
+/// (measured 3.4e-10 fig1b L1 = 20, 7.4e-10 fnet c = 1/15) in a few hundred force
+/// evaluations; the timings are printed (`--nocapture`).
+#[test]
+fn fire_finds_the_same_state_on_well_posed_scenes() {
+    for name in ["fig1b_bumpy30_L1_20", "fnet_bumpy30_L1_19_c_p1_15"] {
+        let t = Instant::now();
+        let st = run_static(name);
+        let t_newton = t.elapsed().as_secs_f64();
+        let (sig, r, t_fire) = fire_state(name);
+        let d = stress_difference(&st, &sig);
+        println!(
+            "{name}: Newton {} iterations {t_newton:.4} s; FIRE {} evaluations {t_fire:.4} s, residual {:.2e}; stress difference {d:.2e}",
+            st.summary.steps, r.iterations, r.residual
+        );
+        assert!(r.converged);
+        assert!(d < 5e-9, "{name}: FIRE vs Newton {d:e}");
+    }
+}
+
 /// Time to static of the 1717-particle pile, static solver against MD, in one run:
 /// `cargo test --release --test static_solver -- --ignored --nocapture`.
 #[test]
@@ -186,10 +243,19 @@ fn speed_up_on_the_1717_particle_pile() {
     let t = Instant::now();
     let st = run_static(name);
     let t_static = t.elapsed().as_secs_f64();
+    let (sig, fr, t_fire) = fire_state(name);
     let t = Instant::now();
     let md = common::run(name, &[]);
     let t_md = t.elapsed().as_secs_f64();
     let (ds, df, only) = differences(&md, &st, 1.0);
+    println!(
+        "{name}: FIRE (one stage at full g) {t_fire:.3} s, {} evaluations, residual {:.2e}, converged {}; stress difference FIRE vs Newton {:.2e}, FIRE vs MD {:.2e}",
+        fr.iterations,
+        fr.residual,
+        fr.converged,
+        stress_difference(&st, &sig),
+        stress_difference(&md, &sig)
+    );
     println!(
         "{name}: static {t_static:.3} s ({} Newton iterations), MD {t_md:.3} s ({} steps): speed-up {:.0}x; stress difference {ds:.2e}, force difference {df:.2e}, {only} contacts differ; static notes: {:?}",
         st.summary.steps,

@@ -20,6 +20,7 @@
 //! `static.stress_change`.
 
 pub mod eigen;
+pub mod fire;
 pub mod skyline;
 pub mod system;
 
@@ -48,7 +49,7 @@ const MIN_STAGE: f64 = 1.0 / 4096.0;
 /// to 1 on the others (contacts closing under load and the vacancy halve it at most).
 pub const NEAR_BUCKLING: f64 = 0.1;
 /// Lanczos steps for the smallest eigenvalue.
-const LANCZOS_STEPS: usize = 60;
+const LANCZOS_STEPS: usize = 40;
 
 /// Counters of the whole path.
 #[derive(Debug, Default, Clone)]
@@ -350,11 +351,17 @@ pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> 
     })
 }
 
-/// Smallest eigenvalue of the stiffness of the current state (N/m).
-fn smallest_eigenvalue(sys: &mut System, g: f64) -> f64 {
-    sys.eval(g, true);
+/// Smallest eigenvalue of the stiffness of the current state (N/m). Newton returns with
+/// the stiffness of its last iterate assembled, so it is not assembled again.
+fn smallest_eigenvalue(sys: &mut System, _g: f64) -> f64 {
     let (shift, _) = factor_shifted(sys);
     eigen::smallest(&sys.l, shift, LANCZOS_STEPS).0
+}
+
+/// The energy system of a scene's initial state (for the FIRE comparison in the tests).
+pub fn system_of(scene: &Scene, origin: &str) -> Result<System> {
+    let state = build::initial_state(scene, origin)?;
+    Ok(make_system(scene, &state))
 }
 
 fn make_system(scene: &Scene, state: &InitialState) -> System {
@@ -385,12 +392,18 @@ fn make_system(scene: &Scene, state: &InitialState) -> System {
 /// Factor the assembled stiffness, shifting it until it is positive definite. Returns the
 /// shift (0 when the stiffness itself is positive definite) and whether it was needed.
 fn factor_shifted(sys: &mut System) -> (f64, bool) {
-    if sys.l.factor_from(&sys.a, 0.0).is_ok() {
+    if sys.factor() {
         return (0.0, false);
     }
-    let mut shift = 1e-10 * sys.k;
+    // Coarse steps: each failed try costs a partial factorisation. 1e-8 k covers rounding
+    // on a singular stiffness; compressed contacts lower eigenvalues by at most f/r, about
+    // the largest overlap/d0 (≈ 1e-2) times k.
+    // Start near the shift that worked last time (the spectrum moves little between
+    // iterates): each failed try costs a partial factorisation.
+    let mut shift = (sys.last_shift * 0.01).max(1e-10 * sys.k);
     loop {
-        if sys.l.factor_from(&sys.a, shift).is_ok() || shift > 1e6 * sys.k {
+        if sys.factor_shift(shift) || shift > 1e6 * sys.k {
+            sys.last_shift = shift;
             return (shift, true);
         }
         shift *= 10.0;
@@ -413,26 +426,30 @@ fn direction(
     stats: &mut Stats,
 ) -> Option<Vec<f64>> {
     let rhs: Vec<f64> = ev.grad.iter().map(|v| -v).collect();
-    let (shift, shifted) = factor_shifted(sys);
-    if !shifted {
+    if sys.factor() {
         let mut d = rhs;
         sys.l.solve(&mut d);
         return Some(d);
     }
-    let (lam, v) = eigen::smallest(&sys.l, shift, 30);
-    // Confirm with the Rayleigh quotient on K itself: the Lanczos value of a singular K
-    // factored with a shift carries the shift's rounding.
-    let mut kv = vec![0.0; v.len()];
-    sys.a.matvec(&v, &mut kv);
-    let rayleigh = skyline::dot(&v, &kv) / skyline::dot(&v, &v).max(f64::MIN_POSITIVE);
-    if lam < NEGATIVE * sys.k && rayleigh < NEGATIVE * sys.k {
+    // Far from equilibrium (the first iterates of a stage) negative curvature says nothing
+    // about the pile and the stiffened step below is a fine descent direction: skip the
+    // shift search and the Lanczos run there.
+    let negative = if ev.residual <= UNSTABLE_NEAR {
+        let (shift, _) = factor_shifted(sys);
+        negative_direction(sys, shift)
+    } else {
+        None
+    };
+    if let Some(v) = negative {
         let mut d = rhs;
         sys.l.solve(&mut d);
         stats.negative_curvature_steps += 1;
-        // A buckling point of the path is an equilibrium that is unstable; far from
-        // equilibrium (the first iterates of a stage) a particle resting on one neighbour is
-        // an inverted pendulum for a moment, which says nothing about the pile.
-        if ev.residual < UNSTABLE_NEAR {
+        // A buckling point of the path is an equilibrium that is unstable (far from
+        // equilibrium a particle resting on one neighbour is an inverted pendulum for a
+        // moment, which says nothing about the pile: those iterates are not looked at).
+        // The first stage starts from the unloaded lattice, where which contacts overlap is
+        // rounding noise: its iterates are not a physical path.
+        if stats.stages > 0 {
             stats.first_indefinite_g.get_or_insert(g_stage);
         }
         let gv: f64 = skyline::dot(&ev.grad, &v);
@@ -474,6 +491,28 @@ fn direction(
 /// indicator.
 const UNSTABLE_NEAR: f64 = 1e-3;
 
+/// The assembled stiffness has a clearly negative eigenvalue (confirmed by its Rayleigh
+/// quotient).
+fn saddle(sys: &mut System) -> bool {
+    if sys.factor() {
+        return false;
+    }
+    let (shift, _) = factor_shifted(sys);
+    negative_direction(sys, shift).is_some()
+}
+
+/// Direction of most negative curvature of the assembled stiffness, given the factor of
+/// K + shift·I, if its eigenvalue is clearly negative.
+fn negative_direction(sys: &System, shift: f64) -> Option<Vec<f64>> {
+    let (lam, v) = eigen::smallest(&sys.l, shift, 20);
+    // Confirm with the Rayleigh quotient on K itself: the Lanczos value of a singular K
+    // factored with a shift carries the shift's rounding.
+    let mut kv = vec![0.0; v.len()];
+    sys.a.matvec(&v, &mut kv);
+    let rayleigh = skyline::dot(&v, &kv) / skyline::dot(&v, &v).max(f64::MIN_POSITIVE);
+    (lam < NEGATIVE * sys.k && rayleigh < NEGATIVE * sys.k).then_some(v)
+}
+
 /// Pairs within this distance (in d0) of touching join a singular stiffness.
 const NEAR: f64 = 1e-6;
 
@@ -510,7 +549,10 @@ fn newton(
         if final_stage && stalled && ev.residual >= tol {
             stats.rounding_floor = Some(ev.residual);
         }
-        let res_ok = ev.residual < tol || (final_stage && stalled);
+        // A converged iterate must also be stable: an equilibrium with a clearly negative
+        // stiffness eigenvalue is a saddle MD would leave, so Newton goes on from it along
+        // the negative curvature (`direction`).
+        let res_ok = (ev.residual < tol || (final_stage && stalled)) && !saddle(sys);
         if final_stage {
             held[0] = if res_ok {
                 held[0].or(Some(stats.newton as u64))

@@ -140,22 +140,23 @@ impl Skyline {
     }
 }
 
-/// Dot product with four independent accumulators, so that it vectorises. The summation
+/// Dot product with eight independent accumulators, so that it vectorises. The summation
 /// order is fixed, so results are bit-reproducible.
 #[inline]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
-    let mut s = [0.0f64; 4];
-    let chunks = n / 4;
-    for c in 0..chunks {
-        for l in 0..4 {
-            s[l] += a[4 * c + l] * b[4 * c + l];
+    let mut s = [0.0f64; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..8 {
+            s[l] += x[l] * y[l];
         }
     }
-    let mut t = (s[0] + s[1]) + (s[2] + s[3]);
-    for k in 4 * chunks..n {
-        t += a[k] * b[k];
+    let mut t = ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]));
+    for (x, y) in ra.iter().zip(rb) {
+        t += x * y;
     }
     t
 }

@@ -48,6 +48,12 @@ pub struct System {
     pub a: Skyline,
     pub l: Skyline,
     pub evaluations: u64,
+    /// Shift that made the last indefinite stiffness positive definite (N/m).
+    pub last_shift: f64,
+    /// Assemblies of `a` so far, and the assembly `l` holds the unshifted factor of (so
+    /// that the same stiffness is never factored twice).
+    pub a_version: u64,
+    pub l_version: u64,
 }
 
 impl System {
@@ -84,6 +90,9 @@ impl System {
             a: Skyline::new(Vec::new()),
             l: Skyline::new(Vec::new()),
             evaluations: 0,
+            last_shift: 0.0,
+            a_version: 0,
+            l_version: u64::MAX,
         };
         s.rebuild_profile();
         s
@@ -114,6 +123,7 @@ impl System {
         }
         self.a = Skyline::new(first);
         self.l = self.a.clone();
+        self.a_version += 1;
     }
 
     /// Keep the Verlet list valid; a rebuild changes the profile.
@@ -122,6 +132,26 @@ impl System {
             self.nl.build(&self.p);
             self.rebuild_profile();
         }
+    }
+
+    /// Factor the assembled stiffness without shift, unless `l` already holds that factor.
+    pub fn factor(&mut self) -> bool {
+        if self.l_version == self.a_version {
+            return true;
+        }
+        if self.l.factor_from(&self.a, 0.0).is_ok() {
+            self.l_version = self.a_version;
+            true
+        } else {
+            self.l_version = u64::MAX;
+            false
+        }
+    }
+
+    /// Factor the assembled stiffness plus shift·I (the unshifted factor is lost).
+    pub fn factor_shift(&mut self, shift: f64) -> bool {
+        self.l_version = u64::MAX;
+        self.l.factor_from(&self.a, shift).is_ok()
     }
 
     /// Move every degree of freedom by `alpha · d`.
@@ -134,17 +164,15 @@ impl System {
         }
     }
 
-    /// Largest displacement of a particle under the dof vector d (m).
-    pub fn max_displacement(&self, d: &[f64]) -> f64 {
-        let mut m: f64 = 0.0;
+    /// Mass of the particle owning each degree of freedom (kg), for FIRE.
+    pub fn dof_masses(&self) -> Vec<f64> {
+        let mut m = vec![0.0; self.ndof];
         for i in self.p.first_mobile..self.p.len() {
-            let dx = if self.dof_x[i] != NONE {
-                d[self.dof_x[i]]
-            } else {
-                0.0
-            };
-            let dz = d[self.dof_z[i]];
-            m = m.max((dx * dx + dz * dz).sqrt());
+            for d in self.dofs(i) {
+                if d != NONE {
+                    m[d] = self.p.mass[i];
+                }
+            }
         }
         m
     }
@@ -177,6 +205,7 @@ impl System {
         let mut active = 0;
         if hessian {
             self.a.clear();
+            self.a_version += 1;
         }
         let first = self.p.first_mobile;
         for i in first..self.p.len() {
