@@ -277,7 +277,7 @@ pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> 
         start_contacts,
         stats.opened,
         stats.closed,
-        stats.per_stage.join(", ")
+        stage_list(&stats.per_stage)
     ));
     notes.push(format!(
         "smallest eigenvalue of the stiffness: {:.6e} k in the final state, {:.6e} k at the first stage, {:.6e} k at least along the path (at g = {:.4e} m/s²){}",
@@ -658,6 +658,20 @@ fn change(prev: &[[f64; 3]], sig: &[[f64; 3]]) -> f64 {
         .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs()))
         .fold(0.0, f64::max)
         / scale
+}
+
+/// The per-stage log, shortened to its first and last 12 entries on long paths (the notes
+/// must stay readable at protocol.static_stages = 1000).
+fn stage_list(stages: &[String]) -> String {
+    if stages.len() <= 24 {
+        return stages.join(", ");
+    }
+    format!(
+        "{}, … {} stages …, {}",
+        stages[..12].join(", "),
+        stages.len() - 24,
+        stages[stages.len() - 12..].join(", ")
+    )
 }
 
 fn record_changes(sys: &System, prev: &mut Vec<(i64, i64)>, stats: &mut Stats, label: &str) {
