@@ -23,3 +23,4 @@ pub mod io;
 pub mod observe;
 pub mod report;
 pub mod solver;
+pub mod static_solver;

@@ -354,6 +354,9 @@ impl Detector {
 
 /// Run a scene with the native engine to its static state.
 pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> {
+    if scene.protocol.method == crate::scene::Method::Static {
+        return crate::static_solver::run(scene, origin, opts);
+    }
     let t0 = Instant::now();
     let state = build::initial_state(scene, origin)?;
     let mut pile = Pile::new(scene, origin, state, opts.allow_unstable)?;
@@ -490,6 +493,7 @@ pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> 
         neighbor_builds: pile.field.neighbors.builds,
         force_evaluations: pile.field.evaluations,
         notes,
+        static_solver: None,
     };
     Ok(ResultSet {
         particles: records,
