@@ -8,7 +8,9 @@ use pilestress::scene::Scene;
 use pilestress::solver::Pile;
 
 fn pile(l0: usize, slope: u32) -> Pile {
-    let text = format!("[pile]\nslope = {slope}\nl0 = {l0}\nbase = \"bumpy\"\n[protocol]\nramp_steps = 2000\n");
+    let text = format!(
+        "[pile]\nslope = {slope}\nl0 = {l0}\nbase = \"bumpy\"\n[protocol]\nramp_steps = 2000\n"
+    );
     let scene = Scene::from_toml_str(&text, "bench", &[]).expect("bench scene");
     let state = pilestress::scene::build::initial_state(&scene, "bench").expect("bench pile");
     let mut p = Pile::new(&scene, "bench", state, false).expect("bench pile");
