@@ -57,10 +57,13 @@ const PINNED: [Case; 3] = [
         tol: 1e-8,
         step_checks: 1,
     },
+    // At g = 0.01 the last stress changes between checks (~1e-9 of the largest stress) are
+    // as small as the rounding differences of the two codes, so the stop can move by a few
+    // checks (measured: 2 with the 1e-9 residual criterion); the state itself is held to 1e-8.
     Case {
         name: "bumpy60_L1_20_smallg",
         tol: 1e-8,
-        step_checks: 1,
+        step_checks: 5,
     },
     Case {
         name: "fig2b_flat30_L0_22",
