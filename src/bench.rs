@@ -96,6 +96,17 @@ pub struct PeerRow {
     pub note: String,
 }
 
+/// Time to static of the quasi-static solver against MD (native and peers), one run each.
+#[derive(Debug, Clone, Serialize)]
+pub struct StaticSpeedRow {
+    pub scene: String,
+    pub engine: String,
+    pub method: String,
+    pub wall_seconds: f64,
+    pub speedup_of_static: f64,
+    pub note: String,
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct ScalingRow {
     pub particles: usize,
@@ -112,7 +123,65 @@ pub struct BenchReport {
     pub stability: Vec<StabilityRow>,
     pub peers: Vec<PeerRow>,
     pub scaling: Vec<ScalingRow>,
+    pub static_speed: Vec<StaticSpeedRow>,
     pub skipped: Vec<String>,
+}
+
+/// Time to static: native quasi-static, native MD and the installed MD peers, in one run.
+pub fn static_speed(
+    name: &str,
+    scene: &Scene,
+    engines_wanted: &[String],
+    skipped: &mut Vec<String>,
+) -> Vec<StaticSpeedRow> {
+    let mut rows = Vec::new();
+    let mut st = scene.clone();
+    st.protocol.method = crate::scene::Method::Static;
+    let t0 = Instant::now();
+    let res = solver::run(&st, name, &RunOptions::default());
+    let t_static = t0.elapsed().as_secs_f64();
+    let note = match &res {
+        Ok(r) if r.summary.converged => "static".to_string(),
+        Ok(r) => r.summary.converged_by.clone(),
+        Err(e) => e.to_string(),
+    };
+    rows.push(StaticSpeedRow {
+        scene: name.into(),
+        engine: "native".into(),
+        method: "static".into(),
+        wall_seconds: t_static,
+        speedup_of_static: 1.0,
+        note,
+    });
+    for e in engines::all() {
+        if e.name() != "native" && !engines_wanted.iter().any(|w| w == e.name()) {
+            continue;
+        }
+        if e.version(None).is_none() || e.supports(scene).is_err() {
+            continue;
+        }
+        let sc = e.adapt(scene);
+        let t = Instant::now();
+        match e.run(&sc, name, &PeerOptions::default()) {
+            Ok(r) => {
+                let w = t.elapsed().as_secs_f64();
+                rows.push(StaticSpeedRow {
+                    scene: name.into(),
+                    engine: e.name().into(),
+                    method: "md".into(),
+                    wall_seconds: w,
+                    speedup_of_static: w / t_static,
+                    note: format!("{} steps", r.summary.steps),
+                });
+            }
+            Err(err) => skipped.push(format!(
+                "{} on {name} (time to static): {}",
+                e.name(),
+                err.to_string().lines().next().unwrap_or_default()
+            )),
+        }
+    }
+    rows
 }
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -617,6 +686,17 @@ pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
     }
     let peers = peers(&peer_scenes, &opts.engines, &mut skipped);
     let scaling = scaling(opts.quick);
+    let speed_scene = if opts.quick {
+        "fig1b_bumpy30_L1_20"
+    } else {
+        "fig1b_bumpy30_L1_97"
+    };
+    let static_speed = static_speed(
+        speed_scene,
+        &load(speed_scene)?,
+        &opts.engines,
+        &mut skipped,
+    );
     let report = BenchReport {
         collisions,
         orders,
@@ -624,6 +704,7 @@ pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
         stability,
         peers,
         scaling,
+        static_speed,
         skipped,
     };
     let mut files: Vec<(String, Vec<u8>)> = vec![
@@ -633,6 +714,7 @@ pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
         ("stability.csv".into(), csv_of(&report.stability)),
         ("peers.csv".into(), csv_of(&report.peers)),
         ("scaling.csv".into(), csv_of(&report.scaling)),
+        ("static_speed.csv".into(), csv_of(&report.static_speed)),
         (
             "bench.json".into(),
             serde_json::to_vec_pretty(&report).unwrap_or_default(),
@@ -694,6 +776,14 @@ pub fn summary_text(r: &BenchReport) -> String {
                 p.ratio_to_native
             );
         }
+    }
+    let _ = writeln!(s, "time to static (quasi-static solver against MD):");
+    for r in &r.static_speed {
+        let _ = writeln!(
+            s,
+            "  {:<24} {:<8} {:<7} {:>8.3} s  static is ×{:.1} faster  {}",
+            r.scene, r.engine, r.method, r.wall_seconds, r.speedup_of_static, r.note
+        );
     }
     let _ = writeln!(s, "scaling:");
     for sc in &r.scaling {

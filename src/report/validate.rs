@@ -98,6 +98,8 @@ pub struct Validation {
     pub analytic: Vec<AnalyticCheck>,
     pub scenes: Vec<SceneResult>,
     pub stability: Vec<crate::bench::StabilityRow>,
+    /// Collision accuracy against cost (the quick sweep of `pilestress bench`).
+    pub accuracy: Vec<crate::bench::CollisionRow>,
     pub passed: bool,
 }
 
@@ -295,6 +297,7 @@ pub fn run(opts: &ValidateOptions) -> Result<Validation> {
         )?,
         true,
     );
+    let (accuracy, _) = crate::bench::collisions(true);
     let passed = analytic.iter().all(|a| a.passed)
         && scenes.iter().all(|s| {
             s.error.is_none()
@@ -312,6 +315,7 @@ pub fn run(opts: &ValidateOptions) -> Result<Validation> {
         analytic,
         scenes,
         stability,
+        accuracy,
         passed,
     };
     let claims = opts
@@ -792,9 +796,17 @@ fn markdown(v: &Validation, claims: Option<&str>) -> String {
             s.integrator, s.undamped, s.undamped_theory, s.damped, s.zeta, s.pile, s.enforced
         );
     }
+    let _ = writeln!(m, "\n## Speed against accuracy (head-on collision, two mobile discs)\n\n| integrator | dt/t_c | force evaluations | abs(Δε/ε) | abs(Δt_c/t_c) |\n|---|---|---|---|---|");
+    for c in v.accuracy.iter().filter(|c| c.partner == "mobile") {
+        let _ = writeln!(
+            m,
+            "| {} | {:.2e} | {:.0} | {:.2e} | {:.2e} |",
+            c.integrator, c.dt_over_tc, c.force_evaluations, c.eps_rel_error, c.tc_rel_error
+        );
+    }
     let _ = writeln!(
         m,
-        "\nSpeed against accuracy in full: `pilestress bench --out DIR`."
+        "\nThe full sweep, the pile accuracy and the peers: `pilestress bench --out DIR`."
     );
     match claims {
         Some(c) => {
@@ -864,6 +876,22 @@ fn html(v: &Validation, sections: &[String], claims: Option<&str>) -> String {
         );
     }
     h.push_str("</table>");
+    let mut ch = Chart::new(
+        "Speed against accuracy: head-on collision, two mobile discs",
+        "force evaluations per contact",
+        "|Δε/ε|",
+    )
+    .log(true, true);
+    for kind in ["gear5", "verlet", "leapfrog"] {
+        let pts = v
+            .accuracy
+            .iter()
+            .filter(|c| c.integrator == kind && c.partner == "mobile")
+            .map(|c| (c.force_evaluations, c.eps_rel_error))
+            .collect();
+        ch = ch.with(Series::new(kind, pts));
+    }
+    let _ = write!(h, "<h2>Speed against accuracy</h2>{}", ch.svg());
     let _ = write!(h, "<h2>Full text</h2><pre>{}</pre>", escape(&md));
     for s in sections {
         h.push_str(s);
