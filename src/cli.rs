@@ -51,6 +51,20 @@ pub enum Command {
         #[arg(long, value_delimiter = ',', default_value = "lammps,liggghts,yade")]
         engines: Vec<String>,
     },
+    /// Every figure of the paper as SVG + CSV, and the claims table (claims.md, claims.csv).
+    Figures {
+        /// One figure family only: fig1, fnet, fphi, figt, fig2, fig3, fdis, fdis2, fdis3, consts.
+        #[arg(long)]
+        only: Option<String>,
+        /// Small piles and 4-member ensembles (for tests); the full set is the default.
+        #[arg(long)]
+        quick: bool,
+        /// md, static, or auto (static where the scene schema accepts it, else md).
+        #[arg(long, default_value = "auto")]
+        method: crate::figures::MethodChoice,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Every reference scene on every available engine, compared pairwise, in one report.
     Validate {
         /// Engines to run (those not installed are skipped and said so).
@@ -303,6 +317,22 @@ pub fn run(cli: Cli) -> Result<i32> {
             let r = crate::bench::run(&opts, &out)?;
             print!("{}", crate::bench::summary_text(&r));
             println!("tables and charts in {}", out.display());
+            Ok(0)
+        }
+        Command::Figures {
+            only,
+            quick,
+            method,
+            out,
+        } => {
+            let opts = crate::figures::FigureOptions {
+                quick,
+                only,
+                method,
+            };
+            let table = crate::figures::run(&opts, &out)?;
+            print!("{table}");
+            println!("figures, claims.md and claims.csv in {}", out.display());
             Ok(0)
         }
         Command::Validate {

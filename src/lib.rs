@@ -19,6 +19,7 @@ pub mod bench;
 pub mod cli;
 pub mod compare;
 pub mod engines;
+pub mod figures;
 pub mod io;
 pub mod observe;
 pub mod report;

@@ -1,0 +1,602 @@
+//! Polydisperse ensembles (fdis, fdis2, fdis3). Members run in parallel (rayon); member s
+//! uses `pile.polydispersity.seed = s`. Each finished member's row-1 and row-2 V values are
+//! written atomically to `DIR/ensembles/<name>/<seed>.csv`, and a rerun reads those instead
+//! of running again, so an interrupted ensemble resumes where it stopped.
+
+use super::panels::big_bumpy30;
+use super::{csv_text, f, lock, row, Ctx, Job};
+use crate::error::{Error, Result};
+use crate::io::{write_file_atomic, ResultSet};
+use crate::report::network::{self, NetworkStyle};
+use crate::report::plot::{Chart, Series};
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+
+/// (scene, label, tag, full ensemble size).
+pub const ENSEMBLES: &[(&str, &str, &str, usize)] = &[
+    ("fdis_bumpy30_L1_97_r_2_3000", "r = 2/3000", "r2_3000", 40),
+    ("fdis_bumpy30_L1_97_r_2_300", "r = 2/300", "r2_300", 100),
+    ("fdis_bumpy30_L1_97_r_1_30", "r = 1/30", "r1_30", 100),
+];
+
+/// One particle of a member's small result.
+#[derive(Debug, Clone, Copy)]
+pub struct Rec {
+    pub row: usize,
+    pub index: usize,
+    pub x: f64,
+    pub v: f64,
+}
+
+fn size(ctx: &Ctx, full: usize) -> usize {
+    if ctx.opts.quick {
+        4
+    } else {
+        full
+    }
+}
+
+fn member_job(ctx: &Ctx, scene: &str, seed: usize) -> Job {
+    let mut o = vec![format!("pile.polydispersity.seed={seed}")];
+    if ctx.opts.quick {
+        o.push("pile.l0=22".into());
+    }
+    Job::new(scene, &o)
+}
+
+/// Row-1 and row-2 records of a result.
+fn small(r: &ResultSet) -> Vec<Rec> {
+    let mut out = Vec::new();
+    for m in [1, 2] {
+        for s in row(r, m) {
+            out.push(Rec {
+                row: m,
+                index: r.particles[s.id].index,
+                x: s.x_scaled,
+                v: s.v,
+            });
+        }
+    }
+    out
+}
+
+fn to_csv(recs: &[Rec]) -> String {
+    let rows: Vec<Vec<String>> = recs
+        .iter()
+        .map(|r| vec![r.row.to_string(), r.index.to_string(), f(r.x), f(r.v)])
+        .collect();
+    csv_text(&["row", "index", "X", "V"], &rows)
+}
+
+fn parse(text: &str) -> Option<Vec<Rec>> {
+    let mut lines = text.lines();
+    if lines.next()? != "row,index,X,V" {
+        return None;
+    }
+    let mut out = Vec::new();
+    for l in lines.filter(|l| !l.is_empty()) {
+        let c: Vec<&str> = l.split(',').collect();
+        if c.len() != 4 {
+            return None;
+        }
+        out.push(Rec {
+            row: c[0].parse().ok()?,
+            index: c[1].parse().ok()?,
+            x: c[2].parse().ok()?,
+            v: c[3].parse().ok()?,
+        });
+    }
+    (!out.is_empty()).then_some(out)
+}
+
+/// All members of one ensemble, finished ones read back, missing ones run in parallel.
+pub fn members(ctx: &Ctx, scene: &str, n: usize) -> Result<Vec<Vec<Rec>>> {
+    let dir = ctx.out.join("ensembles").join(scene);
+    let done: Vec<Option<Vec<Rec>>> = (0..n)
+        .map(|s| {
+            std::fs::read_to_string(dir.join(format!("{s}.csv")))
+                .ok()
+                .and_then(|t| parse(&t))
+        })
+        .collect();
+    let results: Vec<Result<Vec<Rec>>> = done
+        .into_par_iter()
+        .enumerate()
+        .map(|(seed, d)| {
+            if let Some(d) = d {
+                return Ok(d);
+            }
+            let job = member_job(ctx, scene, seed);
+            // Member 0 goes through the cache: fdis2 draws its network.
+            let recs = if seed == 0 {
+                small(&*ctx.run(&job)?)
+            } else {
+                small(&ctx.run_uncached(&job)?)
+            };
+            write_file_atomic(&dir.join(format!("{seed}.csv")), to_csv(&recs).as_bytes())?;
+            Ok(recs)
+        })
+        .collect();
+    results.into_iter().collect()
+}
+
+/// V(1) of the monodisperse pile of the same size, by index.
+fn mono(ctx: &Ctx) -> Result<(std::sync::Arc<ResultSet>, BTreeMap<(usize, usize), f64>)> {
+    let r = ctx.run(&big_bumpy30(ctx))?;
+    let map = small(&r).iter().map(|x| ((x.row, x.index), x.v)).collect();
+    Ok((r, map))
+}
+
+fn size_note(ctx: &Ctx, n: usize) -> String {
+    if ctx.opts.quick {
+        format!("quick: {n} runs, L1 = 19")
+    } else {
+        format!("{n} runs, L1 = 97")
+    }
+}
+
+pub fn fdis(ctx: &Ctx) -> Result<()> {
+    let (_, v0) = mono(ctx)?;
+    for (k, (scene, label, tag, full)) in ENSEMBLES.iter().enumerate() {
+        let n = size(ctx, *full);
+        let ms = members(ctx, scene, n)?;
+        let one: Vec<Rec> = ms[0].iter().filter(|r| r.row == 1).cloned().collect();
+        // Mean by index over runs; (b), (c) also over three neighbouring particles.
+        let mut sum: BTreeMap<usize, (f64, f64, usize)> = BTreeMap::new();
+        for m in &ms {
+            for r in m.iter().filter(|r| r.row == 1) {
+                let e = sum.entry(r.index).or_insert((0.0, 0.0, 0));
+                e.0 += r.x;
+                e.1 += r.v;
+                e.2 += 1;
+            }
+        }
+        let raw: Vec<(usize, f64, f64)> = sum
+            .iter()
+            .map(|(i, (x, v, c))| (*i, x / *c as f64, v / *c as f64))
+            .collect();
+        let smooth = k > 0;
+        let avg: Vec<(f64, f64)> = (0..raw.len())
+            .map(|j| {
+                if !smooth {
+                    return (raw[j].1, raw[j].2);
+                }
+                let lo = j.saturating_sub(1);
+                let hi = (j + 1).min(raw.len() - 1);
+                let v = raw[lo..=hi].iter().map(|r| r.2).sum::<f64>() / (hi - lo + 1) as f64;
+                (raw[j].1, v)
+            })
+            .collect();
+        let monov: Vec<(f64, f64)> = one
+            .iter()
+            .filter_map(|r| v0.get(&(1, r.index)).map(|v| (r.x, *v)))
+            .collect();
+        let note = size_note(ctx, n);
+        let panel = ["a", "b", "c"][k];
+        let ch = Chart::new(
+            &format!("fdis-{panel}: V(1), 30° bumpy, polydisperse {label} ({note})"),
+            "X = x/l (dimensionless)",
+            "V = S_zz (dimensionless)",
+        )
+        .with(Series {
+            markers: false,
+            ..Series::new("one run (seed 0)", one.iter().map(|r| (r.x, r.v)).collect())
+        })
+        .with(Series::new(
+            if smooth {
+                format!("mean over {n} runs and 3 particles")
+            } else {
+                format!("mean over {n} runs")
+            },
+            avg.clone(),
+        ))
+        .with(Series {
+            markers: false,
+            ..Series::new("monodisperse r = 0", monov.clone())
+        });
+        ctx.write(&format!("fdis-{panel}.svg"), ch.svg().as_bytes())?;
+        let rows: Vec<Vec<String>> = raw
+            .iter()
+            .zip(&avg)
+            .map(|((i, x, _), (_, a))| {
+                let one_v = one
+                    .iter()
+                    .find(|r| r.index == *i)
+                    .map(|r| r.v)
+                    .unwrap_or(f64::NAN);
+                let mv = v0.get(&(1, *i)).cloned().unwrap_or(f64::NAN);
+                vec![i.to_string(), f(*x), f(one_v), f(*a), f(mv)]
+            })
+            .collect();
+        ctx.write(
+            &format!("fdis-{panel}.csv"),
+            csv_text(&["index", "X", "V_one_run", "V_mean", "V_mono"], &rows).as_bytes(),
+        )?;
+        // Centre of the mean profile against its shoulders: > 1 hump, < 1 dip.
+        let centre = avg
+            .iter()
+            .filter(|(x, _)| (x - 0.5).abs() <= 0.06)
+            .map(|p| p.1)
+            .collect::<Vec<_>>();
+        let shoulder = avg
+            .iter()
+            .filter(|(x, _)| (0.12..=0.3).contains(&(x - 0.5).abs()))
+            .map(|p| p.1)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let c = centre.iter().sum::<f64>() / centre.len().max(1) as f64;
+        ctx.metric_sized(
+            &format!("fdis_centre_ratio_{tag}"),
+            c / shoulder,
+            format!("{note}; mean V(1) at |X−0.5| ≤ 0.06 over max at 0.12 ≤ |X−0.5| ≤ 0.3"),
+            ctx.opts.quick,
+        );
+        let dev: Vec<f64> = one
+            .iter()
+            .filter_map(|r| v0.get(&(1, r.index)).map(|m| r.v / m - 1.0))
+            .collect();
+        let sd = (dev.iter().map(|d| d * d).sum::<f64>() / dev.len().max(1) as f64).sqrt();
+        ctx.metric_sized(
+            &format!("fdis_fluct_{tag}"),
+            sd,
+            format!("{note}; rms of V_run/V_mono − 1 over row 1, seed 0"),
+            ctx.opts.quick,
+        );
+        ctx.metric_sized(
+            &format!("fdis_maxdev_{tag}"),
+            dev.iter().map(|d| d.abs()).fold(0.0, f64::max),
+            format!("{note}; max |V_run/V_mono − 1| over row 1, seed 0"),
+            ctx.opts.quick,
+        );
+    }
+    let m = lock(&ctx.metrics).clone();
+    let g = |k: &str| m.get(k).map(|x| x.value).unwrap_or(f64::NAN);
+    ctx.metric_sized(
+        "fdis_fluct_increasing",
+        (g("fdis_fluct_r2_300") - g("fdis_fluct_r2_3000"))
+            .min(g("fdis_fluct_r1_30") - g("fdis_fluct_r2_300")),
+        "min of successive differences of the rms fluctuation with r",
+        ctx.opts.quick,
+    );
+    Ok(())
+}
+
+pub fn fdis2(ctx: &Ctx) -> Result<()> {
+    let (scene, label, _, _) = ENSEMBLES[2];
+    let r = ctx.run(&member_job(ctx, scene, 0))?;
+    let title = format!("fdis2-a: contact network, polydisperse {label}, seed 0 (width ∝ force)");
+    let a = network::svg(
+        &r,
+        None,
+        &NetworkStyle {
+            width_px: 1200.0,
+            title,
+            ..Default::default()
+        },
+    );
+    ctx.write("fdis2-a.svg", a.as_bytes())?;
+    let b = network::svg(
+        &r,
+        None,
+        &NetworkStyle {
+            width_px: 1200.0,
+            title: "fdis2-b: part of (a)".into(),
+            ..Default::default()
+        },
+    );
+    ctx.write(
+        "fdis2-b.svg",
+        super::crop_svg(&b, (0.3, 0.55), (0.55, 1.0)).as_bytes(),
+    )?;
+    let c = network::svg(
+        &r,
+        None,
+        &NetworkStyle {
+            width_px: 1200.0,
+            axes: true,
+            title: "fdis2-c: principal axes of S, same part".into(),
+            ..Default::default()
+        },
+    );
+    ctx.write(
+        "fdis2-c.svg",
+        super::crop_svg(&c, (0.3, 0.55), (0.55, 1.0)).as_bytes(),
+    )?;
+    let mut rows = Vec::new();
+    for c in r.contacts.iter().filter(|c| c.j >= 0) {
+        let (p, q) = (&r.particles[c.i], &r.particles[c.j as usize]);
+        rows.push(vec![
+            c.i.to_string(),
+            c.j.to_string(),
+            f(p.x),
+            f(p.z),
+            f(q.x),
+            f(q.z),
+            f(c.fn_),
+        ]);
+    }
+    let csv = csv_text(&["i", "j", "xi", "zi", "xj", "zj", "fn_N"], &rows);
+    ctx.write("fdis2-a.csv", csv.as_bytes())?;
+    ctx.write("fdis2-b.csv", csv.as_bytes())?;
+    let mut ax = Vec::new();
+    for (s, p) in r.stress.iter().zip(&r.particles).filter(|(_, p)| !p.fixed) {
+        ax.push(vec![
+            s.id.to_string(),
+            f(p.x),
+            f(p.z),
+            f(p.d),
+            f(s.smax),
+            f(s.smin),
+            f(s.phi),
+        ]);
+    }
+    ctx.write(
+        "fdis2-c.csv",
+        csv_text(&["id", "x_m", "z_m", "d_m", "smax", "smin", "phi_deg"], &ax).as_bytes(),
+    )?;
+    // Shielded particles: row-1/2 particles with no contact to a particle above them.
+    let mut above = vec![false; r.particles.len()];
+    for c in r.contacts.iter().filter(|c| c.j >= 0 && c.nz > 0.3) {
+        above[c.i] = true;
+    }
+    let shielded = r
+        .particles
+        .iter()
+        .filter(|p| !p.fixed && !above[p.id] && p.row + 1 < max_row(&r))
+        .count();
+    ctx.metric_sized("fdis2_below_arch", shielded as f64, "mobile particles below the top row without a contact to a particle above (seed 0, r = 1/30)", ctx.opts.quick);
+    Ok(())
+}
+
+fn max_row(r: &ResultSet) -> usize {
+    r.particles.iter().map(|p| p.row).max().unwrap_or(0)
+}
+
+/// Sorted T = V^(r)/V^(0) − min T over the given (row, index range) of every member.
+fn t_sample(
+    ms: &[Vec<Rec>],
+    v0: &BTreeMap<(usize, usize), f64>,
+    sel: (usize, usize, usize),
+) -> Vec<f64> {
+    let (rw, lo, hi) = sel;
+    let mut t: Vec<f64> = ms
+        .iter()
+        .flat_map(|m| m.iter())
+        .filter(|r| r.row == rw && (lo..=hi).contains(&r.index))
+        .filter_map(|r| v0.get(&(r.row, r.index)).map(|m| r.v / m))
+        .filter(|t| t.is_finite())
+        .collect();
+    t.sort_by(f64::total_cmp);
+    let min = t.first().cloned().unwrap_or(0.0);
+    t.iter().map(|x| x - min).collect()
+}
+
+/// The paper's intervals at L1 = 97 scaled to the row lengths present (row, lo, hi).
+fn interval(
+    v0: &BTreeMap<(usize, usize), f64>,
+    rw: usize,
+    lo: usize,
+    hi: usize,
+) -> (usize, usize, usize) {
+    let full = if rw == 1 { 97.0 } else { 94.0 };
+    let n = v0.keys().filter(|k| k.0 == rw).count() as f64;
+    let s = |k: usize| ((k as f64 * n / full).round() as usize).max(1);
+    (rw, s(lo), s(hi))
+}
+
+/// Exponent of P(T) ∝ T^a at small T from the empirical CDF F ∝ T^(a+1) between the 2 %
+/// and 25 % quantiles (robust against binning); and the exponential rate λ of the tail from
+/// ln S(T) between the 50 % and 98 % quantiles.
+fn fits(t: &[f64]) -> (f64, f64) {
+    let n = t.len();
+    if n < 20 {
+        return (f64::NAN, f64::NAN);
+    }
+    let q = |a: f64| ((a * n as f64) as usize).min(n - 1);
+    let (mut xs, mut ys) = (Vec::new(), Vec::new());
+    for i in q(0.02)..=q(0.25) {
+        if t[i] > 0.0 {
+            xs.push(t[i].ln());
+            ys.push(((i + 1) as f64 / n as f64).ln());
+        }
+    }
+    let a = slope(&xs, &ys) - 1.0;
+    let (mut xs, mut ys) = (Vec::new(), Vec::new());
+    for i in q(0.5)..q(0.98) {
+        xs.push(t[i]);
+        ys.push(((n - i) as f64 / n as f64).ln());
+    }
+    (a, -slope(&xs, &ys))
+}
+
+fn slope(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    if x.len() < 3 {
+        return f64::NAN;
+    }
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+/// Two-sample Kolmogorov–Smirnov distance of two sorted samples.
+fn ks(a: &[f64], b: &[f64]) -> f64 {
+    let (mut i, mut j, mut d) = (0, 0, 0.0f64);
+    while i < a.len() && j < b.len() {
+        let x = a[i].min(b[j]);
+        while i < a.len() && a[i] <= x {
+            i += 1;
+        }
+        while j < b.len() && b[j] <= x {
+            j += 1;
+        }
+        d = d.max((i as f64 / a.len() as f64 - j as f64 / b.len() as f64).abs());
+    }
+    d
+}
+
+/// Density histogram of T with `log` (geometric) or linear bins: (centre, P, count).
+fn histogram(t: &[f64], bins: usize, log: bool) -> Vec<(f64, f64, usize)> {
+    let pos: Vec<f64> = t.iter().cloned().filter(|x| *x > 0.0).collect();
+    let (Some(lo), Some(hi)) = (pos.first().cloned(), pos.last().cloned()) else {
+        return Vec::new();
+    };
+    if hi <= lo {
+        return Vec::new();
+    }
+    let edge = |k: usize| {
+        let u = k as f64 / bins as f64;
+        if log {
+            lo * (hi / lo).powf(u)
+        } else {
+            lo + (hi - lo) * u
+        }
+    };
+    let n = t.len() as f64;
+    (0..bins)
+        .map(|k| {
+            let (a, b) = (edge(k), edge(k + 1));
+            let c = pos
+                .iter()
+                .filter(|x| **x >= a && (**x < b || (k + 1 == bins && **x <= b)))
+                .count();
+            let centre = if log { (a * b).sqrt() } else { 0.5 * (a + b) };
+            (centre, c as f64 / n / (b - a), c)
+        })
+        .collect()
+}
+
+pub fn fdis3(ctx: &Ctx) -> Result<()> {
+    let (_, v0) = mono(ctx)?;
+    let mut a = Chart::new(
+        "fdis3-a: P(T) at small T, row 1, 10 ≤ i ≤ 87 (log-log)",
+        "T = V(r)/V(0) − min T (dimensionless)",
+        "P(T) (probability density, dimensionless)",
+    )
+    .log(true, true);
+    let mut b = Chart::new(
+        "fdis3-b: P(T) at large T (log-linear)",
+        "T = V(r)/V(0) − min T (dimensionless)",
+        "P(T) (probability density, dimensionless)",
+    )
+    .log(false, true);
+    let mut rows = Vec::new();
+    for (scene, label, tag, full) in &ENSEMBLES[1..] {
+        let n = size(ctx, *full);
+        let ms = members(ctx, scene, n)?;
+        let main = t_sample(&ms, &v0, interval(&v0, 1, 10, 87));
+        let mid = t_sample(&ms, &v0, interval(&v0, 1, 33, 67));
+        let r2 = t_sample(&ms, &v0, interval(&v0, 2, 33, 67));
+        if main.is_empty() {
+            return Err(Error::Other(format!("fdis3: no T values for {scene}")));
+        }
+        let (expo, rate) = fits(&main);
+        let note = format!("{}; {} values of T", size_note(ctx, n), main.len());
+        ctx.metric_sized(
+            &format!("fdis3_power_{tag}"),
+            expo,
+            format!("{note}; CDF fit, 2–25 % quantiles"),
+            ctx.opts.quick,
+        );
+        ctx.metric_sized(
+            &format!("fdis3_tail_rate_{tag}"),
+            rate,
+            format!("{note}; survival fit, 50–98 % quantiles"),
+            ctx.opts.quick,
+        );
+        let crit = |x: &[f64], y: &[f64]| {
+            let (p, q) = (x.len() as f64, y.len() as f64);
+            1.63 * ((p + q) / (p * q)).sqrt()
+        };
+        let (k1, k2) = (ks(&main, &mid), ks(&main, &r2));
+        // Ratio of the KS distance to its 1 % critical value: ≤ 1 means no difference found.
+        let worst = (k1 / crit(&main, &mid)).max(k2 / crit(&main, &r2));
+        ctx.metric_sized(
+            &format!("fdis3_ks_{tag}"),
+            worst,
+            format!("{note}; KS(10–87 vs 33–67) = {k1:.3}, KS(10–87 vs row 2 130–164) = {k2:.3}, over the 1 % critical value (samples within a pile are correlated: indicative)"),
+            ctx.opts.quick,
+        );
+        let hl = histogram(&main, 16, true);
+        let hlin = histogram(&main, 16, false);
+        a = a.with(Series::new(
+            format!("{label}"),
+            hl.iter().filter(|h| h.2 > 0).map(|h| (h.0, h.1)).collect(),
+        ));
+        b = b.with(Series::new(
+            format!("{label}"),
+            hlin.iter()
+                .filter(|h| h.2 > 0)
+                .map(|h| (h.0, h.1))
+                .collect(),
+        ));
+        // Fitted lines over the fit ranges.
+        if expo.is_finite() && rate.is_finite() {
+            let nn = main.len();
+            let tq = |a: f64| main[((a * nn as f64) as usize).min(nn - 1)].max(1e-12);
+            let (t1, t2) = (tq(0.02), tq(0.25));
+            let pref = hl
+                .iter()
+                .filter(|h| h.2 > 0)
+                .map(|h| (h.0, h.1))
+                .find(|h| h.0 >= t1)
+                .unwrap_or((t1, 1.0));
+            let line: Vec<(f64, f64)> = (0..=10)
+                .map(|k| {
+                    let t = t1 * (t2 / t1).powf(k as f64 / 10.0);
+                    (t, pref.1 * (t / pref.0).powf(expo))
+                })
+                .collect();
+            a = a.with(Series {
+                markers: false,
+                ..Series::new(format!("fit T^{expo:.2}, {label}"), line)
+            });
+            let (u1, u2) = (tq(0.5), tq(0.98));
+            let p1 = hlin
+                .iter()
+                .filter(|h| h.2 > 0)
+                .map(|h| (h.0, h.1))
+                .find(|h| h.0 >= u1)
+                .unwrap_or((u1, 1.0));
+            let line: Vec<(f64, f64)> = (0..=10)
+                .map(|k| {
+                    let t = u1 + (u2 - u1) * k as f64 / 10.0;
+                    (t, p1.1 * (-rate * (t - p1.0)).exp())
+                })
+                .collect();
+            b = b.with(Series {
+                markers: false,
+                ..Series::new(format!("fit exp(−{rate:.2} T), {label}"), line)
+            });
+        }
+        for (kind, h) in [("log", &hl), ("linear", &hlin)] {
+            for (c, p, cnt) in h.iter() {
+                rows.push(vec![
+                    label.to_string(),
+                    kind.into(),
+                    f(*c),
+                    f(*p),
+                    cnt.to_string(),
+                ]);
+            }
+        }
+    }
+    let csv = csv_text(&["series", "bins", "T", "P", "count"], &rows);
+    ctx.write("fdis3-a.svg", a.svg().as_bytes())?;
+    ctx.write("fdis3-b.svg", b.svg().as_bytes())?;
+    ctx.write("fdis3-a.csv", csv.as_bytes())?;
+    ctx.write("fdis3-b.csv", csv.as_bytes())?;
+    let m = lock(&ctx.metrics).clone();
+    let g = |k: &str| m.get(k).map(|x| x.value).unwrap_or(f64::NAN);
+    ctx.metric_sized(
+        "fdis3_tail_heavier",
+        g("fdis3_tail_rate_r2_300") - g("fdis3_tail_rate_r1_30"),
+        format!(
+            "λ(2/300) − λ(1/30) = {:.3} − {:.3}",
+            g("fdis3_tail_rate_r2_300"),
+            g("fdis3_tail_rate_r1_30")
+        ),
+        ctx.opts.quick,
+    );
+    Ok(())
+}

@@ -1,0 +1,443 @@
+//! `pilestress figures`: every figure of Luding (1997) regenerated from the native solver as
+//! SVG plus the CSV behind it, and the claims table (`reference/paper_claims.toml` evaluated
+//! against metrics measured here).
+//!
+//! Scenes are the reference scenes, embedded at compile time so that the command works from
+//! any directory. `--quick` shrinks pile sizes and ensembles through scene overrides; every
+//! metric records the size it was measured at, so a claim measured on a small pile says so.
+//! The method (MD or the quasi-static solver) is an override too: `protocol.method` is tried
+//! as "static" and falls back to MD where the scene schema does not accept it yet.
+
+pub mod claims;
+pub mod ensemble;
+pub mod panels;
+
+use crate::error::{Error, Result};
+use crate::io::{write_file_atomic, ResultSet};
+use crate::observe::{Contact, StressRecord};
+use crate::scene::Scene;
+use crate::solver::{self, RunOptions};
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+/// How the static states are reached.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MethodChoice {
+    /// The quasi-static solver where the scene schema accepts it, else MD.
+    Auto,
+    Md,
+    Static,
+}
+
+impl std::str::FromStr for MethodChoice {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "auto" => Ok(MethodChoice::Auto),
+            "md" => Ok(MethodChoice::Md),
+            "static" => Ok(MethodChoice::Static),
+            _ => Err(format!("--method: expected md, static or auto, got `{s}`")),
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct FigureOptions {
+    pub quick: bool,
+    pub only: Option<String>,
+    pub method: MethodChoice,
+}
+
+/// Figure families, in the order of the paper.
+pub const FAMILIES: &[&str] = &[
+    "fig1", "fnet", "fphi", "figt", "fig2", "fig3", "fdis", "fdis2", "fdis3", "consts",
+];
+
+/// Embedded reference scenes (name → TOML text).
+pub fn scene_text(name: &str) -> Option<&'static str> {
+    macro_rules! scenes {
+        ($($n:literal),* $(,)?) => {
+            match name {
+                $($n => Some(include_str!(concat!("../../reference/scenes/", $n, ".toml"))),)*
+                _ => None,
+            }
+        };
+    }
+    scenes!(
+        "bumpy60_L1_20_smallg",
+        "fdis_bumpy30_L1_97_r_1_30",
+        "fdis_bumpy30_L1_97_r_2_300",
+        "fdis_bumpy30_L1_97_r_2_3000",
+        "fig1a_bumpy60_L1_20",
+        "fig1b_bumpy30_L1_20",
+        "fig1b_bumpy30_L1_97",
+        "fig2a_flat60_L0_20",
+        "fig2a_flat60_L0_40",
+        "fig2b_flat30_L0_100",
+        "fig2b_flat30_L0_22",
+        "fig3_flat30_L0_22_c_m1_15",
+        "fig3_flat30_L0_22_c_m2_15",
+        "fig3_flat30_L0_22_c_p1_15",
+        "fig3_flat30_L0_22_c_p2_15",
+        "figt_bumpy60_L1_20_vacancy_R3",
+        "figt_bumpy60_L1_20_vacancy_R5",
+        "figt_bumpy60_L1_20_vacancy_R7",
+        "fnet_bumpy30_L1_19_c_0",
+        "fnet_bumpy30_L1_19_c_m1_150",
+        "fnet_bumpy30_L1_19_c_m1_750",
+        "fnet_bumpy30_L1_19_c_p1_15",
+    )
+}
+
+/// One measured quantity for the claims table, with the size it was measured at.
+#[derive(Debug, Clone)]
+pub struct Metric {
+    pub value: f64,
+    pub note: String,
+    /// Measured on a shrunken pile or ensemble (`--quick`): claims that need the paper's
+    /// size report "not measured at this size" while still showing the value.
+    pub reduced: bool,
+}
+
+/// A run request: a reference scene plus overrides, under a cache key.
+#[derive(Debug, Clone)]
+pub struct Job {
+    pub key: String,
+    pub scene: String,
+    pub overrides: Vec<String>,
+}
+
+impl Job {
+    pub fn new(scene: &str, overrides: &[String]) -> Job {
+        let mut key = scene.to_string();
+        for o in overrides {
+            key.push('|');
+            key.push_str(o);
+        }
+        Job {
+            key,
+            scene: scene.into(),
+            overrides: overrides.to_vec(),
+        }
+    }
+}
+
+/// Shared state of one `figures` invocation: output directory, run cache, metrics, timings.
+pub struct Ctx {
+    pub opts: FigureOptions,
+    pub out: PathBuf,
+    cache: Mutex<BTreeMap<String, Arc<ResultSet>>>,
+    failures: Mutex<BTreeMap<String, String>>,
+    pub metrics: Mutex<BTreeMap<String, Metric>>,
+    pub timings: Mutex<Vec<(String, f64)>>,
+    /// Which method the runs actually used ("md" or "static").
+    pub method_used: Mutex<BTreeMap<String, usize>>,
+}
+
+impl Ctx {
+    pub fn new(opts: FigureOptions, out: &Path) -> Ctx {
+        Ctx {
+            opts,
+            out: out.to_path_buf(),
+            cache: Mutex::new(BTreeMap::new()),
+            failures: Mutex::new(BTreeMap::new()),
+            metrics: Mutex::new(BTreeMap::new()),
+            timings: Mutex::new(Vec::new()),
+            method_used: Mutex::new(BTreeMap::new()),
+        }
+    }
+
+    pub fn metric(&self, name: &str, value: f64, note: impl Into<String>) {
+        self.metric_sized(name, value, note, false);
+    }
+
+    /// A metric that, under `--quick`, was measured on a smaller pile or ensemble.
+    pub fn metric_sized(&self, name: &str, value: f64, note: impl Into<String>, reduced: bool) {
+        lock(&self.metrics).insert(
+            name.to_string(),
+            Metric {
+                value,
+                note: note.into(),
+                reduced,
+            },
+        );
+    }
+
+    /// Build the scene with the method override (falling back to MD under `Auto`).
+    pub fn build_scene(&self, scene: &str, overrides: &[String]) -> Result<(Scene, String)> {
+        let text = scene_text(scene)
+            .ok_or_else(|| Error::Other(format!("figures: unknown reference scene `{scene}`")))?;
+        let origin = format!("reference/scenes/{scene}.toml");
+        let with = |m: &str| {
+            let mut o = overrides.to_vec();
+            o.push(format!("protocol.method=\"{m}\""));
+            Scene::from_toml_str(text, &origin, &o)
+        };
+        let scene = match self.opts.method {
+            MethodChoice::Md => with("md")?,
+            MethodChoice::Static => with("static")?,
+            MethodChoice::Auto => match with("static") {
+                Ok(s) => s,
+                Err(_) => with("md")?,
+            },
+        };
+        Ok((scene, origin))
+    }
+
+    /// Run a job through the solver (cached for the invocation).
+    pub fn run(&self, job: &Job) -> Result<Arc<ResultSet>> {
+        if let Some(r) = lock(&self.cache).get(&job.key) {
+            return Ok(r.clone());
+        }
+        if let Some(e) = lock(&self.failures).get(&job.key) {
+            return Err(Error::Other(e.clone()));
+        }
+        let r = self.run_uncached(job);
+        match r {
+            Ok(r) => {
+                let r = Arc::new(r);
+                lock(&self.cache).insert(job.key.clone(), r.clone());
+                Ok(r)
+            }
+            Err(e) => {
+                lock(&self.failures).insert(job.key.clone(), e.to_string());
+                Err(e)
+            }
+        }
+    }
+
+    pub fn run_uncached(&self, job: &Job) -> Result<ResultSet> {
+        let (scene, origin) = self.build_scene(&job.scene, &job.overrides)?;
+        let t0 = Instant::now();
+        let opts = RunOptions {
+            scene_file: origin.clone(),
+            ..Default::default()
+        };
+        let r = solver::run(&scene, &origin, &opts);
+        lock(&self.timings).push((job.key.clone(), t0.elapsed().as_secs_f64()));
+        let m = format!("{:?}", scene.protocol.method).to_lowercase();
+        *lock(&self.method_used).entry(m).or_insert(0) += 1;
+        r
+    }
+
+    /// Run several jobs in parallel (rayon), each result in order.
+    pub fn run_all(&self, jobs: &[Job]) -> Vec<Result<Arc<ResultSet>>> {
+        jobs.par_iter().map(|j| self.run(j)).collect()
+    }
+
+    pub fn write(&self, name: &str, bytes: &[u8]) -> Result<()> {
+        write_file_atomic(&self.out.join(name), bytes)
+    }
+
+    /// Size note for a metric: the scene and overrides it came from.
+    pub fn size_note(&self, job: &Job) -> String {
+        if job.overrides.is_empty() {
+            job.scene.clone()
+        } else {
+            format!("{} with {}", job.scene, job.overrides.join(", "))
+        }
+    }
+}
+
+pub fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// CSV with a header from rows of numbers/strings.
+pub fn csv_text(header: &[&str], rows: &[Vec<String>]) -> String {
+    let mut s = header.join(",");
+    s.push('\n');
+    for r in rows {
+        s.push_str(&r.join(","));
+        s.push('\n');
+    }
+    s
+}
+
+pub fn f(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.9e}")
+    } else {
+        String::new()
+    }
+}
+
+/// Row `m` of the stress records, sorted by X.
+pub fn row(r: &ResultSet, m: usize) -> Vec<&StressRecord> {
+    crate::observe::profile::row(&r.stress, m)
+}
+
+/// Centre dip of a row profile: 1 − V(centre)/max V within |X − 0.5| ≤ 0.25, V(centre) the
+/// mean over the particles nearest to X = 0.5 (one or two). Positive: a relative minimum.
+pub fn centre_dip(rs: &[&StressRecord]) -> f64 {
+    if rs.len() < 3 {
+        return f64::NAN;
+    }
+    let mut by: Vec<&&StressRecord> = rs.iter().collect();
+    by.sort_by(|a, b| {
+        (a.x_scaled - 0.5)
+            .abs()
+            .total_cmp(&(b.x_scaled - 0.5).abs())
+    });
+    let d0 = (by[0].x_scaled - 0.5).abs();
+    let central: Vec<f64> = by
+        .iter()
+        .filter(|s| (s.x_scaled - 0.5).abs() <= d0 + 1e-6)
+        .map(|s| s.v)
+        .collect();
+    let vc = central.iter().sum::<f64>() / central.len() as f64;
+    let vmax = rs
+        .iter()
+        .filter(|s| (s.x_scaled - 0.5).abs() <= 0.25)
+        .map(|s| s.v)
+        .fold(f64::NEG_INFINITY, f64::max);
+    1.0 - vc / vmax
+}
+
+/// Horizontal contacts (|n_z| < 0.2) between two mobile particles: zero in a vertical
+/// diamond network.
+pub fn horizontal_contacts(r: &ResultSet) -> usize {
+    r.contacts
+        .iter()
+        .filter(|c: &&Contact| {
+            c.j >= 0
+                && c.nz.abs() < 0.2
+                && !r.particles[c.i].fixed
+                && !r.particles[c.j as usize].fixed
+        })
+        .count()
+}
+
+/// Replace the viewBox of an SVG by a sub-rectangle (fractions of width and height), to
+/// zoom into part of a network drawn by `report::network::svg`.
+pub fn crop_svg(svg: &str, fx: (f64, f64), fz: (f64, f64)) -> String {
+    let grab = |key: &str| -> Option<f64> {
+        let i = svg.find(&format!("{key}=\""))? + key.len() + 2;
+        let j = svg[i..].find('"')? + i;
+        svg[i..j].parse().ok()
+    };
+    let (Some(w), Some(h)) = (grab("width"), grab("height")) else {
+        return svg.to_string();
+    };
+    let (x0, x1, z0, z1) = (fx.0 * w, fx.1 * w, fz.0 * h, fz.1 * h);
+    let old = format!(
+        r#"width="{w:.0}" height="{h:.0}" viewBox="0 0 {w:.0} {h:.0}""#,
+        w = w,
+        h = h
+    );
+    let new = format!(
+        r#"width="{:.0}" height="{:.0}" viewBox="{x0:.1} {z0:.1} {:.1} {:.1}""#,
+        (x1 - x0) * 1.5,
+        (z1 - z0) * 1.5,
+        x1 - x0,
+        z1 - z0
+    );
+    svg.replacen(&old, &new, 1)
+}
+
+/// Overlay a dashed V(X) profile over a network SVG drawn by `report::network::svg` (same
+/// transform: x from the particle extent, the profile scaled to the pile height).
+pub fn overlay_profile(svg: &str, r: &ResultSet, pts: &[(f64, f64)], label: &str) -> String {
+    let ps = &r.particles;
+    let x0 = ps.iter().map(|p| p.x - p.d).fold(f64::INFINITY, f64::min);
+    let x1 = ps
+        .iter()
+        .map(|p| p.x + p.d)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let z0 = ps.iter().map(|p| p.z - p.d).fold(f64::INFINITY, f64::min);
+    let z1 = ps
+        .iter()
+        .map(|p| p.z + p.d)
+        .fold(f64::NEG_INFINITY, f64::max);
+    if !x0.is_finite() || pts.is_empty() || svg.len() < 6 {
+        return svg.to_string();
+    }
+    let w = 900.0;
+    let scale = w / (x1 - x0);
+    let h = (z1 - z0) * scale + 30.0;
+    let vmax = pts.iter().map(|p| p.1).fold(f64::MIN_POSITIVE, f64::max);
+    let mobile: Vec<_> = ps.iter().filter(|p| !p.fixed).collect();
+    let (xl, xr) = (
+        mobile.iter().map(|p| p.x).fold(f64::INFINITY, f64::min),
+        mobile.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max),
+    );
+    let l = (xr - xl).max(f64::MIN_POSITIVE);
+    let mut path = String::new();
+    for (k, (xs, v)) in pts.iter().enumerate() {
+        let x = xl + xs * l;
+        let px = (x - x0) * scale;
+        let pz = h - 0.9 * (h - 30.0) * v / vmax;
+        path.push_str(&format!(
+            "{}{px:.1},{pz:.1} ",
+            if k == 0 { "M" } else { "L" }
+        ));
+    }
+    let overlay = format!(
+        r##"<path d="{path}" fill="none" stroke="#d62728" stroke-width="1.5" stroke-dasharray="6,4"/><text x="{:.0}" y="28" fill="#d62728">{}</text></svg>"##,
+        w - 260.0,
+        crate::report::network::escape(label)
+    );
+    let mut s = svg.trim_end().to_string();
+    if s.ends_with("</svg>") {
+        s.truncate(s.len() - 6);
+    }
+    s + &overlay
+}
+
+/// Run the selected figure families into `out`, then evaluate and write the claims table.
+/// Returns the claims table as text.
+pub fn run(opts: &FigureOptions, out: &Path) -> Result<String> {
+    if let Some(o) = &opts.only {
+        if !FAMILIES.contains(&o.as_str()) {
+            return Err(Error::Other(format!(
+                "figures --only {o}: unknown figure; choose one of {}",
+                FAMILIES.join(", ")
+            )));
+        }
+    }
+    std::fs::create_dir_all(out).map_err(|source| Error::Write {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let ctx = Ctx::new(opts.clone(), out);
+    let t0 = Instant::now();
+    let mut family_times = Vec::new();
+    for fam in FAMILIES {
+        if opts.only.as_deref().is_some_and(|o| o != *fam) {
+            continue;
+        }
+        let t = Instant::now();
+        let r = match *fam {
+            "fig1" => panels::fig1(&ctx),
+            "fnet" => panels::fnet(&ctx),
+            "fphi" => panels::fphi(&ctx),
+            "figt" => panels::figt(&ctx),
+            "fig2" => panels::fig2(&ctx),
+            "fig3" => panels::fig3(&ctx),
+            "fdis" => ensemble::fdis(&ctx),
+            "fdis2" => ensemble::fdis2(&ctx),
+            "fdis3" => ensemble::fdis3(&ctx),
+            _ => claims::constants(&ctx),
+        };
+        // One failing family (e.g. a scene that does not converge) must not lose the others.
+        if let Err(e) = r {
+            eprintln!("figures: {fam}: {e}");
+            ctx.metric(&format!("{fam}_error"), f64::NAN, e.to_string());
+        }
+        family_times.push((fam.to_string(), t.elapsed().as_secs_f64()));
+    }
+    let total = t0.elapsed().as_secs_f64();
+    let mut timing = String::from("what,wall_seconds\n");
+    for (k, s) in &family_times {
+        timing.push_str(&format!("family {k},{s:.3}\n"));
+    }
+    for (k, s) in lock(&ctx.timings).iter() {
+        timing.push_str(&format!("\"run {}\",{s:.3}\n", k.replace('"', "'")));
+    }
+    timing.push_str(&format!("total,{total:.3}\n"));
+    ctx.write("timings.csv", timing.as_bytes())?;
+    claims::table(&ctx)
+}

@@ -1,0 +1,176 @@
+//! `pilestress figures --quick`: every figure file exists and parses, the claims that can be
+//! judged at the quick size hold (or fail) with the measured numbers, and the ensembles resume.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_pilestress"))
+}
+
+const PANELS: &[&str] = &[
+    "fig1a", "fig1b", "fnet-a", "fnet-b", "fnet-c", "fnet-d", "fphi-a", "fphi-b", "figt-a",
+    "figt-b", "figt-c", "figt-d", "fig2a", "fig2b", "fig2c", "fig2d", "fig3-a", "fig3-b", "fdis-a",
+    "fdis-b", "fdis-c", "fdis2-a", "fdis2-b", "fdis2-c", "fdis3-a", "fdis3-b",
+];
+
+fn check_svg(p: &Path) {
+    let s = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    let t = s.trim();
+    assert!(
+        t.starts_with("<svg"),
+        "{}: not an SVG document",
+        p.display()
+    );
+    assert!(t.ends_with("</svg>"), "{}: SVG not closed", p.display());
+    assert!(
+        t.contains("<line") || t.contains("<path") || t.contains("<polyline"),
+        "{}: nothing drawn",
+        p.display()
+    );
+    assert_eq!(
+        t.matches("<svg").count(),
+        t.matches("</svg>").count(),
+        "{}: unbalanced <svg>",
+        p.display()
+    );
+}
+
+fn check_csv(p: &Path) -> usize {
+    let mut r = csv::Reader::from_path(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    assert!(!r.headers().expect("header").is_empty(), "{}", p.display());
+    let n = r
+        .records()
+        .map(|x| x.unwrap_or_else(|e| panic!("{}: {e}", p.display())))
+        .count();
+    assert!(n > 0, "{}: no rows", p.display());
+    n
+}
+
+/// claims.csv: id → (measured, holds).
+fn claims(dir: &Path) -> BTreeMap<String, (f64, String)> {
+    let mut r = csv::Reader::from_path(dir.join("claims.csv")).expect("claims.csv");
+    r.records()
+        .map(|x| {
+            let x = x.expect("claims row");
+            (
+                x[0].to_string(),
+                (x[3].parse().unwrap_or(f64::NAN), x[5].to_string()),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn figures_quick() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let out = tmp.path().join("figs");
+    let o = bin()
+        .args(["figures", "--quick", "--out"])
+        .arg(&out)
+        .output()
+        .expect("run pilestress");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "figures failed: {}\n{stdout}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(stdout.contains("v1_60_ours"), "claims table not printed");
+    for p in PANELS {
+        check_svg(&out.join(format!("{p}.svg")));
+        check_csv(&out.join(format!("{p}.csv")));
+    }
+    check_svg(&out.join("fig1a-g981.svg"));
+    assert!(std::fs::read_to_string(out.join("claims.md"))
+        .expect("claims.md")
+        .contains("| v1_60_ours |"));
+    let n_claims = check_csv(&out.join("claims.csv"));
+    assert!(n_claims >= 40, "only {n_claims} claims");
+
+    let c = claims(&out);
+    let get = |id: &str| {
+        c.get(id)
+            .unwrap_or_else(|| panic!("claim {id} missing"))
+            .clone()
+    };
+    // Every claim is evaluated; quick-size ones say so instead of passing.
+    for (id, (_, holds)) in &c {
+        assert!(
+            ["yes", "no", "not measured at this size"].contains(&holds.as_str()),
+            "{id}: holds = {holds}"
+        );
+    }
+    // V(1) = L1/(L1+1) for L1 = 20 at g = 0.01: overlap/d0 ~ 1e-5 and the residual bound
+    // 1e-9 m g put the error at ~1e-5; 1e-4 leaves room and still separates 20/21 from 1.
+    let (v, h) = get("v1_60_ours");
+    assert!((v - 20.0 / 21.0).abs() < 1e-4, "V(1) = {v}");
+    assert_eq!(h, "yes");
+    let (v, _) = get("v1_60_paper");
+    assert!((v - 1.0).abs() < 1e-4, "V from below = {v}");
+    let (v, _) = get("fz_row1");
+    assert!((v - 1.0).abs() < 1e-4, "f_z ratio = {v}");
+    // The 60° pile buckles at g = 9.81: the paper's constant V does not hold there.
+    let (v, h) = get("v1_60_g981_const");
+    assert!(v > 0.05 && h == "no", "buckling spread {v} ({h})");
+    // The c < 0 dip (c = -1/150) and H larger for negative c.
+    let (v, h) = get("fnet_dip_m1_150");
+    assert!(v > 0.05 && h == "yes", "dip {v}");
+    assert_eq!(get("fnet_h_negative_c").1, "yes");
+    assert_eq!(get("fnet_diamond_only_1_15").1, "yes");
+    // Sec. III constants: only k/m (not k/m_ij) gives the quoted t_c and ε.
+    let (t, h) = get("tc_k_over_m");
+    assert!((t - 0.96717e-3).abs() < 1e-7 && h == "yes", "t_c = {t}");
+    let (e, _) = get("eps_k_over_m");
+    assert!((e - 0.19886).abs() < 1e-4, "eps = {e}");
+    assert_eq!(get("tc_k_over_mij_literal").1, "no");
+    assert_eq!(get("eps_k_over_mij_literal").1, "no");
+    // Full-size statistics are not judged on the quick ensembles.
+    assert_eq!(get("fdis3_power_1_30").1, "not measured at this size");
+
+    // Ensembles are resumable: 4 members each, and a rerun does not rewrite them.
+    let ens = out.join("ensembles/fdis_bumpy30_L1_97_r_1_30");
+    let files: Vec<_> = (0..4).map(|s| ens.join(format!("{s}.csv"))).collect();
+    let stamps: Vec<_> = files
+        .iter()
+        .map(|f| {
+            std::fs::metadata(f)
+                .and_then(|m| m.modified())
+                .expect("member file")
+        })
+        .collect();
+    for f in &files {
+        check_csv(f);
+    }
+    let o = bin()
+        .args(["figures", "--quick", "--only", "fdis", "--out"])
+        .arg(&out)
+        .output()
+        .expect("rerun");
+    assert!(o.status.success());
+    for (f, t) in files.iter().zip(&stamps) {
+        let now = std::fs::metadata(f)
+            .and_then(|m| m.modified())
+            .expect("member");
+        assert_eq!(&now, t, "{} was recomputed", f.display());
+    }
+}
+
+#[test]
+fn figures_rejects_unknown_figure() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let o = bin()
+        .args(["figures", "--only", "fig9", "--out"])
+        .arg(tmp.path())
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown figure"));
+    let o = bin()
+        .args(["figures", "--method", "foo", "--out"])
+        .arg(tmp.path())
+        .output()
+        .expect("run");
+    assert!(!o.status.success());
+}
