@@ -53,7 +53,8 @@ pub enum Command {
     },
     /// Every figure of the paper as SVG + CSV, and the claims table (claims.md, claims.csv).
     Figures {
-        /// One figure family only: fig1, fnet, fphi, figt, fig2, fig3, fdis, fdis2, fdis3, consts.
+        /// Figure families only (comma-separated): fig1, fnet, fphi, figt, fig2, fig3, fdis, fdis2,
+        /// fdis3, consts.
         #[arg(long)]
         only: Option<String>,
         /// Small piles and 4-member ensembles (for tests); the full set is the default.

@@ -40,10 +40,11 @@ fn check_svg(p: &Path) {
 fn check_csv(p: &Path) -> usize {
     let mut r = csv::Reader::from_path(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     assert!(!r.headers().expect("header").is_empty(), "{}", p.display());
-    let n = r
-        .records()
-        .map(|x| x.unwrap_or_else(|e| panic!("{}: {e}", p.display())))
-        .count();
+    let mut n = 0;
+    for x in r.records() {
+        x.unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        n += 1;
+    }
     assert!(n > 0, "{}: no rows", p.display());
     n
 }

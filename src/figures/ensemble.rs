@@ -121,7 +121,10 @@ pub fn members(ctx: &Ctx, scene: &str, n: usize) -> Result<Vec<Vec<Rec>>> {
 }
 
 /// V(1) of the monodisperse pile of the same size, by index.
-fn mono(ctx: &Ctx) -> Result<(std::sync::Arc<ResultSet>, BTreeMap<(usize, usize), f64>)> {
+/// V by (row, index).
+type VMap = BTreeMap<(usize, usize), f64>;
+
+fn mono(ctx: &Ctx) -> Result<(std::sync::Arc<ResultSet>, VMap)> {
     let r = ctx.run(&big_bumpy30(ctx))?;
     let map = small(&r).iter().map(|x| ((x.row, x.index), x.v)).collect();
     Ok((r, map))
@@ -393,16 +396,16 @@ fn fits(t: &[f64]) -> (f64, f64) {
     }
     let q = |a: f64| ((a * n as f64) as usize).min(n - 1);
     let (mut xs, mut ys) = (Vec::new(), Vec::new());
-    for i in q(0.02)..=q(0.25) {
-        if t[i] > 0.0 {
-            xs.push(t[i].ln());
+    for (i, &ti) in t.iter().enumerate().take(q(0.25) + 1).skip(q(0.02)) {
+        if ti > 0.0 {
+            xs.push(ti.ln());
             ys.push(((i + 1) as f64 / n as f64).ln());
         }
     }
     let a = slope(&xs, &ys) - 1.0;
     let (mut xs, mut ys) = (Vec::new(), Vec::new());
-    for i in q(0.5)..q(0.98) {
-        xs.push(t[i]);
+    for (i, &ti) in t.iter().enumerate().take(q(0.98)).skip(q(0.5)) {
+        xs.push(ti);
         ys.push(((n - i) as f64 / n as f64).ln());
     }
     (a, -slope(&xs, &ys))
@@ -520,11 +523,11 @@ pub fn fdis3(ctx: &Ctx) -> Result<()> {
         let hl = histogram(&main, 16, true);
         let hlin = histogram(&main, 16, false);
         a = a.with(Series::new(
-            format!("{label}"),
+            label.to_string(),
             hl.iter().filter(|h| h.2 > 0).map(|h| (h.0, h.1)).collect(),
         ));
         b = b.with(Series::new(
-            format!("{label}"),
+            label.to_string(),
             hlin.iter()
                 .filter(|h| h.2 > 0)
                 .map(|h| (h.0, h.1))

@@ -390,8 +390,13 @@ pub fn overlay_profile(svg: &str, r: &ResultSet, pts: &[(f64, f64)], label: &str
 /// Run the selected figure families into `out`, then evaluate and write the claims table.
 /// Returns the claims table as text.
 pub fn run(opts: &FigureOptions, out: &Path) -> Result<String> {
-    if let Some(o) = &opts.only {
-        if !FAMILIES.contains(&o.as_str()) {
+    // `--only` takes one family or a comma-separated list.
+    let only: Option<Vec<&str>> = opts
+        .only
+        .as_deref()
+        .map(|o| o.split(',').map(str::trim).collect());
+    for o in only.iter().flatten() {
+        if !FAMILIES.contains(o) {
             return Err(Error::Other(format!(
                 "figures --only {o}: unknown figure; choose one of {}",
                 FAMILIES.join(", ")
@@ -406,7 +411,7 @@ pub fn run(opts: &FigureOptions, out: &Path) -> Result<String> {
     let t0 = Instant::now();
     let mut family_times = Vec::new();
     for fam in FAMILIES {
-        if opts.only.as_deref().is_some_and(|o| o != *fam) {
+        if only.as_ref().is_some_and(|o| !o.contains(fam)) {
             continue;
         }
         let t = Instant::now();

@@ -166,10 +166,10 @@ pub fn fig1(ctx: &Ctx) -> Result<()> {
     let rs = ctx.run_all(&[a.clone(), buck.clone(), b20.clone(), b97.clone()]);
     let mut it = rs.into_iter();
     let (ra, rbuck, r20, r97) = (
-        it.next().unwrap_or_else(|| unreachable_err())?,
-        it.next().unwrap_or_else(|| unreachable_err()),
-        it.next().unwrap_or_else(|| unreachable_err())?,
-        it.next().unwrap_or_else(|| unreachable_err())?,
+        it.next().unwrap_or_else(unreachable_err)?,
+        it.next().unwrap_or_else(unreachable_err),
+        it.next().unwrap_or_else(unreachable_err)?,
+        it.next().unwrap_or_else(unreachable_err)?,
     );
     // (a) 60°, small g/k: V, H, Q of row 1.
     let r1 = row(&ra, 1);
@@ -635,12 +635,12 @@ pub fn fig2(ctx: &Ctx) -> Result<()> {
     let quick = ctx.opts.quick;
     let a20 = Job::new("fig2a_flat60_L0_20", &[]);
     let a40 = if quick {
-        Job::new("fig2a_flat60_L0_40", &["pile.l0=26".into()])
+        Job::new("fig2a_flat60_L0_40", &["pile.l0=23".into()])
     } else {
         Job::new("fig2a_flat60_L0_40", &[])
     };
     let b100 = if quick {
-        Job::new("fig2b_flat30_L0_100", &["pile.l0=31".into()])
+        Job::new("fig2b_flat30_L0_100", &["pile.l0=28".into()])
     } else {
         Job::new("fig2b_flat30_L0_100", &[])
     };
@@ -675,7 +675,7 @@ pub fn fig2(ctx: &Ctx) -> Result<()> {
     }
     let rs: Vec<Arc<ResultSet>> = rs.into_iter().collect::<Result<_>>()?;
     let (l40, l100) = if quick {
-        ("L0 = 26 (quick)", "L0 = 31 (quick)")
+        ("L0 = 23 (quick)", "L0 = 28 (quick)")
     } else {
         ("L0 = 40", "L0 = 100")
     };
