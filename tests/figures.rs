@@ -131,7 +131,7 @@ fn figures_quick() {
     assert_eq!(get("fdis3_power_1_30").1, "not measured at this size");
 
     // Ensembles are resumable: 4 members each, and a rerun does not rewrite them.
-    let ens = out.join("ensembles/fdis_bumpy30_L1_97_r_1_30");
+    let ens = out.join("ensembles/fdis_bumpy30_L1_97_r_1_30_quick");
     let files: Vec<_> = (0..4).map(|s| ens.join(format!("{s}.csv"))).collect();
     let stamps: Vec<_> = files
         .iter()

@@ -91,7 +91,13 @@ fn parse(text: &str) -> Option<Vec<Rec>> {
 
 /// All members of one ensemble, finished ones read back, missing ones run in parallel.
 pub fn members(ctx: &Ctx, scene: &str, n: usize) -> Result<Vec<Vec<Rec>>> {
-    let dir = ctx.out.join("ensembles").join(scene);
+    // Quick members are smaller piles: kept apart so a full run never reuses them.
+    let name = if ctx.opts.quick {
+        format!("{scene}_quick")
+    } else {
+        scene.to_string()
+    };
+    let dir = ctx.out.join("ensembles").join(name);
     let done: Vec<Option<Vec<Rec>>> = (0..n)
         .map(|s| {
             std::fs::read_to_string(dir.join(format!("{s}.csv")))
