@@ -142,11 +142,13 @@ fn mean(v: impl Iterator<Item = f64>) -> f64 {
     }
 }
 
-/// Plateau (mean V over |X − 0.5| ≤ 0.2, and its relative std) and the end value ratio.
+/// Plateau (mean V over |X − 0.5| ≤ 0.12, and its relative std) and the end value ratio.
+/// The window stays inside the central triangle: at ±0.2 it reaches the fall-off of the
+/// L1 = 97 pile.
 fn plateau(rs: &[&StressRecord]) -> (f64, f64, f64) {
     let c: Vec<f64> = rs
         .iter()
-        .filter(|s| (s.x_scaled - 0.5).abs() <= 0.2)
+        .filter(|s| (s.x_scaled - 0.5).abs() <= 0.12)
         .map(|s| s.v)
         .collect();
     let m = mean(c.iter().cloned());
