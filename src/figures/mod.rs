@@ -216,7 +216,21 @@ impl Ctx {
             scene_file: origin.clone(),
             ..Default::default()
         };
-        let r = solver::run(&scene, &origin, &opts);
+        let mut r = solver::run(&scene, &origin, &opts);
+        let mut scene = scene;
+        // Under `auto` the quasi-static solver is used only where it is valid: it must reach
+        // the static state, and its path must not pass a buckling point (past one the state
+        // depends on the path, and MD's ramp is the paper's protocol). Otherwise MD.
+        if self.opts.method == MethodChoice::Auto
+            && scene.protocol.method == crate::scene::Method::Static
+        {
+            let valid = matches!(&r, Ok(res) if res.summary.converged
+                && res.summary.static_solver.as_ref().is_some_and(|s| !s.near_buckling && !s.path_indefinite));
+            if !valid {
+                scene.protocol.method = crate::scene::Method::Md;
+                r = solver::run(&scene, &origin, &opts);
+            }
+        }
         lock(&self.timings).push((job.key.clone(), t0.elapsed().as_secs_f64()));
         let m = format!("{:?}", scene.protocol.method).to_lowercase();
         *lock(&self.method_used).entry(m).or_insert(0) += 1;
