@@ -219,6 +219,8 @@ fn committed_decks_are_current() {
         .expect("lammps_inputs/")
         .filter_map(|e| e.ok())
         .map(|e| e.file_name().to_string_lossy().into_owned())
+        // Decks of the other LAMMPS-family peer live in a subfolder (tests/liggghts.rs).
+        .filter(|n| n != "liggghts")
         .collect();
     committed.sort();
     let mut fresh = done.clone();

@@ -204,6 +204,97 @@ pub fn as_index(v: f64, frame: &Frame, what: &str) -> Result<usize> {
     }
 }
 
+/// Per-atom arrays of a final state, indexed by pilestress id (atom id − 1).
+#[derive(Debug, Clone)]
+pub struct AtomArrays {
+    pub x: Vec<f64>,
+    pub z: Vec<f64>,
+    pub vz: Vec<f64>,
+    pub diameter: Vec<f64>,
+    pub mass: Vec<f64>,
+}
+
+/// The final per-atom state from an `ATOMS` dump with columns `id x y vy radius mass` (y
+/// is pilestress's z): exactly `n` atoms, ids 1..=n, each once.
+pub fn atom_arrays(atoms: &Frame, n: usize) -> Result<AtomArrays> {
+    let cols = atoms.columns_of(&["id", "x", "y", "vx", "vy", "radius", "mass"])?;
+    if atoms.rows.len() != n {
+        return Err(Error::Data {
+            path: atoms.path.clone(),
+            message: format!("{} atoms where the scene has {n}", atoms.rows.len()),
+        });
+    }
+    let mut a = AtomArrays {
+        x: vec![f64::NAN; n],
+        z: vec![f64::NAN; n],
+        vz: vec![0.0; n],
+        diameter: vec![0.0; n],
+        mass: vec![0.0; n],
+    };
+    let mut seen = vec![false; n];
+    for r in &atoms.rows {
+        let id = as_index(r[cols[0]], atoms, "atom id")?;
+        if id == 0 || id > n || seen[id - 1] {
+            return Err(Error::Data {
+                path: atoms.path.clone(),
+                message: format!("atom id {id} is out of range 1..{n} or repeated"),
+            });
+        }
+        let i = id - 1;
+        seen[i] = true;
+        a.x[i] = r[cols[1]];
+        a.z[i] = r[cols[2]];
+        a.vz[i] = r[cols[4]];
+        a.diameter[i] = 2.0 * r[cols[5]];
+        a.mass[i] = r[cols[6]];
+    }
+    Ok(a)
+}
+
+/// A particle pair of a local dump as a pilestress contact: atom ids `a`, `b` (1-based,
+/// either order), the force on `a` from `b` (fx, fy) and the signed normal force; ordered
+/// i < j with the force on i as the native list has it. None when the overlap is not
+/// positive (touching-only pairs carry rounding forces).
+pub fn pair_contact(
+    frame: &Frame,
+    ids: (f64, f64),
+    force_on_a: (f64, f64),
+    fn_: f64,
+    overlap_of: impl Fn(usize, usize) -> f64,
+    atoms: &AtomArrays,
+) -> Result<Option<crate::observe::Contact>> {
+    let n = atoms.x.len();
+    let a = as_index(ids.0, frame, "contact atom id")?;
+    let b = as_index(ids.1, frame, "contact atom id")?;
+    if a == 0 || b == 0 || a > n || b > n || a == b {
+        return Err(Error::Data {
+            path: frame.path.clone(),
+            message: format!("contact ({a}, {b}) names atoms outside 1..{n}"),
+        });
+    }
+    let (i, j, sign) = if a < b {
+        (a - 1, b - 1, 1.0)
+    } else {
+        (b - 1, a - 1, -1.0)
+    };
+    let overlap = overlap_of(i, j);
+    if overlap <= 0.0 {
+        return Ok(None);
+    }
+    let (dx, dz) = (atoms.x[j] - atoms.x[i], atoms.z[j] - atoms.z[i]);
+    let rr = (dx * dx + dz * dz).sqrt();
+    Ok(Some(crate::observe::Contact {
+        i,
+        j: j as i64,
+        nx: dx / rr,
+        nz: dz / rr,
+        overlap,
+        fn_,
+        fx: sign * force_on_a.0,
+        fz: sign * force_on_a.1,
+    }))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

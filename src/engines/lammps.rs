@@ -74,13 +74,13 @@ pub fn check_supported(scene: &Scene) -> Result<()> {
 
 /// Shortest round-trip decimal form of a float (what `{}` prints for f64), with an exponent
 /// LAMMPS accepts.
-fn num(v: f64) -> String {
+pub(super) fn num(v: f64) -> String {
     format!("{v:e}")
 }
 
 /// Atom types: one per (role, diameter, mass) in order of first appearance; role 0 immobile,
 /// 1 mobile, 2 held in x.
-fn atom_types(init: &InitialState) -> (Vec<usize>, Vec<(u8, f64, f64)>) {
+pub(super) fn atom_types(init: &InitialState) -> (Vec<usize>, Vec<(u8, f64, f64)>) {
     let mut kinds: Vec<(u8, f64, f64)> = Vec::new();
     let types = init
         .info
@@ -116,7 +116,7 @@ pub struct Deck {
 
 /// First check step at which the native detector runs: the first multiple of check_every
 /// at or after the end of the ramp.
-fn first_check(scene: &Scene) -> u64 {
+pub(super) fn first_check(scene: &Scene) -> u64 {
     let e = scene.stop.check_every;
     scene.protocol.ramp_steps.div_ceil(e) * e
 }
@@ -395,12 +395,12 @@ pub fn version_of(binary: &Path) -> Option<String> {
 
 /// One line of `checks.txt`.
 #[derive(Debug, Clone, Copy)]
-struct Check {
-    step: u64,
-    values: [f64; 3],
+pub(super) struct Check {
+    pub(super) step: u64,
+    pub(super) values: [f64; 3],
 }
 
-fn read_checks(path: &Path) -> Result<Vec<Check>> {
+pub(super) fn read_checks(path: &Path) -> Result<Vec<Check>> {
     let text = std::fs::read_to_string(path).map_err(|source| Error::Read {
         path: path.to_path_buf(),
         source,
@@ -437,7 +437,11 @@ fn read_checks(path: &Path) -> Result<Vec<Check>> {
 }
 
 /// The native detector's bookkeeping replayed over the checks LAMMPS printed.
-fn criteria(scene: &Scene, checks: &[Check], last_step: u64) -> (bool, Vec<Criterion>) {
+pub(super) fn criteria(
+    scene: &Scene,
+    checks: &[Check],
+    last_step: u64,
+) -> (bool, Vec<Criterion>) {
     let st = &scene.stop;
     let thresholds = [st.ke_over_pe, st.residual, st.stress_change];
     let names = ["ke_over_pe", "residual", "stress_change"];
@@ -475,102 +479,80 @@ fn criteria(scene: &Scene, checks: &[Check], last_step: u64) -> (bool, Vec<Crite
     (all, crit)
 }
 
-/// Parse the final dumps into a peer state (contacts, wall contacts rebuilt).
-fn parse_state(scene: &Scene, init: &InitialState, dir: &Path) -> Result<(PeerState, Frame)> {
-    let n = init.len();
-    let atoms = dump::read_last_frame(&dir.join(ATOMS_DUMP), DumpKind::Atoms)?;
-    let cols = atoms.columns_of(&["id", "x", "y", "vx", "vy", "radius", "mass"])?;
-    if atoms.rows.len() != n {
-        return Err(Error::Data {
-            path: atoms.path.clone(),
-            message: format!("{} atoms where the scene has {n}", atoms.rows.len()),
-        });
-    }
-    let (mut x, mut z, mut vz, mut d, mut m) = (
-        vec![f64::NAN; n],
-        vec![f64::NAN; n],
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-    );
-    let mut seen = vec![false; n];
-    for r in &atoms.rows {
-        let id = dump::as_index(r[cols[0]], &atoms, "atom id")?;
-        if id == 0 || id > n || seen[id - 1] {
-            return Err(Error::Data {
-                path: atoms.path.clone(),
-                message: format!("atom id {id} is out of range 1..{n} or repeated"),
-            });
-        }
-        let i = id - 1;
-        seen[i] = true;
-        x[i] = r[cols[1]];
-        z[i] = r[cols[2]];
-        vz[i] = r[cols[4]];
-        d[i] = 2.0 * r[cols[5]];
-        m[i] = r[cols[6]];
-    }
-    let cont = dump::read_last_frame(&dir.join(CONTACTS_DUMP), DumpKind::Entries)?;
-    let cc = cont.columns_of(&[
-        "c_pp[1]", "c_pp[2]", "c_pl[1]", "c_pl[2]", "c_pl[3]", "c_pl[4]",
-    ])?;
-    let mut contacts = Vec::new();
-    for r in &cont.rows {
-        let a = dump::as_index(r[cc[0]], &cont, "contact atom id")?;
-        let b = dump::as_index(r[cc[1]], &cont, "contact atom id")?;
-        if a == 0 || b == 0 || a > n || b > n || a == b {
-            return Err(Error::Data {
-                path: cont.path.clone(),
-                message: format!("contact ({a}, {b}) names atoms outside 1..{n}"),
-            });
-        }
-        // Order as the native list does: i < j, force on i.
-        let (i, j, sign) = if a < b {
-            (a - 1, b - 1, 1.0)
-        } else {
-            (b - 1, a - 1, -1.0)
-        };
-        let dist = r[cc[2]];
-        let overlap = 0.5 * (d[i] + d[j]) - dist;
-        if overlap <= 0.0 {
-            continue;
-        }
-        let (dx, dz) = (x[j] - x[i], z[j] - z[i]);
-        let rr = (dx * dx + dz * dz).sqrt();
-        contacts.push(Contact {
-            i,
-            j: j as i64,
-            nx: dx / rr,
-            nz: dz / rr,
-            overlap,
-            fn_: r[cc[3]],
-            fx: sign * r[cc[4]],
-            fz: sign * r[cc[5]],
-        });
-    }
-    contacts.sort_by_key(|c| (c.i, c.j));
-    // A pair owned by two MPI ranks (newton off) would be listed twice.
-    contacts.dedup_by_key(|c| (c.i, c.j));
+/// Contacts of the mobile particles with a flat bottom wall, rebuilt from the dumped
+/// positions and velocities as the native force loop computes them (the dumps of LAMMPS
+/// and LIGGGHTS list particle pairs only).
+pub(super) fn add_bottom_wall_contacts(
+    scene: &Scene,
+    init: &InitialState,
+    arr: &dump::AtomArrays,
+    contacts: &mut Vec<Contact>,
+) {
     if let Some(zw) = init.walls.bottom {
         let law = ContactLaw {
             k: scene.material.k(),
             mu: scene.material.mu(),
             clip: scene.material.clip_attractive,
         };
-        for i in 0..n {
+        for i in 0..init.len() {
             if init.info[i].fixed {
                 continue;
             }
-            if let Some(c) = super::bottom_wall_contact(i, z[i], vz[i], 0.5 * d[i], zw, &law) {
+            if let Some(c) = super::bottom_wall_contact(
+                i,
+                arr.z[i],
+                arr.vz[i],
+                0.5 * arr.diameter[i],
+                zw,
+                &law,
+            ) {
                 contacts.push(c);
             }
         }
     }
+}
+
+/// Parse the final dumps into a peer state (contacts, wall contacts rebuilt).
+fn parse_state(scene: &Scene, init: &InitialState, dir: &Path) -> Result<(PeerState, Frame)> {
+    let n = init.len();
+    let atoms = dump::read_last_frame(&dir.join(ATOMS_DUMP), DumpKind::Atoms)?;
+    let arr = dump::atom_arrays(&atoms, n)?;
+    let cont = dump::read_last_frame(&dir.join(CONTACTS_DUMP), DumpKind::Entries)?;
+    let cc = cont.columns_of(&[
+        "c_pp[1]", "c_pp[2]", "c_pl[1]", "c_pl[2]", "c_pl[3]", "c_pl[4]",
+    ])?;
+    let mut contacts = Vec::new();
+    for r in &cont.rows {
+        // LAMMPS gives the distance; the overlap follows from the diameters.
+        let dist = r[cc[2]];
+        let d = &arr.diameter;
+        if let Some(c) = dump::pair_contact(
+            &cont,
+            (r[cc[0]], r[cc[1]]),
+            (r[cc[4]], r[cc[5]]),
+            r[cc[3]],
+            |i, j| 0.5 * (d[i] + d[j]) - dist,
+            &arr,
+        )? {
+            contacts.push(c);
+        }
+    }
+    contacts.sort_by_key(|c| (c.i, c.j));
+    // A pair owned by two MPI ranks (newton off) would be listed twice.
+    contacts.dedup_by_key(|c| (c.i, c.j));
+    add_bottom_wall_contacts(scene, init, &arr, &mut contacts);
+    let dump::AtomArrays {
+        x,
+        z,
+        diameter,
+        mass,
+        ..
+    } = arr;
     let st = PeerState {
         x,
         z,
-        diameter: d,
-        mass: m,
+        diameter,
+        mass,
         contacts,
         steps: atoms.timestep,
         converged: false,
@@ -640,13 +622,23 @@ fn stress_atom_discrepancy(atoms: &Frame, st: &PeerState) -> Result<(f64, f64, u
     Ok((worst_half / s, worst_ours / s, at))
 }
 
-/// Run `cmd` with a time limit in its own process group (mpirun's ranks die with it).
-fn run_with_limit(
+/// Run `cmd` with a time limit in its own process group (mpirun's ranks die with it);
+/// screen output goes to `screen.txt`. `prog` names the program in messages and `logs`
+/// are the files whose tail an error carries (the first non-empty one, then the screen).
+pub(super) fn run_with_limit(
     mut cmd: Command,
     limit: Duration,
     dir: &Path,
+    engine: &str,
+    prog: &str,
+    logs: &[&str],
 ) -> Result<(std::process::ExitStatus, f64)> {
     use std::os::unix::process::CommandExt;
+    let eerr = |message: String, log_tail: String| Error::Engine {
+        engine: engine.into(),
+        message,
+        log_tail,
+    };
     let screen = std::fs::File::create(dir.join("screen.txt")).map_err(|source| Error::Write {
         path: dir.join("screen.txt"),
         source,
@@ -662,7 +654,7 @@ fn run_with_limit(
         .process_group(0);
     let t0 = Instant::now();
     let mut child = cmd.spawn().map_err(|e| {
-        engine_err(
+        eerr(
             format!("cannot start {:?}: {e}", cmd.get_program()),
             String::new(),
         )
@@ -672,8 +664,8 @@ fn run_with_limit(
             Ok(Some(status)) => return Ok((status, t0.elapsed().as_secs_f64())),
             Ok(None) => {}
             Err(e) => {
-                return Err(engine_err(
-                    format!("waiting for lmp failed: {e}"),
+                return Err(eerr(
+                    format!("waiting for {prog} failed: {e}"),
                     String::new(),
                 ))
             }
@@ -686,21 +678,21 @@ fn run_with_limit(
                 .status();
             let _ = child.kill();
             let _ = child.wait();
-            return Err(engine_err(
+            return Err(eerr(
                 format!(
-                    "lmp ran past the time limit of {:.0} s and was killed (raise --timeout)",
+                    "{prog} ran past the time limit of {:.0} s and was killed (raise --timeout)",
                     limit.as_secs_f64()
                 ),
-                log_tail(dir),
+                log_tail_of(dir, logs),
             ));
         }
         std::thread::sleep(Duration::from_millis(20));
     }
 }
 
-/// Tail of the LAMMPS log, or of the screen output if there is no log.
-fn log_tail(dir: &Path) -> String {
-    for f in [LOG, "screen.txt"] {
+/// Tail of the first non-empty of `logs`, else of the screen output.
+pub(super) fn log_tail_of(dir: &Path, logs: &[&str]) -> String {
+    for f in logs.iter().copied().chain(["screen.txt"]) {
         if let Ok(t) = std::fs::read_to_string(dir.join(f)) {
             if !t.trim().is_empty() {
                 return super::tail_lines(&t, TAIL);
@@ -708,6 +700,50 @@ fn log_tail(dir: &Path) -> String {
         }
     }
     String::new()
+}
+
+/// Tail of the LAMMPS log, or of the screen output if there is no log.
+fn log_tail(dir: &Path) -> String {
+    log_tail_of(dir, &[LOG])
+}
+
+/// Fill the stopping-rule fields of a peer state from the checks the peer printed (the
+/// native detector's bookkeeping replayed).
+pub(super) fn apply_checks(scene: &Scene, checks: &[Check], st: &mut PeerState) {
+    let (converged, crit) = criteria(scene, checks, st.steps);
+    st.converged = converged;
+    st.converged_by = if converged {
+        crit.iter()
+            .map(|c| {
+                format!(
+                    "{} = {:.3e} < {:.1e} since step {}",
+                    c.name,
+                    c.value,
+                    c.threshold,
+                    c.held_since.unwrap_or(0)
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+    } else {
+        format!(
+            "not converged: stopped at step {} (protocol.max_steps = {}); {}",
+            st.steps,
+            scene.protocol.max_steps,
+            crit.iter()
+                .map(|c| format!(
+                    "{} = {:.3e} ({} {:.1e})",
+                    c.name,
+                    c.value,
+                    if c.held { "<" } else { "not <" },
+                    c.threshold
+                ))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    };
+    st.ke_over_pe = crit.first().map(|c| c.value).unwrap_or(f64::NAN);
+    st.criteria = crit;
 }
 
 impl Lammps {
@@ -766,7 +802,7 @@ impl Lammps {
             _ => Command::new(&binary),
         };
         cmd.args(["-nocite", "-in", INPUT, "-log", LOG]);
-        let (status, wall) = run_with_limit(cmd, opts.time_limit, &dir)?;
+        let (status, wall) = run_with_limit(cmd, opts.time_limit, &dir, "lammps", "lmp", &[LOG])?;
         let log = std::fs::read(dir.join(LOG)).unwrap_or_default();
         let tail = || log_tail(&dir);
         if !status.success() {
@@ -786,40 +822,7 @@ impl Lammps {
         let wrap = |e: Error| engine_err(format!("cannot read the LAMMPS output: {e}"), tail());
         let (mut st, atoms) = parse_state(scene, &init, &dir).map_err(wrap)?;
         let checks = read_checks(&dir.join(CHECKS)).map_err(wrap)?;
-        let (converged, crit) = criteria(scene, &checks, st.steps);
-        st.converged = converged;
-        st.converged_by = if converged {
-            crit.iter()
-                .map(|c| {
-                    format!(
-                        "{} = {:.3e} < {:.1e} since step {}",
-                        c.name,
-                        c.value,
-                        c.threshold,
-                        c.held_since.unwrap_or(0)
-                    )
-                })
-                .collect::<Vec<_>>()
-                .join("; ")
-        } else {
-            format!(
-                "not converged: stopped at step {} (protocol.max_steps = {}); {}",
-                st.steps,
-                scene.protocol.max_steps,
-                crit.iter()
-                    .map(|c| format!(
-                        "{} = {:.3e} ({} {:.1e})",
-                        c.name,
-                        c.value,
-                        if c.held { "<" } else { "not <" },
-                        c.threshold
-                    ))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )
-        };
-        st.ke_over_pe = crit.first().map(|c| c.value).unwrap_or(f64::NAN);
-        st.criteria = crit;
+        apply_checks(scene, &checks, &mut st);
         st.wall_seconds = wall;
         st.engine_version =
             version_of(&binary).unwrap_or_else(|| "LAMMPS (unknown version)".into());

@@ -9,6 +9,7 @@
 
 pub mod dump;
 pub mod lammps;
+pub mod liggghts;
 pub mod native;
 
 use crate::error::{Error, Result};
@@ -82,7 +83,11 @@ pub trait Engine {
 
 /// Every engine pilestress knows, native first.
 pub fn all() -> Vec<Box<dyn Engine>> {
-    vec![Box::new(native::Native), Box::new(lammps::Lammps)]
+    vec![
+        Box::new(native::Native),
+        Box::new(lammps::Lammps),
+        Box::new(liggghts::Liggghts),
+    ]
 }
 
 /// Look an engine up by name.
