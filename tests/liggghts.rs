@@ -38,29 +38,34 @@ struct Case {
 }
 
 const WELL_POSED: &[Case] = &[
-    // measured: MEASURE_SMALLG
+    // Measured at step 386000: stress 1.07e-10, contact force 1.08e-10 (LAMMPS, one
+    // uninterrupted run: 2e-10, the slowly settling pile amplifies rounding). The restart
+    // effect alone, LIGGGHTS chunked vs one uninterrupted run: 1.0e-10 of stress/atom.
     Case {
         name: "bumpy60_L1_20_smallg",
-        stress_tol: 2e-9,
-        force_tol: 2e-9,
+        stress_tol: 1e-9,
+        force_tol: 1e-9,
     },
-    // measured: MEASURE_P1
+    // Measured at step 61000: stress 1.6e-12, contact force 4.3e-12 (LAMMPS: ~1e-12).
     Case {
         name: "fnet_bumpy30_L1_19_c_p1_15",
-        stress_tol: 1e-10,
-        force_tol: 1e-10,
+        stress_tol: 2e-11,
+        force_tol: 5e-11,
     },
-    // measured: MEASURE_C0
+    // Measured at step 47000: stress 4.5e-13, contact force 9.9e-13.
     Case {
         name: "fnet_bumpy30_L1_19_c_0",
-        stress_tol: 1e-10,
-        force_tol: 1e-10,
+        stress_tol: 5e-12,
+        force_tol: 1e-11,
     },
-    // measured: MEASURE_R7
+    // Measured at step 400000: stress 1.14e-10, contact force 1.37e-10, where LAMMPS's one
+    // uninterrupted run gives ~1e-12: this is the restart effect (LIGGGHTS chunked vs one
+    // uninterrupted run to the same step: 2.3e-10 of stress/atom), not a physics difference,
+    // which would show at 1e-4. The tolerance is ~10x the measurement.
     Case {
         name: "figt_bumpy60_L1_20_vacancy_R7",
-        stress_tol: 1e-10,
-        force_tol: 1e-10,
+        stress_tol: 1e-9,
+        force_tol: 1e-9,
     },
 ];
 
@@ -82,11 +87,7 @@ fn liggghts() -> Option<std::path::PathBuf> {
     let required = std::env::var("PILESTRESS_REQUIRE_PEERS")
         .map(|v| v.to_lowercase().contains("liggghts"))
         .unwrap_or(false);
-    match find_binary(
-        None,
-        pilestress::engines::liggghts::ENV_VAR,
-        &["liggghts"],
-    ) {
+    match find_binary(None, pilestress::engines::liggghts::ENV_VAR, &["liggghts"]) {
         Some(b) if b.is_file() => Some(b),
         _ => {
             assert!(

@@ -156,7 +156,10 @@ fn error_with_zero_exit_is_an_error() {
 #[test]
 fn time_limit_kills_the_process() {
     let t = tempfile::tempdir().unwrap();
-    let b = fake(t.path(), "echo 'LIGGGHTS (fake) thinking'\nsleep 30\nsleep 30");
+    let b = fake(
+        t.path(),
+        "echo 'LIGGGHTS (fake) thinking'\nsleep 30\nsleep 30",
+    );
     let o = run_peer(t.path(), &b, &["--timeout", "1"]);
     assert_clean_failure(&o, "time limit");
     assert!(o.stderr.contains("thinking"), "{}", o.stderr);

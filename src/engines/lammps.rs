@@ -437,11 +437,7 @@ pub(super) fn read_checks(path: &Path) -> Result<Vec<Check>> {
 }
 
 /// The native detector's bookkeeping replayed over the checks LAMMPS printed.
-pub(super) fn criteria(
-    scene: &Scene,
-    checks: &[Check],
-    last_step: u64,
-) -> (bool, Vec<Criterion>) {
+pub(super) fn criteria(scene: &Scene, checks: &[Check], last_step: u64) -> (bool, Vec<Criterion>) {
     let st = &scene.stop;
     let thresholds = [st.ke_over_pe, st.residual, st.stress_change];
     let names = ["ke_over_pe", "residual", "stress_change"];
@@ -498,14 +494,9 @@ pub(super) fn add_bottom_wall_contacts(
             if init.info[i].fixed {
                 continue;
             }
-            if let Some(c) = super::bottom_wall_contact(
-                i,
-                arr.z[i],
-                arr.vz[i],
-                0.5 * arr.diameter[i],
-                zw,
-                &law,
-            ) {
+            if let Some(c) =
+                super::bottom_wall_contact(i, arr.z[i], arr.vz[i], 0.5 * arr.diameter[i], zw, &law)
+            {
                 contacts.push(c);
             }
         }

@@ -33,8 +33,8 @@
 
 use super::dump::{self, DumpKind, Frame};
 use super::lammps::{
-    add_bottom_wall_contacts, apply_checks, atom_types, first_check, log_tail_of, num,
-    read_checks, run_with_limit,
+    add_bottom_wall_contacts, apply_checks, atom_types, first_check, log_tail_of, num, read_checks,
+    run_with_limit,
 };
 use super::{Engine, PeerOptions, PeerState};
 use crate::error::{Error, Result};
@@ -361,10 +361,16 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     w!("# the ramp in one run, up to the first check (step {first})");
     w!("run             {first}");
     w!("# then runs of {every} steps until the rule holds or protocol.max_steps = {} (no fix halt in LIGGGHTS)", pr.max_steps);
-    w!("variable        nextstep equal (step+{every}<{m})*(step+{every})+(step+{every}>={m})*{m}", m = pr.max_steps);
+    w!(
+        "variable        nextstep equal (step+{every}<{m})*(step+{every})+(step+{every}>={m})*{m}",
+        m = pr.max_steps
+    );
     w!("variable        decided equal f_decide");
     w!("label           checkloop");
-    w!("if              \"${{step_}} >= {} || ${{decided}} > 0.5\" then \"jump SELF finish\"", pr.max_steps);
+    w!(
+        "if              \"${{step_}} >= {} || ${{decided}} > 0.5\" then \"jump SELF finish\"",
+        pr.max_steps
+    );
     w!("run             ${{nextstep}} upto pre no post no");
     w!("jump            SELF checkloop");
     w!("label           finish");
@@ -447,10 +453,7 @@ fn parse_state(scene: &Scene, init: &InitialState, dir: &Path) -> Result<(PeerSt
             });
         }
         // Signed normal force (> 0 repulsive): the force on id1 along id2 → id1.
-        let (dx, dz) = (
-            arr.x[a - 1] - arr.x[b - 1],
-            arr.z[a - 1] - arr.z[b - 1],
-        );
+        let (dx, dz) = (arr.x[a - 1] - arr.x[b - 1], arr.z[a - 1] - arr.z[b - 1]);
         let rr = (dx * dx + dz * dz).sqrt();
         let fn_ = if rr > 0.0 {
             (fx * dx + fy * dz) / rr
