@@ -9,13 +9,15 @@
 //!     liggghts --all reference/scenes --out lammps_inputs/liggghts` writes today.
 //!
 //! Tolerances. LIGGGHTS integrates the same velocity-Verlet sequence from the same start
-//! with the same ramp, with one difference the LAMMPS deck avoids: without `fix halt` the
-//! check loop restarts `run` every `static.check_every` steps after the ramp, and each
-//! restart re-evaluates the forces with the full-step velocity (a dashpot kick of
-//! mu·(dt/2)·Δa per restart, Δa the change of acceleration over half a step). The
-//! comparison is at the same step (native re-run to LIGGGHTS's step count); the measured
-//! deviations are listed per case below and the tolerances are ~10x the measurement. A
-//! physics mismatch (a mass, the ramp, the dashpot, the wall) shows at 1e-4 or more.
+//! with the same ramp. Without `fix halt` the check loop restarts `run ... pre no` every
+//! `static.check_every` steps; measured, this does not perturb the trajectory: on
+//! bumpy60_L1_20_smallg at step 386000 LIGGGHTS and LAMMPS's uninterrupted run agree to
+//! 3e-16 of the largest stress (on the R7 vacancy pile at step 405000: 4.9e-11). The
+//! comparison with native is at the same step (native re-run to LIGGGHTS's step count);
+//! the measured deviations are listed per case below, they equal LAMMPS's own deviations
+//! from native (rounding order, amplified by the slowly settling modes of the 60° piles),
+//! and the tolerances are ~10x the measurement. A physics mismatch (a mass, the ramp, the
+//! dashpot, the wall) shows at 1e-4 or more.
 //! LIGGGHTS's KE/PE uses a lower bound of the elastic energy (see src/engines/liggghts.rs),
 //! so its stop step can only be later than with the exact PE: the own-stop comparison is
 //! bounded by the drift the criteria allow, as for LAMMPS.
@@ -38,9 +40,9 @@ struct Case {
 }
 
 const WELL_POSED: &[Case] = &[
-    // Measured at step 386000: stress 1.07e-10, contact force 1.08e-10 (LAMMPS, one
-    // uninterrupted run: 2e-10, the slowly settling pile amplifies rounding). The restart
-    // effect alone, LIGGGHTS chunked vs one uninterrupted run: 1.0e-10 of stress/atom.
+    // Measured at step 386000: stress 1.07e-10, contact force 1.08e-10: the same numbers,
+    // at the same particle, as a live LAMMPS run against native (the slowly settling pile
+    // amplifies the rounding-order difference between native and both peers).
     Case {
         name: "bumpy60_L1_20_smallg",
         stress_tol: 1e-9,
@@ -58,10 +60,9 @@ const WELL_POSED: &[Case] = &[
         stress_tol: 5e-12,
         force_tol: 1e-11,
     },
-    // Measured at step 400000: stress 1.14e-10, contact force 1.37e-10, where LAMMPS's one
-    // uninterrupted run gives ~1e-12: this is the restart effect (LIGGGHTS chunked vs one
-    // uninterrupted run to the same step: 2.3e-10 of stress/atom), not a physics difference,
-    // which would show at 1e-4. The tolerance is ~10x the measurement.
+    // Measured at step 400000: stress 1.14e-10, contact force 1.37e-10; a live LAMMPS run
+    // gives 1.4e-10 against native at its step 405000, and LAMMPS vs LIGGGHTS at 405000 is
+    // 4.9e-11. Rounding amplified by the pile's slow modes, not physics (1e-4 or more).
     Case {
         name: "figt_bumpy60_L1_20_vacancy_R7",
         stress_tol: 1e-9,
@@ -201,6 +202,16 @@ fn native_agrees_with_pinned_liggghts_buckled_pile() {
     let dv = row_mean_deviation(&nat, &l);
     println!("pinned {BUCKLED}: row-mean V differs by at most {dv:.3e}");
     assert!(dv < ROW_MEAN_TOL, "row means differ by {dv:.3e}");
+    // Reported, not asserted: the buckled pattern is not unique (it flips under a 1e-12 m
+    // jitter), yet the same protocol lands every engine on the same pattern.
+    let same = native_at_step(&scene_file(BUCKLED), l.summary.steps);
+    let (ds, at) = stress_deviation(&same, &l);
+    let m = pinned("lammps", BUCKLED);
+    let (dm, atm) = stress_deviation(&m, &l);
+    println!(
+        "pinned {BUCKLED}: per-particle stress native (same step {}) vs LIGGGHTS {ds:.3e} (particle {at}); LAMMPS ({} steps) vs LIGGGHTS {dm:.3e} (particle {atm})",
+        l.summary.steps, m.summary.steps
+    );
 }
 
 /// The two LAMMPS-family peers against each other on their pinned results (no binary

@@ -19,12 +19,17 @@
 //! - Velocity Verlet (`fix nve/sphere`: frictionless, so the torque and the spin stay 0),
 //!   gravity g·min(n/N, 1) at step n.
 //! - Stopping rule: LIGGGHTS has no `fix halt`, so the deck runs the ramp in one `run`, then
-//!   `run`s of `static.check_every` steps in a label/if/jump loop. The criteria are printed
-//!   to `checks.txt` at every check (`fix print`) and the decision is stored by a
-//!   `fix ave/time` before the previous-stress store updates. Each `run` starts with a
-//!   setup that re-evaluates forces at the full-step velocity, where one uninterrupted run
-//!   would use the half-step one: a kick of mu·(dt/2)·a/m per chunk boundary, which
-//!   after the ramp (a ≈ 0) is below the rounding noise — measured in tests/liggghts.rs.
+//!   `run ... upto pre no post no` chunks of `static.check_every` steps in a label/if/jump
+//!   loop. The criteria are printed to `checks.txt` at every check (`fix print`) and the
+//!   decision is stored by a `fix ave/time` before the previous-stress store updates.
+//!   Restarting a run could perturb the velocity-Verlet sequence (a setup re-evaluating
+//!   dashpot forces with the full-step velocity, or a neighbour rebuild changing the
+//!   summation order). Measured: with `pre no` the chunked run matches LAMMPS's single
+//!   uninterrupted run (fix halt) of bumpy60_L1_20_smallg at step 386000 to 3e-16 of the
+//!   largest stress, i.e. bit for bit up to output rounding; whereas replacing the chunks by
+//!   one `run` with a full setup at the end of the ramp moves the state by 1e-10 (the pile's
+//!   slow modes amplify any rounding change). On figt_bumpy60_L1_20_vacancy_R7 the two
+//!   codes differ by 4.9e-11 at step 405000, below their common distance to native (1.4e-10).
 //!   The pair PE in KE/PE is the lower bound k (Σδ)(mean δ)/2 ≤ Σ k δ²/2 (LIGGGHTS 3.8's
 //!   `compute reduce` has no sumsq and pair gran tallies no energy): a stricter criterion;
 //!   the exact ratio at the final state is recorded in the result's notes.
@@ -612,7 +617,7 @@ impl Liggghts {
             ));
         }
         st.notes.push(
-            "criteria evaluated inside LIGGGHTS: residual and stress from the step's forces (half-step velocity); the check loop restarts `run` every static.check_every steps (one full-step-velocity force evaluation per check)".into(),
+            "criteria evaluated inside LIGGGHTS: residual and stress from the step's forces (half-step velocity); checks between `run ... pre no post no` chunks of static.check_every steps (no fix halt in LIGGGHTS)".into(),
         );
         let res = super::assemble("liggghts", scene, &init, st, &opts.scene_file);
         Ok((res, log))
