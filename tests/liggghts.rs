@@ -61,7 +61,7 @@ const WELL_POSED: &[Case] = &[
         force_tol: 1e-11,
     },
     // Measured at step 400000: stress 1.14e-10, contact force 1.37e-10; a live LAMMPS run
-    // gives 1.4e-10 against native at its step 405000, and LAMMPS vs LIGGGHTS at 405000 is
+    // gives 4.7e-11 against native at its step 405000, and LAMMPS vs LIGGGHTS at 405000 is
     // 4.9e-11. Rounding amplified by the pile's slow modes, not physics (1e-4 or more).
     Case {
         name: "figt_bumpy60_L1_20_vacancy_R7",
@@ -215,7 +215,10 @@ fn native_agrees_with_pinned_liggghts_buckled_pile() {
 }
 
 /// The two LAMMPS-family peers against each other on their pinned results (no binary
-/// needed). Where both stop at the same step the comparison is direct.
+/// needed). Where both stop at the same step the comparison is direct. Measured: smallg
+/// 1.7e-10 (the pinned LAMMPS result still lists the immobile–immobile base pairs with
+/// ~1e-17 N rounding forces; a live LAMMPS run agrees with LIGGGHTS to 3e-16), fnet 1e-12
+/// and 2.6e-13; R7 stops at 405000 vs 400000: 1.4e-10.
 #[test]
 fn pinned_liggghts_agrees_with_pinned_lammps() {
     for case in WELL_POSED {

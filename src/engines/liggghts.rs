@@ -29,7 +29,8 @@
 //!   largest stress, i.e. bit for bit up to output rounding; whereas replacing the chunks by
 //!   one `run` with a full setup at the end of the ramp moves the state by 1e-10 (the pile's
 //!   slow modes amplify any rounding change). On figt_bumpy60_L1_20_vacancy_R7 the two
-//!   codes differ by 4.9e-11 at step 405000, below their common distance to native (1.4e-10).
+//!   codes differ by 4.9e-11 at step 405000, the size of their distances to native there
+//!   (LAMMPS 4.7e-11; LIGGGHTS 1.1e-10 at its own stop step 400000).
 //!   The pair PE in KE/PE is the lower bound k (Σδ)(mean δ)/2 ≤ Σ k δ²/2 (LIGGGHTS 3.8's
 //!   `compute reduce` has no sumsq and pair gran tallies no energy): a stricter criterion;
 //!   the exact ratio at the final state is recorded in the result's notes.
