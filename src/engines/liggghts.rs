@@ -666,3 +666,46 @@ impl Engine for Liggghts {
         Ok((r, vec![("liggghts.log".into(), log)]))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene() -> Scene {
+        Scene::from_toml_str(
+            "[pile]\nslope = 60\nl0 = 3\nbase = \"bumpy\"\n[protocol]\nramp_steps = 1500\nmax_steps = 10000\n",
+            "t",
+            &[],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn deck_has_exact_masses_frictionless_law_and_check_loop() {
+        let mut sc = scene();
+        let init = build::initial_state(&sc, "t").unwrap();
+        let d = deck(&sc, &init).unwrap();
+        assert!(d.input.contains("set             type 1 mass 1e-5"));
+        assert!(d
+            .input
+            .contains("absolute_damping on tangential_damping off limitForce off"));
+        assert!(d
+            .input
+            .contains("kt all property/global kt peratomtypepair 2 0 0 0 0"));
+        assert!(d
+            .input
+            .contains("neigh_modify    exclude group immobile immobile"));
+        // The ramp ends at 1500; the first check is at 2000, then chunks of 1000 steps.
+        assert!(d.input.contains("run             2000\n"));
+        assert!(d
+            .input
+            .contains("run             ${nextstep} upto pre no post no"));
+        assert!(d.data.contains("6 atoms"));
+        sc.protocol.integrator = IntegratorKind::Gear5;
+        let e = deck(&sc, &init).unwrap_err().to_string();
+        assert!(
+            e.contains("supports only protocol.integrator = verlet"),
+            "{e}"
+        );
+    }
+}
