@@ -9,6 +9,7 @@
 
 pub mod dump;
 pub mod lammps;
+pub mod liggghts;
 pub mod native;
 pub mod yade;
 
@@ -86,6 +87,7 @@ pub fn all() -> Vec<Box<dyn Engine>> {
     vec![
         Box::new(native::Native),
         Box::new(lammps::Lammps),
+        Box::new(liggghts::Liggghts),
         Box::new(yade::Yade),
     ]
 }
