@@ -177,9 +177,12 @@ fn pinned(engine: &str, name: &str) -> ResultSet {
     let r = ResultSet::read(Path::new(&dir)).expect("pinned result");
     assert_eq!(r.summary.engine, engine);
     let sc = Scene::load(Path::new(&scene_file(name)), &[]).expect("scene");
+    // Compared as parsed scenes (defaults filled in), so that a key added later with a
+    // default that does not change the run does not invalidate the pins.
+    let pinned_scene = Scene::from_toml_str(&r.scene_toml, &dir, &[]).expect("pinned scene.toml");
     assert_eq!(
-        r.scene_toml,
-        sc.to_toml(),
+        pinned_scene,
+        sc,
         "{dir} was pinned for another version of the scene: re-pin with `pilestress pin {engine} {} --out reference/{engine}`",
         scene_file(name)
     );
