@@ -167,10 +167,14 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
             .collect::<Vec<_>>()
             .join(" ")
     };
-    let model = format!(
-        "model hooke/stiffness tangential no_history absolute_damping on tangential_damping off limitForce {}",
+    // Model keywords follow the model names in pair_style, but come after the wall style
+    // and its arguments in fix wall/gran (the LIGGGHTS 3.8 parser insists on that order).
+    let model_names = "model hooke/stiffness tangential no_history";
+    let model_keywords = format!(
+        "absolute_damping on tangential_damping off limitForce {}",
         if mat.clip_attractive { "on" } else { "off" }
     );
+    let model = format!("{model_names} {model_keywords}");
     let pair_values = |v: &str| vec![v; nt * nt].join(" ");
 
     let mut s = String::new();
@@ -214,10 +218,12 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     }
     if has_fixed {
         w!("group           immobile type {}", type_list(0));
+        w!("group           mobile subtract all immobile");
     } else {
-        w!("group           immobile empty");
+        // LIGGGHTS 3.8 has no `group ID empty`: without immobile particles every type is mobile.
+        let all: Vec<String> = (1..=kinds.len()).map(|t| t.to_string()).collect();
+        w!("group           mobile type {}", all.join(" "));
     }
-    w!("group           mobile subtract all immobile");
     if has_xheld {
         w!("group           xheld type {}", type_list(2));
     }
@@ -278,7 +284,7 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
         );
         w!("# all type pairs share the constants).");
         w!(
-            "fix             base all wall/gran {model} primitive type 1 yplane {}",
+            "fix             base all wall/gran {model_names} primitive type 1 yplane {} {model_keywords}",
             num(zw)
         );
     }
