@@ -432,37 +432,7 @@ pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> 
     let stress = observe::stress_records(&records, &contacts, &scale);
     let inv = observe::invariants(&records, &contacts, pr.g);
     let criteria = det.criteria();
-    let converged_by = if converged {
-        criteria
-            .iter()
-            .map(|c| {
-                format!(
-                    "{} = {:.3e} < {:.1e} since step {}",
-                    c.name,
-                    c.value,
-                    c.threshold,
-                    c.held_since.unwrap_or(0)
-                )
-            })
-            .collect::<Vec<_>>()
-            .join("; ")
-    } else {
-        format!(
-            "not converged: step limit protocol.max_steps = {} reached; {}",
-            pr.max_steps,
-            criteria
-                .iter()
-                .map(|c| format!(
-                    "{} = {:.3e} ({} {:.1e})",
-                    c.name,
-                    c.value,
-                    if c.held { "<" } else { "not <" },
-                    c.threshold
-                ))
-                .collect::<Vec<_>>()
-                .join(", ")
-        )
-    };
+    let converged_by = crate::io::converged_by(&criteria, converged, pr.max_steps);
     let ke_over_pe = criteria[0].value;
     let max_overlap = contacts.iter().map(|c| c.overlap).fold(0.0, f64::max) / geo.d0;
     let summary = Summary {

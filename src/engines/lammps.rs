@@ -703,36 +703,7 @@ fn log_tail(dir: &Path) -> String {
 pub(super) fn apply_checks(scene: &Scene, checks: &[Check], st: &mut PeerState) {
     let (converged, crit) = criteria(scene, checks, st.steps);
     st.converged = converged;
-    st.converged_by = if converged {
-        crit.iter()
-            .map(|c| {
-                format!(
-                    "{} = {:.3e} < {:.1e} since step {}",
-                    c.name,
-                    c.value,
-                    c.threshold,
-                    c.held_since.unwrap_or(0)
-                )
-            })
-            .collect::<Vec<_>>()
-            .join("; ")
-    } else {
-        format!(
-            "not converged: stopped at step {} (protocol.max_steps = {}); {}",
-            st.steps,
-            scene.protocol.max_steps,
-            crit.iter()
-                .map(|c| format!(
-                    "{} = {:.3e} ({} {:.1e})",
-                    c.name,
-                    c.value,
-                    if c.held { "<" } else { "not <" },
-                    c.threshold
-                ))
-                .collect::<Vec<_>>()
-                .join(", ")
-        )
-    };
+    st.converged_by = crate::io::converged_by(&crit, converged, scene.protocol.max_steps);
     st.ke_over_pe = crit.first().map(|c| c.value).unwrap_or(f64::NAN);
     st.criteria = crit;
 }

@@ -109,16 +109,10 @@ fn num(v: f64) -> String {
     format!("{v:?}")
 }
 
-/// The initial state every engine starts from (build, then jitter).
-pub fn initial_state(scene: &Scene, origin: &str) -> Result<InitialState> {
-    let st = build::initial_state(scene, origin)?;
-    Ok(st)
-}
-
 /// The deck: `pile.py` (parameters + driver), `initial.csv` (the pile), `scene.toml`.
 pub fn deck(scene: &Scene, origin: &str) -> Result<Vec<(&'static str, String)>> {
     check_exportable(scene, origin)?;
-    let init = initial_state(scene, origin)?;
+    let init = build::initial_state(scene, origin)?;
     let pr = &scene.protocol;
     let st = &scene.stop;
     let mat = &scene.material;
@@ -571,7 +565,11 @@ pub fn parse_outputs(
         contacts,
         steps: status.steps,
         converged: status.converged,
-        converged_by: converged_by(&criteria, status.converged, scene.protocol.max_steps),
+        converged_by: crate::io::converged_by(
+            &criteria,
+            status.converged,
+            scene.protocol.max_steps,
+        ),
         ke_over_pe: criteria[0].value,
         criteria,
         wall_seconds,
@@ -618,40 +616,6 @@ fn body_stress_deviation(
         }
     }
     Ok(dev / scale.max(f64::MIN_POSITIVE))
-}
-
-/// The native solver's wording of how a run ended (solver.rs).
-pub fn converged_by(criteria: &[Criterion], converged: bool, max_steps: u64) -> String {
-    if converged {
-        criteria
-            .iter()
-            .map(|c| {
-                format!(
-                    "{} = {:.3e} < {:.1e} since step {}",
-                    c.name,
-                    c.value,
-                    c.threshold,
-                    c.held_since.unwrap_or(0)
-                )
-            })
-            .collect::<Vec<_>>()
-            .join("; ")
-    } else {
-        format!(
-            "not converged: step limit protocol.max_steps = {max_steps} reached; {}",
-            criteria
-                .iter()
-                .map(|c| format!(
-                    "{} = {:.3e} ({} {:.1e})",
-                    c.name,
-                    c.value,
-                    if c.held { "<" } else { "not <" },
-                    c.threshold
-                ))
-                .collect::<Vec<_>>()
-                .join(", ")
-        )
-    }
 }
 
 impl Yade {
@@ -718,7 +682,7 @@ impl Engine for Yade {
         check_runnable(scene, origin)?;
         let bin = Yade::binary(opts.binary.as_deref())?;
         let t0 = Instant::now();
-        let init = initial_state(scene, origin)?;
+        let init = build::initial_state(scene, origin)?;
         let _tmp;
         let work: PathBuf = match &opts.work_dir {
             Some(d) => {
@@ -802,7 +766,7 @@ impl Engine for Yade {
 /// running YADE again: re-analysis of a kept run.
 pub fn reassemble(scene: &Scene, origin: &str, work: &Path, scene_file: &str) -> Result<ResultSet> {
     check_runnable(scene, origin)?;
-    let init = initial_state(scene, origin)?;
+    let init = build::initial_state(scene, origin)?;
     let deck_now = deck(scene, origin)?;
     let kept = std::fs::read_to_string(work.join("pile.py")).unwrap_or_default();
     if deck_now

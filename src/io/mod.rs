@@ -21,6 +21,41 @@ pub struct Criterion {
     pub held_since: Option<u64>,
 }
 
+/// How a run ended, in the words every engine's summary uses: which criteria held since
+/// when, or which did not when the step limit stopped the run.
+pub fn converged_by(criteria: &[Criterion], converged: bool, max_steps: u64) -> String {
+    if converged {
+        criteria
+            .iter()
+            .map(|c| {
+                format!(
+                    "{} = {:.3e} < {:.1e} since step {}",
+                    c.name,
+                    c.value,
+                    c.threshold,
+                    c.held_since.unwrap_or(0)
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+    } else {
+        format!(
+            "not converged: step limit protocol.max_steps = {max_steps} reached; {}",
+            criteria
+                .iter()
+                .map(|c| format!(
+                    "{} = {:.3e} ({} {:.1e})",
+                    c.name,
+                    c.value,
+                    if c.held { "<" } else { "not <" },
+                    c.threshold
+                ))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     pub scene: String,
