@@ -36,6 +36,10 @@ pub enum Command {
         /// Run even if dt exceeds the integrator's stability limit.
         #[arg(long)]
         allow_unstable: bool,
+        /// Instruction set of the pair kernel: scalar or avx2 (default: the fastest this CPU
+        /// has). The output is bit-identical either way.
+        #[arg(long)]
+        isa: Option<crate::force::Isa>,
     },
     /// Speed against accuracy, stability limits, peers and scaling: CSV + SVG into DIR.
     Bench {
@@ -272,12 +276,14 @@ pub fn run(cli: Cli) -> Result<i32> {
             out,
             set,
             allow_unstable,
+            isa,
         } => {
             let sc = Scene::load(&scene, &set)?;
             let opts = RunOptions {
                 allow_unstable,
                 progress: true,
                 scene_file: scene.display().to_string(),
+                isa,
             };
             let res = solver::run(&sc, &scene.display().to_string(), &opts)?;
             res.write(&out)?;

@@ -11,6 +11,24 @@ use crate::model::Particles;
 pub struct NeighborList {
     /// Pairs (i, j), i < j, in a deterministic order.
     pub pairs: Vec<(u32, u32)>,
+    /// The same pairs as two flat index arrays, the layout the vectorised force kernel reads.
+    pub pi: Vec<u32>,
+    pub pj: Vec<u32>,
+    /// Pairs by particle, for the gather of pass 2 of the pair loop, as fixed-width rows
+    /// (so the per-particle loops have one trip count and predict): row i of `in_slots`
+    /// (width `in_width`) holds, in list order, the pairs with i as second index, row i of
+    /// `out_slots` (width `out_width`) those with i as first index; unused slots hold the
+    /// pair count m, an index whose force is −0.0 by convention (see `force::kernel`).
+    /// Private: the force kernel's unchecked loads rely on every slot being at most m.
+    in_slots: Vec<u32>,
+    out_slots: Vec<u32>,
+    in_width: usize,
+    out_width: usize,
+    /// r_i + r_j of each pair, for the current radii (see `prepare`).
+    pub reach: Vec<f64>,
+    /// Radii at the last build, and the radii `reach` was computed with.
+    r_build: Vec<f64>,
+    r_reach: Vec<f64>,
     skin: f64,
     x_ref: Vec<f64>,
     z_ref: Vec<f64>,
@@ -33,6 +51,9 @@ impl NeighborList {
     /// Bytes held by the list and its scratch.
     pub fn memory_bytes(&self) -> usize {
         8 * self.pairs.capacity()
+            + 4 * (self.pi.capacity() + self.pj.capacity())
+            + 4 * (self.in_slots.capacity() + self.out_slots.capacity())
+            + 8 * (self.reach.capacity() + self.r_build.capacity() + self.r_reach.capacity())
             + 8 * (self.x_ref.capacity() + self.z_ref.capacity())
             + 4 * (self.cell_start.capacity()
                 + self.cell_items.capacity()
@@ -43,21 +64,77 @@ impl NeighborList {
         self.skin
     }
 
-    /// True when a particle has moved more than half the skin since the last build.
+    /// Rows of pairs where each particle is second, and their width (see the field docs).
+    pub fn in_slots(&self) -> (&[u32], usize) {
+        (&self.in_slots, self.in_width)
+    }
+
+    /// Rows of pairs where each particle is first, and their width.
+    pub fn out_slots(&self) -> (&[u32], usize) {
+        (&self.out_slots, self.out_width)
+    }
+
+    /// True when the list was last built for a system of `n` particles, so all its indices
+    /// are below `n`.
+    pub fn built_for(&self, n: usize) -> bool {
+        self.x_ref.len() == n
+    }
+
+    /// Makes the list valid for `p`: rebuilt if needed, else `reach` refreshed if radii
+    /// changed (polydisperse growth). Called before every force evaluation.
+    pub fn prepare(&mut self, p: &Particles) {
+        if self.needs_rebuild(p) {
+            self.build(p);
+        } else if !same_bits(&p.radius, &self.r_reach) {
+            self.refresh_reach(p);
+        }
+    }
+
+    fn refresh_reach(&mut self, p: &Particles) {
+        self.reach.clear();
+        self.reach.extend(
+            self.pi
+                .iter()
+                .zip(&self.pj)
+                .map(|(&i, &j)| p.radius[i as usize] + p.radius[j as usize]),
+        );
+        self.r_reach.clear();
+        self.r_reach.extend_from_slice(&p.radius);
+    }
+
+    /// True when the list may miss a contact: a gap can have closed by at most twice the
+    /// largest displacement plus twice the largest radius growth since the last build, and the
+    /// list holds every gap below the skin.
     pub fn needs_rebuild(&self, p: &Particles) -> bool {
-        if self.x_ref.len() != p.len() {
+        if self.x_ref.len() != p.len() || self.r_build.len() != p.len() {
             return true;
         }
-        let lim2 = 0.25 * self.skin * self.skin;
-        // A branch-free maximum vectorises; the early exit of `any` would not.
+        let growth = if same_bits(&p.radius, &self.r_build) {
+            0.0
+        } else {
+            p.radius
+                .iter()
+                .zip(&self.r_build)
+                .map(|(r, r0)| r - r0)
+                .fold(0.0, f64::max)
+        };
+        if growth.is_nan() || growth >= 0.5 * self.skin {
+            return true;
+        }
+        let half = 0.5 * self.skin - growth;
+        let lim2 = half * half;
+        // A branch-free maximum vectorises (the early exit of `any` would not); maxpd drops
+        // NaN, so a sum alongside catches a blown-up coordinate.
         let f = p.first_mobile;
-        let max2 = p.x[f..]
+        let (max2, sum) = p.x[f..]
             .iter()
             .zip(&p.z[f..])
             .zip(self.x_ref[f..].iter().zip(&self.z_ref[f..]))
             .map(|((x, z), (x0, z0))| (x - x0) * (x - x0) + (z - z0) * (z - z0))
-            .fold(0.0, f64::max);
-        max2.is_nan() || max2 > lim2
+            .fold((0.0f64, 0.0f64), |(m, s), d| {
+                (if d > m { d } else { m }, s + d)
+            });
+        sum.is_nan() || max2 > lim2
     }
 
     /// Rebuild from scratch with a uniform cell grid of side 2 r_max + skin.
@@ -68,8 +145,14 @@ impl NeighborList {
         self.x_ref.extend_from_slice(&p.x);
         self.z_ref.clear();
         self.z_ref.extend_from_slice(&p.z);
+        self.r_build.clear();
+        self.r_build.extend_from_slice(&p.radius);
         self.pairs.clear();
+        self.pi.clear();
+        self.pj.clear();
         if n == 0 {
+            self.index_by_particle(0);
+            self.refresh_reach(p);
             return;
         }
         let rmax = p.radius.iter().cloned().fold(0.0, f64::max);
@@ -154,5 +237,44 @@ impl NeighborList {
         }
         // Sorting makes the order (and so the floating-point sums) independent of the grid.
         self.pairs.sort_unstable();
+        self.pi.extend(self.pairs.iter().map(|&(i, _)| i));
+        self.pj.extend(self.pairs.iter().map(|&(_, j)| j));
+        self.index_by_particle(n);
+        self.refresh_reach(p);
     }
+
+    /// The fixed-width rows `in_slots`, `out_slots`.
+    fn index_by_particle(&mut self, n: usize) {
+        let m = self.pi.len() as u32;
+        let mut count = vec![0u32; n];
+        for (slots, width, idx) in [
+            (&mut self.in_slots, &mut self.in_width, &self.pj),
+            (&mut self.out_slots, &mut self.out_width, &self.pi),
+        ] {
+            count.iter_mut().for_each(|c| *c = 0);
+            for &i in idx.iter() {
+                count[i as usize] += 1;
+            }
+            // At least one slot, so rows are never empty (`chunks_exact` needs a width).
+            let w = count.iter().copied().max().unwrap_or(0).max(1) as usize;
+            *width = w;
+            slots.clear();
+            slots.resize(n * w, m);
+            count.iter_mut().for_each(|c| *c = 0);
+            for (q, &i) in idx.iter().enumerate() {
+                let i = i as usize;
+                slots[i * w + count[i] as usize] = q as u32;
+                count[i] += 1;
+            }
+        }
+    }
+}
+
+/// Bitwise equality of two slices, branch-free so that it vectorises (it runs every step).
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .fold(0u64, |acc, (x, y)| acc | (x.to_bits() ^ y.to_bits()))
+            == 0
 }

@@ -30,6 +30,9 @@ pub struct RunOptions {
     pub progress: bool,
     /// Path of the scene file, recorded in the summary.
     pub scene_file: String,
+    /// Instruction set of the pair kernel (None: the fastest this CPU has). Results are
+    /// bit-identical either way; the choice exists to show that, and for benchmarks.
+    pub isa: Option<crate::force::Isa>,
 }
 
 /// Largest overlap (in d0) before a run is declared blown up.
@@ -126,6 +129,7 @@ impl Pile {
             + p.inv_mx.capacity()
             + p.inv_mz.capacity())
             + self.field.neighbors.memory_bytes()
+            + self.field.pairs.memory_bytes()
     }
 
     /// One step at gravity `g`.
@@ -360,6 +364,19 @@ pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> 
     let t0 = Instant::now();
     let state = build::initial_state(scene, origin)?;
     let mut pile = Pile::new(scene, origin, state, opts.allow_unstable)?;
+    if let Some(isa) = opts.isa {
+        if !pile.field.pairs.set_isa(isa) {
+            return Err(Error::Other(format!(
+                "--isa {}: this CPU cannot run it (available: {})",
+                isa.name(),
+                crate::force::Isa::available()
+                    .iter()
+                    .map(|i| i.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )));
+        }
+    }
     let pr = &scene.protocol;
     let every = scene.stop.check_every;
     let bar = progress_bar(opts.progress);

@@ -53,3 +53,80 @@ fn two_runs_are_bit_identical() {
         );
     }
 }
+
+/// The pair kernel runs on AVX2 where the CPU has it and on plain scalar code otherwise; both
+/// must do the same IEEE operations in the same order, so the output must be the same bits
+/// (not merely close). The scenes cover the unclipped and the clipped law, a bumpy and a
+/// flat base (wall force), and polydisperse growth (pair reach refreshed every step).
+#[test]
+fn every_instruction_set_gives_the_same_bits() {
+    let tmp = tempfile::tempdir().unwrap();
+    let isas: Vec<&str> = pilestress::force::Isa::available()
+        .iter()
+        .map(|i| i.name())
+        .collect();
+    if isas.len() < 2 {
+        eprintln!("note: this CPU runs only {isas:?}; nothing to compare across");
+    }
+    for (scene, extra) in [
+        ("fig1b_bumpy30_L1_20", vec![]),
+        ("fig2a_flat60_L0_20", vec!["material.clip_attractive=true"]),
+        (
+            "fdis_bumpy30_L1_97_r_1_30",
+            vec!["pile.l0=23", "pile.polydispersity.ramp_steps=3000"],
+        ),
+    ] {
+        let mut outs = Vec::new();
+        for isa in &isas {
+            let out = tmp.path().join(format!("{scene}-{isa}"));
+            let mut args = vec![
+                "run".to_string(),
+                common::scene_path(scene).display().to_string(),
+                "--out".into(),
+                out.display().to_string(),
+                "--isa".into(),
+                isa.to_string(),
+            ];
+            for e in &extra {
+                args.extend(["--set".to_string(), e.to_string()]);
+            }
+            let st = Command::new(common::bin()).args(&args).output().unwrap();
+            assert!(
+                st.status.success(),
+                "{scene} --isa {isa}: {}",
+                String::from_utf8_lossy(&st.stderr)
+            );
+            outs.push(out);
+        }
+        for (isa, out) in isas.iter().zip(&outs).skip(1) {
+            for f in ["particles.csv", "contacts.csv", "stress.csv"] {
+                let a = std::fs::read(outs[0].join(f)).unwrap();
+                let b = std::fs::read(out.join(f)).unwrap();
+                assert!(a == b, "{scene}: {f} differs between {} and {isa}", isas[0]);
+            }
+        }
+    }
+}
+
+#[test]
+fn an_instruction_set_the_cpu_lacks_is_refused_by_name() {
+    let tmp = tempfile::tempdir().unwrap();
+    let st = Command::new(common::bin())
+        .args([
+            "run",
+            common::scene_path("fig1b_bumpy30_L1_20").to_str().unwrap(),
+            "--out",
+            tmp.path().join("o").to_str().unwrap(),
+            "--isa",
+            "sse9",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(st.status.code(), Some(2), "clap usage errors exit 2");
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert!(
+        err.contains("--isa") && err.contains("scalar or avx2"),
+        "{err}"
+    );
+    assert!(!tmp.path().join("o").exists());
+}

@@ -80,6 +80,7 @@ fn run_native(scene: &Scene, origin: &str) -> Result<crate::io::ResultSet> {
             allow_unstable: false,
             progress: false,
             scene_file: origin.to_string(),
+            isa: None,
         },
     )?;
     if !r.summary.converged {

@@ -30,6 +30,7 @@ impl Engine for Native {
                 allow_unstable: false,
                 progress: false,
                 scene_file: opts.scene_file.clone(),
+                isa: None,
             },
         )
     }

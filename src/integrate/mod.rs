@@ -25,6 +25,26 @@ pub trait Integrator: Send {
     fn masses_changed(&mut self, _p: &Particles) {}
 }
 
+/// Kick (v += h F/m) then drift (x += dt v) on the mobile particles, fused into one pass:
+/// per particle the operations and their order are those of two separate loops, so the bits
+/// are too. Velocity Verlet's first half uses h = dt/2, leapfrog h = dt.
+#[inline]
+pub(crate) fn kick_drift(p: &mut Particles, h: f64, dt: f64) {
+    let f = p.first_mobile;
+    for ((((x, z), (vx, vz)), (fx, fz)), (imx, imz)) in p.x[f..]
+        .iter_mut()
+        .zip(&mut p.z[f..])
+        .zip(p.vx[f..].iter_mut().zip(&mut p.vz[f..]))
+        .zip(p.fx[f..].iter().zip(&p.fz[f..]))
+        .zip(p.inv_mx[f..].iter().zip(&p.inv_mz[f..]))
+    {
+        *vx += h * fx * imx;
+        *vz += h * fz * imz;
+        *x += dt * *vx;
+        *z += dt * *vz;
+    }
+}
+
 pub fn make(kind: IntegratorKind, n: usize) -> Box<dyn Integrator> {
     match kind {
         IntegratorKind::Verlet => Box::new(verlet::Verlet),

@@ -1,17 +1,24 @@
 //! Velocity Verlet, as LAMMPS `fix nve`: the force of step n+1 sees the half-step velocity.
 
-use super::Integrator;
+use super::{kick_drift, Integrator};
 use crate::force::ForceField;
 use crate::model::Particles;
 use crate::scene::IntegratorKind;
 
 pub struct Verlet;
 
+/// v += h F/m on the mobile particles (slices zipped so that the loop vectorises).
 #[inline]
 fn half_kick(p: &mut Particles, h: f64) {
-    for i in p.first_mobile..p.len() {
-        p.vx[i] += h * p.fx[i] * p.inv_mx[i];
-        p.vz[i] += h * p.fz[i] * p.inv_mz[i];
+    let f = p.first_mobile;
+    for (((vx, vz), (fx, fz)), (imx, imz)) in p.vx[f..]
+        .iter_mut()
+        .zip(&mut p.vz[f..])
+        .zip(p.fx[f..].iter().zip(&p.fz[f..]))
+        .zip(p.inv_mx[f..].iter().zip(&p.inv_mz[f..]))
+    {
+        *vx += h * fx * imx;
+        *vz += h * fz * imz;
     }
 }
 
@@ -21,11 +28,7 @@ impl Integrator for Verlet {
     }
     fn init(&mut self, _p: &Particles, _dt: f64) {}
     fn step(&mut self, p: &mut Particles, field: &mut dyn ForceField, dt: f64) {
-        half_kick(p, 0.5 * dt);
-        for i in p.first_mobile..p.len() {
-            p.x[i] += dt * p.vx[i];
-            p.z[i] += dt * p.vz[i];
-        }
+        kick_drift(p, 0.5 * dt, dt);
         field.compute_forces(p);
         half_kick(p, 0.5 * dt);
     }

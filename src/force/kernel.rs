@@ -1,0 +1,337 @@
+//! The pair loop: the hot 80 % of a step, in two passes.
+//!
+//! Pass 1 computes the contact force of every listed pair into two flat buffers; its lanes are
+//! independent, so it runs four pairs at a time on AVX2. Pass 2 adds the buffers onto the
+//! particles in list order (Newton's third law). The SIMD lanes read the particles from a
+//! 32-byte record per particle, `[x, z, vx, vz]`, refreshed from the structure-of-arrays state
+//! at every evaluation: one aligned load per particle and a 4×4 transpose replace the ten
+//! gathers per pair that the plain arrays would need (gathers are slow on the CPUs measured
+//! here: auto-vectorised gathers gained ×1.3, the records ×2; see `pilestress bench`).
+//!
+//! Bit-identity: both the SIMD and the scalar path do, for each pair, exactly the IEEE
+//! operations of the scalar formula below, in the same order (no FMA, no reassociation), and
+//! pass 2 is shared, so every instruction set gives the same bits (`tests/determinism.rs`).
+
+use crate::model::{ContactLaw, Particles};
+use crate::neighbor::NeighborList;
+
+/// The instruction set the pair kernel runs on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Isa {
+    Scalar,
+    Avx2,
+}
+
+impl Isa {
+    /// The fastest set this CPU has.
+    pub fn detect() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return Isa::Avx2;
+            }
+        }
+        Isa::Scalar
+    }
+
+    /// Every set this CPU can run (for benchmarks and the bit-identity test).
+    pub fn available() -> Vec<Isa> {
+        let mut v = vec![Isa::Scalar];
+        if Isa::detect() == Isa::Avx2 {
+            v.push(Isa::Avx2);
+        }
+        v
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Scalar => "scalar",
+            Isa::Avx2 => "avx2",
+        }
+    }
+}
+
+impl std::str::FromStr for Isa {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Isa, String> {
+        match s {
+            "scalar" => Ok(Isa::Scalar),
+            "avx2" => Ok(Isa::Avx2),
+            _ => Err(format!("expected scalar or avx2, got `{s}`")),
+        }
+    }
+}
+
+/// One particle as the SIMD lanes read it.
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(32))]
+pub struct Rec([f64; 4]);
+
+/// The pair loop's buffers and its instruction set.
+#[derive(Debug, Clone)]
+pub struct PairLoop {
+    isa: Isa,
+    rec: Vec<Rec>,
+    /// Force on j of each pair, [f n_x, f n_z]: interleaved so pass 2 reads one 16-byte
+    /// value per slot.
+    pf: Vec<[f64; 2]>,
+}
+
+impl Default for PairLoop {
+    fn default() -> Self {
+        PairLoop {
+            isa: Isa::detect(),
+            rec: Vec::new(),
+            pf: Vec::new(),
+        }
+    }
+}
+
+impl PairLoop {
+    pub fn isa(&self) -> Isa {
+        self.isa
+    }
+
+    /// Run on `isa` instead of the detected one; refused (false) if this CPU lacks it.
+    pub fn set_isa(&mut self, isa: Isa) -> bool {
+        if Isa::available().contains(&isa) {
+            self.isa = isa;
+            true
+        } else {
+            false
+        }
+    }
+
+    /// Bytes held by the buffers.
+    pub fn memory_bytes(&self) -> usize {
+        32 * self.rec.capacity() + 16 * self.pf.capacity()
+    }
+
+    /// Sets `p.fx`, `p.fz` to gravity (`g` on the mobile particles) plus every pair contact
+    /// force of the list.
+    pub fn forces(&mut self, p: &mut Particles, nl: &NeighborList, law: &ContactLaw, g: f64) {
+        let n = p.len();
+        // The list was prepared for these particles (`NeighborList::prepare`), so every index
+        // is below n and `reach` is current; the kernels' unchecked loads rely on this.
+        assert!(
+            nl.built_for(n),
+            "neighbour list not prepared for {n} particles"
+        );
+        let m = nl.pi.len();
+        assert!(nl.pj.len() == m && nl.reach.len() == m);
+        self.rec.resize(n, Rec::default());
+        for (r, (((x, z), vx), vz)) in self
+            .rec
+            .iter_mut()
+            .zip(p.x.iter().zip(&p.z).zip(&p.vx).zip(&p.vz))
+        {
+            *r = Rec([*x, *z, *vx, *vz]);
+        }
+        // One slot past the pairs: the "no pair" entry of the gather rows, −0.0 (adding it
+        // changes no sum).
+        self.pf.resize(m + 1, [0.0; 2]);
+        self.pf[m] = [-0.0; 2];
+        let a = Inputs {
+            rec: &self.rec,
+            pi: &nl.pi,
+            pj: &nl.pj,
+            reach: &nl.reach,
+            k: law.k,
+            mu: law.mu,
+        };
+        match (self.isa, law.clip) {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `isa` is Avx2 only if the CPU has AVX2 (`detect`, `set_isa`).
+            (Isa::Avx2, false) => unsafe { avx2::pass::<false>(&a, &mut self.pf[..m]) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            (Isa::Avx2, true) => unsafe { avx2::pass::<true>(&a, &mut self.pf[..m]) },
+            (_, false) => scalar_pass::<false>(&a, 0, &mut self.pf[..m]),
+            (_, true) => scalar_pass::<true>(&a, 0, &mut self.pf[..m]),
+        }
+        gather(nl, &self.pf, p, g);
+    }
+}
+
+/// What pass 1 reads.
+struct Inputs<'a> {
+    rec: &'a [Rec],
+    pi: &'a [u32],
+    pj: &'a [u32],
+    /// r_i + r_j of each pair.
+    reach: &'a [f64],
+    k: f64,
+    mu: f64,
+}
+
+/// The contact force of one pair: (f n_x, f n_z), the force on j, n pointing from i to j.
+/// A pair not in contact gives −0.0, which leaves any sum unchanged, so pass 2 needs no test.
+#[inline(always)]
+fn pair_force<const CLIP: bool>(ri: &Rec, rj: &Rec, reach: f64, k: f64, mu: f64) -> (f64, f64) {
+    let dx = rj.0[0] - ri.0[0];
+    let dz = rj.0[1] - ri.0[1];
+    let dvx = rj.0[2] - ri.0[2];
+    let dvz = rj.0[3] - ri.0[3];
+    let r2 = dx * dx + dz * dz;
+    let r = r2.sqrt();
+    let inv = 1.0 / r;
+    let nx = dx * inv;
+    let nz = dz * inv;
+    let vn = dvx * nx + dvz * nz;
+    let mut f = k * (reach - r) - mu * vn;
+    if CLIP {
+        f = f.max(0.0);
+    }
+    if r2 < reach * reach {
+        (f * nx, f * nz)
+    } else {
+        (-0.0, -0.0)
+    }
+}
+
+/// Pass 1 on pairs `from..`, one at a time.
+fn scalar_pass<const CLIP: bool>(a: &Inputs, from: usize, pf: &mut [[f64; 2]]) {
+    let pairs = a.pi.iter().zip(a.pj).zip(a.reach);
+    for (out, ((&i, &j), &reach)) in pf.iter_mut().zip(pairs).skip(from) {
+        let (fx, fz) = pair_force::<CLIP>(&a.rec[i as usize], &a.rec[j as usize], reach, a.k, a.mu);
+        *out = [fx, fz];
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{scalar_pass, Inputs};
+    use std::arch::x86_64::*;
+
+    /// Pass 1, four pairs per iteration; the remainder goes through the scalar formula.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2, every index of `a.pi`, `a.pj` must be below `a.rec.len()`, and
+    /// `pf`, `a.reach` must be as long as `a.pi`.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn pass<const CLIP: bool>(a: &Inputs, pf: &mut [[f64; 2]]) {
+        let m = a.pi.len();
+        assert!(a.pj.len() == m && a.reach.len() == m && pf.len() == m);
+        let n = a.rec.len();
+        let rec = a.rec.as_ptr() as *const f64;
+        let (k, mu) = (_mm256_set1_pd(a.k), _mm256_set1_pd(a.mu));
+        let (one, zero, nothing) = (
+            _mm256_set1_pd(1.0),
+            _mm256_setzero_pd(),
+            _mm256_set1_pd(-0.0),
+        );
+        // A macro, not a closure, so that the load is compiled with this function's AVX2.
+        macro_rules! load {
+            ($i:expr) => {{
+                let i = $i as usize;
+                debug_assert!(i < n);
+                // SAFETY: i < n (caller's contract); records are 32-byte aligned (`Rec`).
+                unsafe { _mm256_load_pd(rec.add(4 * i)) }
+            }};
+        }
+        let blocks = m / 4;
+        for b in 0..blocks {
+            let q = 4 * b;
+            // d_l = rec_j − rec_i = [dx, dz, dvx, dvz] of pair q + l.
+            let d0 = _mm256_sub_pd(load!(a.pj[q]), load!(a.pi[q]));
+            let d1 = _mm256_sub_pd(load!(a.pj[q + 1]), load!(a.pi[q + 1]));
+            let d2 = _mm256_sub_pd(load!(a.pj[q + 2]), load!(a.pi[q + 2]));
+            let d3 = _mm256_sub_pd(load!(a.pj[q + 3]), load!(a.pi[q + 3]));
+            // Transpose: lanes become pairs.
+            let t0 = _mm256_unpacklo_pd(d0, d1); // dx0 dx1 dvx0 dvx1
+            let t1 = _mm256_unpackhi_pd(d0, d1); // dz0 dz1 dvz0 dvz1
+            let t2 = _mm256_unpacklo_pd(d2, d3);
+            let t3 = _mm256_unpackhi_pd(d2, d3);
+            let dx = _mm256_permute2f128_pd::<0x20>(t0, t2);
+            let dvx = _mm256_permute2f128_pd::<0x31>(t0, t2);
+            let dz = _mm256_permute2f128_pd::<0x20>(t1, t3);
+            let dvz = _mm256_permute2f128_pd::<0x31>(t1, t3);
+            // SAFETY: q + 3 < m and every slice here is m long (asserted above).
+            let reach = unsafe { _mm256_loadu_pd(a.reach.as_ptr().add(q)) };
+            let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dz, dz));
+            let r = _mm256_sqrt_pd(r2);
+            let inv = _mm256_div_pd(one, r);
+            let nx = _mm256_mul_pd(dx, inv);
+            let nz = _mm256_mul_pd(dz, inv);
+            let vn = _mm256_add_pd(_mm256_mul_pd(dvx, nx), _mm256_mul_pd(dvz, nz));
+            let mut f = _mm256_sub_pd(
+                _mm256_mul_pd(k, _mm256_sub_pd(reach, r)),
+                _mm256_mul_pd(mu, vn),
+            );
+            if CLIP {
+                // maxpd returns its second operand when the first is NaN, as f64::max(f, 0)
+                // returns 0: same result as the scalar path.
+                f = _mm256_max_pd(f, zero);
+            }
+            let touching = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(reach, reach));
+            let fx = _mm256_blendv_pd(nothing, _mm256_mul_pd(f, nx), touching);
+            let fz = _mm256_blendv_pd(nothing, _mm256_mul_pd(f, nz), touching);
+            // Interleave back to [fx, fz] per pair: pairs 0, 1 then 2, 3.
+            let lo = _mm256_unpacklo_pd(fx, fz); // fx0 fz0 fx2 fz2
+            let hi = _mm256_unpackhi_pd(fx, fz); // fx1 fz1 fx3 fz3
+            let p01 = _mm256_permute2f128_pd::<0x20>(lo, hi);
+            let p23 = _mm256_permute2f128_pd::<0x31>(lo, hi);
+            // SAFETY: as for `reach`; [f64; 2] is two contiguous f64.
+            unsafe {
+                let out = pf.as_mut_ptr().add(q) as *mut f64;
+                _mm256_storeu_pd(out, p01);
+                _mm256_storeu_pd(out.add(4), p23);
+            }
+        }
+        scalar_pass::<CLIP>(a, 4 * blocks, pf);
+    }
+}
+
+/// Pass 2: Newton's third law, as a gather per particle (no read-modify-write chains through
+/// memory, which made a scatter latency-bound). Per particle: gravity, then the pairs where
+/// it is second in list order, then the sum over its own pairs (first index), subtracted.
+/// Padding slots add −0.0, which changes nothing.
+fn gather(nl: &NeighborList, pf: &[[f64; 2]], p: &mut Particles, g: f64) {
+    // The common widths get loops of a compile-time trip count (unrolled); the rest the
+    // same code with a run-time count. Same operations, same order, same bits.
+    match (nl.in_slots().1, nl.out_slots().1) {
+        (3, 3) => gather_rows::<3, 3>(nl, pf, p, g),
+        (3, 4) => gather_rows::<3, 4>(nl, pf, p, g),
+        (4, 3) => gather_rows::<4, 3>(nl, pf, p, g),
+        (4, 4) => gather_rows::<4, 4>(nl, pf, p, g),
+        _ => gather_rows::<0, 0>(nl, pf, p, g),
+    }
+}
+
+/// `gather` for row widths `WI`, `WO` (0: read them from the list).
+#[inline(always)]
+fn gather_rows<const WI: usize, const WO: usize>(
+    nl: &NeighborList,
+    pf: &[[f64; 2]],
+    p: &mut Particles,
+    g: f64,
+) {
+    let n = p.len();
+    let first = p.first_mobile;
+    let (fx, fz, mass) = (&mut p.fx[..n], &mut p.fz[..n], &p.mass[..n]);
+    let ((ins, wi), (outs, wo)) = (nl.in_slots(), nl.out_slots());
+    let wi = if WI > 0 { WI } else { wi };
+    let wo = if WO > 0 { WO } else { wo };
+    assert!(ins.len() == n * wi && outs.len() == n * wo);
+    // Slots hold pair indices or the padding index m, never more (`NeighborList`, whose
+    // slot rows are private to it), and pf has m + 1 entries.
+    assert!(pf.len() == nl.pi.len() + 1);
+    let at = |q: u32| {
+        // SAFETY: q <= m < pf.len(), as above.
+        unsafe { *pf.get_unchecked(q as usize) }
+    };
+    for (i, (row_in, row_out)) in ins.chunks_exact(wi).zip(outs.chunks_exact(wo)).enumerate() {
+        let mut s = [0.0, if i < first { 0.0 } else { -mass[i] * g }];
+        for &q in row_in {
+            let f = at(q);
+            s = [s[0] + f[0], s[1] + f[1]];
+        }
+        let mut a = [0.0, 0.0];
+        for &q in row_out {
+            let f = at(q);
+            a = [a[0] - f[0], a[1] - f[1]];
+        }
+        fx[i] = s[0] + a[0];
+        fz[i] = s[1] + a[1];
+    }
+}

@@ -1,0 +1,64 @@
+//! Force evaluation of a pile: neighbours → contact law → gravity, into `Particles::fx/fz`.
+//!
+//! The integrators see only the `ForceField` trait, so the same scheme code runs on a pile
+//! and on the analytic test oscillators (`integrate::oscillator`).
+
+mod kernel;
+
+use crate::model::{ContactLaw, Particles, Walls};
+use crate::neighbor::NeighborList;
+pub use kernel::Isa;
+
+/// Something that fills `p.fx`, `p.fz` from the current positions and velocities.
+pub trait ForceField {
+    fn compute_forces(&mut self, p: &mut Particles);
+}
+
+/// The pile's force field: pair contacts from the Verlet list, the flat bottom wall, gravity.
+/// Side walls are constraints (zero inverse mass along x), not forces.
+#[derive(Debug, Clone)]
+pub struct PileField {
+    pub law: ContactLaw,
+    pub walls: Walls,
+    /// Current gravity (m/s²), set by the protocol before each step.
+    pub g: f64,
+    pub neighbors: NeighborList,
+    /// Force evaluations so far (for the cost axis of `pilestress bench`).
+    pub evaluations: u64,
+    /// The pair loop and its buffers (kept between steps: no allocation in the step).
+    pub pairs: kernel::PairLoop,
+}
+
+impl PileField {
+    pub fn new(law: ContactLaw, walls: Walls, skin: f64) -> Self {
+        PileField {
+            law,
+            walls,
+            g: 0.0,
+            neighbors: NeighborList::new(skin),
+            evaluations: 0,
+            pairs: kernel::PairLoop::default(),
+        }
+    }
+}
+
+impl ForceField for PileField {
+    fn compute_forces(&mut self, p: &mut Particles) {
+        self.evaluations += 1;
+        self.neighbors.prepare(p);
+        let n = p.len();
+        let first = p.first_mobile;
+        // Gravity on mobile particles only; fixed ones carry no force of their own.
+        self.pairs.forces(p, &self.neighbors, &self.law, self.g);
+        if let Some(zw) = self.walls.bottom {
+            let law = self.law;
+            for i in first..n {
+                let pen = p.radius[i] - (p.z[i] - zw);
+                if pen > 0.0 {
+                    // Normal from the particle to the wall is (0, −1); v_n = v_z of the particle.
+                    p.fz[i] += law.normal_force(pen, p.vz[i]);
+                }
+            }
+        }
+    }
+}
