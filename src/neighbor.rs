@@ -123,18 +123,28 @@ impl NeighborList {
         }
         let half = 0.5 * self.skin - growth;
         let lim2 = half * half;
-        // A branch-free maximum vectorises (the early exit of `any` would not); maxpd drops
-        // NaN, so a sum alongside catches a blown-up coordinate.
+        // Four independent running maxima (max is exact in any order) so that the loop
+        // vectorises. A NaN coordinate is ignored here: the list stays index-valid, and the
+        // solver's blow-up check (`Pile::check_sane`) stops such a run with a diagnosis.
         let f = p.first_mobile;
-        let (max2, sum) = p.x[f..]
-            .iter()
-            .zip(&p.z[f..])
-            .zip(self.x_ref[f..].iter().zip(&self.z_ref[f..]))
-            .map(|((x, z), (x0, z0))| (x - x0) * (x - x0) + (z - z0) * (z - z0))
-            .fold((0.0f64, 0.0f64), |(m, s), d| {
-                (if d > m { d } else { m }, s + d)
-            });
-        sum.is_nan() || max2 > lim2
+        let (xs, zs, x0s, z0s) = (&p.x[f..], &p.z[f..], &self.x_ref[f..], &self.z_ref[f..]);
+        let d2 = |x: f64, z: f64, x0: f64, z0: f64| (x - x0) * (x - x0) + (z - z0) * (z - z0);
+        let mut lanes = [0.0f64; 4];
+        let (cx, cz) = (xs.chunks_exact(4), zs.chunks_exact(4));
+        let (cx0, cz0) = (x0s.chunks_exact(4), z0s.chunks_exact(4));
+        let tail = cx.remainder().len();
+        for (((x, z), x0), z0) in cx.zip(cz).zip(cx0).zip(cz0) {
+            for l in 0..4 {
+                let d = d2(x[l], z[l], x0[l], z0[l]);
+                lanes[l] = if d > lanes[l] { d } else { lanes[l] };
+            }
+        }
+        for q in xs.len() - tail..xs.len() {
+            let d = d2(xs[q], zs[q], x0s[q], z0s[q]);
+            lanes[0] = if d > lanes[0] { d } else { lanes[0] };
+        }
+        let max2 = lanes.iter().copied().fold(0.0, f64::max);
+        max2 > lim2
     }
 
     /// Rebuild from scratch with a uniform cell grid of side 2 r_max + skin.

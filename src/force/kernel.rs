@@ -318,20 +318,71 @@ fn gather_rows<const WI: usize, const WO: usize>(
     assert!(pf.len() == nl.pi.len() + 1);
     let at = |q: u32| {
         // SAFETY: q <= m < pf.len(), as above.
-        unsafe { *pf.get_unchecked(q as usize) }
+        V2::load(unsafe { pf.get_unchecked(q as usize) })
     };
     for (i, (row_in, row_out)) in ins.chunks_exact(wi).zip(outs.chunks_exact(wo)).enumerate() {
-        let mut s = [0.0, if i < first { 0.0 } else { -mass[i] * g }];
+        let mut s = V2::new(0.0, if i < first { 0.0 } else { -mass[i] * g });
         for &q in row_in {
-            let f = at(q);
-            s = [s[0] + f[0], s[1] + f[1]];
+            s = s.add(at(q));
         }
-        let mut a = [0.0, 0.0];
+        let mut a = V2::new(0.0, 0.0);
         for &q in row_out {
-            let f = at(q);
-            a = [a[0] - f[0], a[1] - f[1]];
+            a = a.sub(at(q));
         }
-        fx[i] = s[0] + a[0];
-        fz[i] = s[1] + a[1];
+        (fx[i], fz[i]) = s.add(a).get();
+    }
+}
+
+/// Two f64 lanes (x, z) added lane-wise: SSE2 (baseline on x86_64) halves the loads and adds
+/// of pass 2; elsewhere plain pairs. The lanes are independent IEEE operations either way.
+#[derive(Clone, Copy)]
+struct V2(
+    #[cfg(target_arch = "x86_64")] std::arch::x86_64::__m128d,
+    #[cfg(not(target_arch = "x86_64"))] [f64; 2],
+);
+
+#[cfg(target_arch = "x86_64")]
+impl V2 {
+    #[inline(always)]
+    fn new(x: f64, z: f64) -> V2 {
+        // SAFETY (all of this impl): SSE2 is part of the x86_64 baseline.
+        V2(unsafe { std::arch::x86_64::_mm_set_pd(z, x) })
+    }
+    #[inline(always)]
+    fn load(v: &[f64; 2]) -> V2 {
+        V2(unsafe { std::arch::x86_64::_mm_loadu_pd(v.as_ptr()) })
+    }
+    #[inline(always)]
+    fn add(self, o: V2) -> V2 {
+        V2(unsafe { std::arch::x86_64::_mm_add_pd(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn sub(self, o: V2) -> V2 {
+        V2(unsafe { std::arch::x86_64::_mm_sub_pd(self.0, o.0) })
+    }
+    #[inline(always)]
+    fn get(self) -> (f64, f64) {
+        let mut out = [0.0; 2];
+        unsafe { std::arch::x86_64::_mm_storeu_pd(out.as_mut_ptr(), self.0) };
+        (out[0], out[1])
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+impl V2 {
+    fn new(x: f64, z: f64) -> V2 {
+        V2([x, z])
+    }
+    fn load(v: &[f64; 2]) -> V2 {
+        V2(*v)
+    }
+    fn add(self, o: V2) -> V2 {
+        V2([self.0[0] + o.0[0], self.0[1] + o.0[1]])
+    }
+    fn sub(self, o: V2) -> V2 {
+        V2([self.0[0] - o.0[0], self.0[1] - o.0[1]])
+    }
+    fn get(self) -> (f64, f64) {
+        (self.0[0], self.0[1])
     }
 }
