@@ -120,6 +120,21 @@ fn figures_quick() {
     assert!(v > 0.05 && h == "yes", "dip {v}");
     assert_eq!(get("fnet_h_negative_c").1, "yes");
     assert_eq!(get("fnet_diamond_only_1_15").1, "yes");
+    // c = -1/750: no dip at the reference g = 9.81, a deep one at g = 1 (xi = |c| d0 k/(m g)
+    // 13.3 against 1.36); measured 0.000 and 0.757, so 0.01 and 0.3 separate them widely.
+    let (v, h) = get("fnet_dip_m1_750");
+    assert!(v < 0.01 && h == "no", "dip(-1/750, g = 9.81) = {v}");
+    let (v, h) = get("fnet_dip_m1_750_g1");
+    assert!(v > 0.3 && h == "yes", "dip(-1/750, g = 1) = {v}");
+    assert_eq!(get("fnet_dip_deepens_g1").1, "yes");
+    assert_eq!(get("fnet_xi_collapse").1, "yes");
+    // Fig. 3 in the fixed box (g = 1): the c = 0 dip (0.09) is gone at c = 1/300 and 1/150
+    // (measured ~1e-12), c = 1/15 has no static state.
+    let (v, h) = get("fig3_dip_c0");
+    assert!(v > 0.05 && h == "yes", "flat c = 0 dip {v}");
+    assert_eq!(get("fig3_dip_vanishes_p1").1, "yes");
+    assert_eq!(get("fig3_dip_vanishes_p2").1, "yes");
+    assert_eq!(get("fig3_static_p1_15").1, "no");
     // Sec. III constants: only k/m (not k/m_ij) gives the quoted t_c and ε.
     let (t, h) = get("tc_k_over_m");
     assert!((t - 0.96717e-3).abs() < 1e-7 && h == "yes", "t_c = {t}");

@@ -288,7 +288,7 @@ pub fn fdis2(ctx: &Ctx) -> Result<()> {
         None,
         &NetworkStyle {
             width_px: 1200.0,
-            title: "fdis2-b: part of (a)".into(),
+            title: "fdis2-b: zoom into (a), width ∝ force".into(),
             ..Default::default()
         },
     );
@@ -302,7 +302,7 @@ pub fn fdis2(ctx: &Ctx) -> Result<()> {
         &NetworkStyle {
             width_px: 1200.0,
             axes: true,
-            title: "fdis2-c: principal axes of S, same part".into(),
+            title: "fdis2-c: principal axes, zoom as (b)".into(),
             ..Default::default()
         },
     );

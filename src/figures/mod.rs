@@ -80,8 +80,8 @@ pub fn scene_text(name: &str) -> Option<&'static str> {
         "fig2b_flat30_L0_22",
         "fig3_flat30_L0_22_c_m1_15",
         "fig3_flat30_L0_22_c_m2_15",
-        "fig3_flat30_L0_22_c_p1_15",
-        "fig3_flat30_L0_22_c_p2_15",
+        "fig3_flat30_L0_22_c_p1_150",
+        "fig3_flat30_L0_22_c_p1_300",
         "figt_bumpy60_L1_20_vacancy_R3",
         "figt_bumpy60_L1_20_vacancy_R5",
         "figt_bumpy60_L1_20_vacancy_R7",
@@ -349,7 +349,26 @@ pub fn crop_svg(svg: &str, fx: (f64, f64), fz: (f64, f64)) -> String {
         x1 - x0,
         z1 - z0
     );
-    svg.replacen(&old, &new, 1)
+    let mut out = svg.replacen(&old, &new, 1);
+    // The title sits at the top left of the full drawing, outside the zoomed view: move it
+    // (on a white band, so that the network does not run through it) into the view.
+    let head = r#"<text x="6" y="14">"#;
+    if let Some(i) = out.find(head) {
+        if let Some(j) = out[i..].find("</text>").map(|j| i + j) {
+            let title = out[i + head.len()..j].to_string();
+            let moved = format!(
+                r#"<rect x="{x0:.1}" y="{z0:.1}" width="{:.1}" height="20" fill="white" fill-opacity="0.85"/><text x="{:.1}" y="{:.1}">{title}</text>"#,
+                x1 - x0,
+                x0 + 6.0,
+                z0 + 14.0
+            );
+            out.replace_range(i..j + "</text>".len(), "");
+            // Drawn last, so that it stays on top.
+            let end = out.rfind("</svg>").unwrap_or(out.len());
+            out.insert_str(end, &moved);
+        }
+    }
+    out
 }
 
 /// Overlay a dashed V(X) profile over a network SVG drawn by `report::network::svg` (same

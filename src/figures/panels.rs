@@ -400,6 +400,7 @@ pub fn fnet(ctx: &Ctx) -> Result<()> {
         g("fnet_h1_mean_m1_150") / g("fnet_h1_mean_p1_15"),
         "mean H(1), c = -1/150 over c = 1/15",
     );
+    fnet_g_sweep(ctx)?;
     let others = g("fnet_horizontal_contacts_0")
         .min(g("fnet_horizontal_contacts_m1_750"))
         .min(g("fnet_horizontal_contacts_m1_150"));
@@ -417,6 +418,131 @@ pub fn fnet(ctx: &Ctx) -> Result<()> {
             g("fnet_horizontal_contacts_m1_750"),
             g("fnet_horizontal_contacts_m1_150")
         ),
+    );
+    Ok(())
+}
+
+/// g of the fnet sweep (m/s²). 9.81/5 = 1.962 puts c = −1/750 at the same
+/// ξ = |c| d0 k/(m g) as c = −1/150 at 9.81.
+const FNET_G: &[f64] = &[9.81, 5.0, 3.0, 2.5, 1.962, 1.5, 1.0, 0.5, 0.2];
+const FNET_G_QUICK: &[f64] = &[9.81, 1.962, 1.0];
+
+/// The paper gives no g, and a static pile depends on g only through g/k: the fnet piles
+/// with c < 0 rerun over g, dip of V(1) against ξ = |c| d0 k/(m g) (fnet-g.svg / .csv).
+fn fnet_g_sweep(ctx: &Ctx) -> Result<()> {
+    let gs = if ctx.opts.quick { FNET_G_QUICK } else { FNET_G };
+    let cs: &[(&str, &str, f64)] = &[
+        ("fnet_bumpy30_L1_19_c_0", "c = 0", 0.0),
+        ("fnet_bumpy30_L1_19_c_m1_750", "c = -1/750", 1.0 / 750.0),
+        ("fnet_bumpy30_L1_19_c_m1_150", "c = -1/150", 1.0 / 150.0),
+    ];
+    let jobs: Vec<Job> = cs
+        .iter()
+        .flat_map(|(sc, _, _)| {
+            gs.iter().map(move |g| {
+                if (*g - 9.81).abs() < 1e-12 {
+                    Job::new(sc, &[])
+                } else {
+                    Job::new(sc, &[format!("protocol.g={g:?}")])
+                }
+            })
+        })
+        .collect();
+    let rs: Vec<Arc<ResultSet>> = ctx.run_all(&jobs).into_iter().collect::<Result<_>>()?;
+    let (sc0, _) = ctx.build_scene(cs[0].0, &[])?;
+    let mat = &sc0.material;
+    let mut ch = Chart::new(
+        "fnet-g: centre dip of V(1) against ξ = |c| d0 k/(m g), 30° bumpy L1 = 19 (g swept)",
+        "ξ = |c| d0 k/(m g) (dimensionless)",
+        "dip = 1 - V(centre)/max V(|X-0.5| ≤ 0.25)",
+    );
+    let mut rows = Vec::new();
+    let mut dip = std::collections::BTreeMap::new();
+    for (ci, (_, label, c)) in cs.iter().enumerate() {
+        let mut p = Vec::new();
+        for (gi, g) in gs.iter().enumerate() {
+            let r = &rs[ci * gs.len() + gi];
+            let d = centre_dip(&row(r, 1));
+            let xi = c * mat.d0 * mat.k_over_m / g;
+            if *c > 0.0 {
+                p.push((xi, d));
+            }
+            dip.insert((ci, gi), d);
+            rows.push(vec![
+                label.to_string(),
+                f(*g),
+                f(xi),
+                f(d),
+                horizontal_contacts(r).to_string(),
+            ]);
+        }
+        if !p.is_empty() {
+            ch = ch.with(Series::new(*label, p));
+        }
+    }
+    panel(
+        ctx,
+        "fnet-g",
+        &ch.log(true, false),
+        &csv_text(&["series", "g", "xi", "dip", "horizontal_contacts"], &rows),
+    )?;
+    let gi = |g: f64| gs.iter().position(|x| (x - g).abs() < 1e-9);
+    let at = |ci: usize, g: f64| gi(g).map_or(f64::NAN, |k| dip[&(ci, k)]);
+    let sweep = |ci: usize| {
+        gs.iter()
+            .enumerate()
+            .map(|(k, g)| format!("g={g}: {:.3}", dip[&(ci, k)]))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let quick = ctx.opts.quick;
+    ctx.metric_sized(
+        "fnet_dip_m1_750_g1",
+        at(1, 1.0),
+        format!(
+            "g = 1 (ξ = {:.2}); sweep c = -1/750: {}",
+            mat.d0 * mat.k_over_m / 750.0,
+            sweep(1)
+        ),
+        false,
+    );
+    ctx.metric_sized(
+        "fnet_dip_deepening_g1",
+        (at(2, 1.0) - at(1, 1.0)).min(at(1, 1.0) - at(0, 1.0)),
+        format!(
+            "g = 1: dip(0) {:.3}, dip(-1/750) {:.3}, dip(-1/150) {:.3}",
+            at(0, 1.0),
+            at(1, 1.0),
+            at(2, 1.0)
+        ),
+        false,
+    );
+    ctx.metric_sized(
+        "fnet_xi_collapse",
+        (at(1, 1.962) - at(2, 9.81)).abs(),
+        format!(
+            "dip(-1/750, g = 1.962) {:.4} vs dip(-1/150, g = 9.81) {:.4} (same ξ = {:.2})",
+            at(1, 1.962),
+            at(2, 9.81),
+            mat.d0 * mat.k_over_m / 150.0 / 9.81
+        ),
+        false,
+    );
+    // Largest swept g at which c = −1/750 shows a dip (> 0.01).
+    let gmax = gs
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| dip[&(1, *k)] > 0.01)
+        .map(|(_, g)| *g)
+        .fold(f64::NAN, f64::max);
+    ctx.metric_sized(
+        "fnet_dip_m1_750_gmax",
+        gmax,
+        format!(
+            "largest swept g with dip(-1/750) > 0.01; sweep: {}",
+            sweep(1)
+        ),
+        quick,
     );
     Ok(())
 }
@@ -777,32 +903,37 @@ pub fn fig2(ctx: &Ctx) -> Result<()> {
     Ok(())
 }
 
-const FIG3: &[(&str, &str, &str)] = &[
-    ("fig3_flat30_L0_22_c_p1_15", "c = 1/15", "p1_15"),
-    ("fig3_flat30_L0_22_c_p2_15", "c = 2/15", "p2_15"),
-    ("fig2b_flat30_L0_22", "c = 0", "0"),
-    ("fig3_flat30_L0_22_c_m1_15", "c = -1/15", "m1_15"),
-    ("fig3_flat30_L0_22_c_m2_15", "c = -2/15", "m2_15"),
+/// Fig. 3 scenes (box width fixed at L0 d0, end particles (1 + c) d0), all at g = 1; c = 0 is
+/// the fig2b pile at the same g.
+const FIG3: &[(&str, &str, &str, &[&str])] = &[
+    ("fig3_flat30_L0_22_c_p1_300", "c = 1/300", "p1_300", &[]),
+    ("fig3_flat30_L0_22_c_p1_150", "c = 1/150", "p1_150", &[]),
+    ("fig2b_flat30_L0_22", "c = 0", "0", &["protocol.g=1.0"]),
+    ("fig3_flat30_L0_22_c_m1_15", "c = -1/15", "m1_15", &[]),
+    ("fig3_flat30_L0_22_c_m2_15", "c = -2/15", "m2_15", &[]),
 ];
 
 pub fn fig3(ctx: &Ctx) -> Result<()> {
-    let jobs: Vec<Job> = FIG3.iter().map(|(s, _, _)| Job::new(s, &[])).collect();
+    let jobs: Vec<Job> = FIG3
+        .iter()
+        .map(|(s, _, _, o)| Job::new(s, &o.iter().map(|x| x.to_string()).collect::<Vec<_>>()))
+        .collect();
     let rs: Vec<Arc<ResultSet>> = ctx.run_all(&jobs).into_iter().collect::<Result<_>>()?;
     let items: Vec<(&str, &ResultSet)> = FIG3
         .iter()
         .zip(&rs)
-        .map(|((_, l, _), r)| (*l, &**r))
+        .map(|((_, l, _, _), r)| (*l, &**r))
         .collect();
     for (name, sel, title) in [
         (
             "fig3-a",
             [0usize, 1, 2],
-            "fig3-a: V(0), V(2), V(4), flat 30° L0 = 22, boundary d = (1 + c) d0, c ≥ 0",
+            "fig3-a: V(0), V(2), V(4), flat 30° L0 = 22 (box L0 d0), end d = (1 + c) d0, c ≥ 0, g = 1",
         ),
         (
             "fig3-b",
             [3, 4, 2],
-            "fig3-b: V(0), V(2), V(4), flat 30° L0 = 22, c ≤ 0",
+            "fig3-b: V(0), V(2), V(4), flat 30° L0 = 22 (box L0 d0), c ≤ 0, g = 1",
         ),
     ] {
         let mut ch = Chart::new(title, X_LABEL, "V = S_zz (dimensionless)");
@@ -819,13 +950,15 @@ pub fn fig3(ctx: &Ctx) -> Result<()> {
         }
         panel(ctx, name, &ch, &profile_csv(&its, &[0, 2, 4]))?;
     }
-    for ((scene, _, tag), r) in FIG3.iter().zip(&rs) {
+    for (job, ((_, _, tag, _), r)) in jobs.iter().zip(FIG3.iter().zip(&rs)) {
         let r0 = row(r, 0);
-        ctx.metric(
-            &format!("fig3_dip_{tag}"),
-            centre_dip(&r0),
-            scene.to_string(),
+        let note = format!(
+            "{}; horizontal row-0 contacts at the centre: {}",
+            ctx.size_note(job),
+            central_row0_contacts(r)
         );
+        ctx.metric(&format!("fig3_dip_{tag}"), centre_dip(&r0), note);
+        let scene = ctx.size_note(job);
         // Asymmetry: largest |V(X) − V(1 − X)| over the row, relative to the row mean.
         let n = r0.len();
         let m = mean(r0.iter().map(|s| s.v));
@@ -833,7 +966,46 @@ pub fn fig3(ctx: &Ctx) -> Result<()> {
             .map(|i| (r0[i].v - r0[n - 1 - i].v).abs())
             .fold(0.0, f64::max)
             / m;
-        ctx.metric(&format!("fig3_asym_{tag}"), asym, scene.to_string());
+        ctx.metric(&format!("fig3_asym_{tag}"), asym, scene);
     }
+    // The end particles of the first guess at the paper's c > 0, 1/15, in the fixed box: the
+    // preload k·2c d0/(L0 − 1) per row-0 contact lifts them out of the row.
+    let job = Job::new(
+        "fig3_flat30_L0_22_c_p1_150",
+        &["pile.boundary_c=0.06666666666666667".to_string()],
+    );
+    let (v, note) = match ctx.run(&job) {
+        Ok(r) if r.summary.converged => (1.0, format!("{}: static", ctx.size_note(&job))),
+        Ok(_) => (0.0, format!("{}: not static", ctx.size_note(&job))),
+        Err(e) => (0.0, format!("{}: {e}", ctx.size_note(&job))),
+    };
+    ctx.metric("fig3_static_p1_15", v, note);
     Ok(())
+}
+
+/// Closed horizontal row-0 contacts between mobile particles within |X − 0.5| ≤ 0.15 (the
+/// paper relates the flat-base dip to open horizontal bonds at the centre).
+fn central_row0_contacts(r: &ResultSet) -> String {
+    let row0: std::collections::BTreeMap<usize, f64> = r
+        .stress
+        .iter()
+        .filter(|s| s.row == 0)
+        .map(|s| (s.id, s.x_scaled))
+        .collect();
+    let (mut closed, mut all) = (0, 0);
+    for c in &r.contacts {
+        if c.j < 0 {
+            continue;
+        }
+        let (Some(xi), Some(xj)) = (row0.get(&c.i), row0.get(&(c.j as usize))) else {
+            continue;
+        };
+        if (0.5 * (xi + xj) - 0.5).abs() <= 0.15 {
+            all += 1;
+            if c.fn_ > 0.0 {
+                closed += 1;
+            }
+        }
+    }
+    format!("{closed} with force of {all} listed")
 }

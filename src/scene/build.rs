@@ -5,8 +5,15 @@
 //!   Bumpy base: row 0 has spacing s_0 = d0 (1 + c); rows above have max(s_0, d0), so that for
 //!   c > 0 every row sits exactly in the hollows of the one below (a stretched triangular
 //!   lattice) and for c < 0 the rows above are close-packed at d0 on a squeezed base.
-//!   Flat base: row 0 is close-packed at d0 resting on the wall; its two outermost particles
-//!   of diameter (1 + c) d0 touch their neighbours, and the side walls touch them.
+//!   Flat base: the box does not change with c (the paper: "we do not vary the box width, we
+//!   just increase (or decrease) the diameters d_1 = d_L = (1 + c) d0 ... so that we change
+//!   the effective width of the system"): the side walls stand at 0 and L0 d0, the two
+//!   outermost row-0 particles of diameter (1 + c) d0 touch them, and the L0 − 2 inner ones
+//!   are centred between them. For c ≤ 0 the inner ones are close-packed at d0, leaving a gap
+//!   of |c| d0 next to each end particle; for c > 0 the row is 2 c d0 too long for the box and
+//!   the excess is shared equally as an initial overlap of every row-0 contact (the only
+//!   overlaps a built pile starts with, `InitialState::row0_preload`). Rows above are
+//!   close-packed at d0.
 //! - Row M ≥ 1 is put at the lowest common height at which none of its particles overlaps a
 //!   particle of row M − 1 (exactly the hollows in a regular lattice: height d0·√3/2).
 //! - Velocities are zero. Vacancies are removed before ids are assigned, so ids stay
@@ -46,6 +53,9 @@ pub struct InitialState {
     pub geometry: Geometry,
     /// Final diameters of a polydisperse scene (grown after the first relaxation).
     pub target_diameter: Option<Vec<f64>>,
+    /// Overlap (m) the construction gives every row-0 contact of a flat base whose end
+    /// particles are too large for the box (boundary_c > 0); 0 otherwise.
+    pub row0_preload: f64,
 }
 
 impl InitialState {
@@ -79,28 +89,52 @@ pub fn build(scene: &Scene, origin: &str) -> Result<InitialState> {
     };
     let s_up = s0.max(d0);
     let l0 = pile.l0;
+    // Box width (flat) or row-0 extent (bumpy). The flat c = 0 expression is the one used
+    // before the box was fixed: the same value, rounded the same, so c = 0 piles keep every bit.
     let width0 = match pile.base {
-        Base::Bumpy => l0 as f64 * s0,
-        Base::Flat => (l0 as f64 - 2.0) * d0 + 2.0 * (1.0 + pile.boundary_c) * d0,
+        Base::Flat if pile.boundary_c == 0.0 => (l0 as f64 - 2.0) * d0 + 2.0 * d0,
+        _ => l0 as f64 * s0,
     };
     let axis = 0.5 * width0;
+    // Flat base, fixed box [0, L0 d0]: end particles of diameter db touch the walls; the
+    // inner centre spacing s_in makes every row-0 contact overlap by `preload` when c > 0.
+    let db = (1.0 + pile.boundary_c) * d0;
+    let (s_in, preload) = if pile.base == Base::Flat && pile.boundary_c > 0.0 {
+        // Centre distance between the end particles, (L0 - 1 - c) d0, against the sum of the
+        // contact reaches, (L0 - 1 + c) d0, over the L0 - 1 contacts.
+        let excess = 2.0 * pile.boundary_c * d0;
+        let p = excess / (l0 as f64 - 1.0);
+        (d0 - p, p)
+    } else {
+        (d0, 0.0)
+    };
 
     let mut row_x: Vec<Vec<f64>> = Vec::with_capacity(rows);
     let mut row_d: Vec<Vec<f64>> = Vec::with_capacity(rows);
     for m in 0..rows {
         let len = scene.row_len(m);
-        let s = if m == 0 { s0 } else { s_up };
+        let s = match (m, pile.base) {
+            (0, Base::Flat) => s_in,
+            (0, Base::Bumpy) => s0,
+            _ => s_up,
+        };
         let mut xs: Vec<f64> = (0..len)
             .map(|j| axis + (j as f64 - 0.5 * (len as f64 - 1.0)) * s)
             .collect();
         let mut ds = vec![d0; len];
         if m == 0 && pile.base == Base::Flat {
-            let db = (1.0 + pile.boundary_c) * d0;
             ds[0] = db;
             ds[len - 1] = db;
-            // Outermost particles touch their neighbours; the side walls touch them.
-            xs[0] = xs[1] - 0.5 * (d0 + db);
-            xs[len - 1] = xs[len - 2] + 0.5 * (d0 + db);
+            // The outermost particles touch the walls of the fixed box [0, L0 d0]. At c = 0
+            // that is touching their neighbours too, written so (as before the box was
+            // fixed) to keep the c = 0 piles bit for bit.
+            if pile.boundary_c == 0.0 {
+                xs[0] = xs[1] - 0.5 * (d0 + db);
+                xs[len - 1] = xs[len - 2] + 0.5 * (d0 + db);
+            } else {
+                xs[0] = 0.5 * db;
+                xs[len - 1] = width0 - 0.5 * db;
+            }
         }
         row_x.push(xs);
         row_d.push(ds);
@@ -220,6 +254,7 @@ pub fn build(scene: &Scene, origin: &str) -> Result<InitialState> {
             m0: mat.mass,
         },
         target_diameter,
+        row0_preload: preload,
     };
     check_no_overlap(&state, origin)?;
     Ok(state)
@@ -262,7 +297,13 @@ pub fn check_no_overlap(s: &InitialState, origin: &str) -> Result<()> {
             }
             let reach = 0.5 * (s.diameter[i] + s.diameter[j]);
             let r = ((s.x[j] - s.x[i]).powi(2) + (s.z[j] - s.z[i]).powi(2)).sqrt();
-            if reach - r > START_OVERLAP_TOL * d0 {
+            // The built-in preload of a flat row 0 squeezed into its box is no error.
+            let allowed = if s.info[i].row == 0 && s.info[j].row == 0 {
+                s.row0_preload
+            } else {
+                0.0
+            };
+            if reach - r - allowed > START_OVERLAP_TOL * d0 {
                 return Err(Error::InitialState {
                     path: origin.into(),
                     message: format!(

@@ -15,7 +15,7 @@ K = 66.7  # spring constant k = (k/m) m0 (N/m)
 MU = 0.016700000000000003  # dashpot mu = gamma m0 (kg/s)
 D0 = 0.0015  # reference diameter (m)
 M0 = 1e-5  # mass of a particle of diameter d0 (kg)
-G = 0.1  # final gravity (m/s^2)
+G = 1.0  # final gravity (m/s^2)
 RAMP = 10000  # gravity g min(n/RAMP, 1) at step n
 DT = 1e-5  # time step (s)
 MAX_STEPS = 5000000  # give up (not converged) here
