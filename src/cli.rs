@@ -63,6 +63,11 @@ pub enum Command {
         /// md, static, or auto (static where the scene schema accepts it, else md).
         #[arg(long, default_value = "auto")]
         method: crate::figures::MethodChoice,
+        /// Run the figure scenes in this engine (native, lammps, liggghts, yade) instead of
+        /// the native solver; scenes the peer cannot run, or a peer that is not installed,
+        /// are skipped and listed in skipped.csv.
+        #[arg(long, default_value = "native")]
+        engine: String,
         #[arg(long)]
         out: PathBuf,
     },
@@ -324,12 +329,14 @@ pub fn run(cli: Cli) -> Result<i32> {
             only,
             quick,
             method,
+            engine,
             out,
         } => {
             let opts = crate::figures::FigureOptions {
                 quick,
                 only,
                 method,
+                engine,
             };
             let table = crate::figures::run(&opts, &out)?;
             print!("{table}");

@@ -190,3 +190,92 @@ fn figures_rejects_unknown_figure() {
         .expect("run");
     assert!(!o.status.success());
 }
+
+/// V per (series, particle id) of a figure CSV.
+fn v_by_particle(p: &Path) -> BTreeMap<(String, String), f64> {
+    let mut r = csv::Reader::from_path(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    let h = r.headers().expect("header").clone();
+    let (s, i, v) = (
+        h.iter().position(|x| x == "series").expect("series"),
+        h.iter().position(|x| x == "id").expect("id"),
+        h.iter().position(|x| x == "V").expect("V"),
+    );
+    r.records()
+        .map(|x| {
+            let x = x.expect("row");
+            (
+                (x[s].to_string(), x[i].to_string()),
+                x[v].parse().expect("V"),
+            )
+        })
+        .collect()
+}
+
+/// `--engine lammps --only fig1 --quick` draws the same V(1) as the native solver (both by
+/// MD, same start and ramp). Skipped without `lmp`, a failure then if PILESTRESS_REQUIRE_PEERS
+/// names lammps. Tolerance 1e-6 on V (~1): measured 2.3e-9 (the CSV's 10 digits and the two
+/// stopping rules, 5e-13..5e-8 relative in tests/lammps.rs); a physics mismatch (mass, ramp,
+/// dashpot) shows at 1e-4 or more.
+#[test]
+fn figures_lammps_fig1_matches_native() {
+    let required = std::env::var("PILESTRESS_REQUIRE_PEERS")
+        .map(|v| v.to_lowercase().contains("lammps"))
+        .unwrap_or(false);
+    if pilestress::engines::find_binary(None, pilestress::engines::lammps::ENV_VAR, &["lmp"])
+        .is_none()
+    {
+        assert!(
+            !required,
+            "PILESTRESS_REQUIRE_PEERS names lammps but no lmp was found"
+        );
+        println!("lmp not found: skipping figures --engine lammps");
+        return;
+    }
+    let tmp = tempfile::tempdir().expect("tempdir");
+    for (engine, dir) in [("native", "n"), ("lammps", "l")] {
+        let o = bin()
+            .args(["figures", "--quick", "--only", "fig1", "--method", "md"])
+            .args(["--engine", engine, "--out"])
+            .arg(tmp.path().join(dir))
+            .output()
+            .expect("run pilestress");
+        assert!(
+            o.status.success(),
+            "{engine}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    let skipped = std::fs::read_to_string(tmp.path().join("l/skipped.csv")).expect("skipped.csv");
+    assert_eq!(skipped.lines().count(), 1, "lammps skipped runs: {skipped}");
+    for f in ["fig1a.csv", "fig1b.csv"] {
+        let a = v_by_particle(&tmp.path().join("n").join(f));
+        let b = v_by_particle(&tmp.path().join("l").join(f));
+        assert!(
+            a.len() >= 39 && a.len() == b.len(),
+            "{f}: {} vs {}",
+            a.len(),
+            b.len()
+        );
+        for (k, va) in &a {
+            let vb = b
+                .get(k)
+                .unwrap_or_else(|| panic!("{f}: {k:?} missing in lammps"));
+            assert!(
+                (va - vb).abs() < 1e-6,
+                "{f} {k:?}: native {va}, lammps {vb}"
+            );
+        }
+    }
+}
+
+#[test]
+fn figures_rejects_unknown_engine() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let o = bin()
+        .args(["figures", "--engine", "nosuch", "--out"])
+        .arg(tmp.path())
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown engine"));
+}

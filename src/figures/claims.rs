@@ -175,6 +175,17 @@ pub fn table(ctx: &Ctx) -> Result<String> {
             .collect::<Vec<_>>()
             .join(", ")
     );
+    let skipped = lock(&ctx.skipped).len();
+    let _ = writeln!(
+        md,
+        "Engine: {}.{}\n",
+        ctx.opts.engine,
+        if skipped > 0 {
+            format!(" {skipped} runs skipped (the engine cannot run them; see skipped.csv): the claims they feed say \"not measured\".")
+        } else {
+            String::new()
+        }
+    );
     md.push_str("| id | claim | figure | measured | expected | holds | note |\n|---|---|---|---|---|---|---|\n");
     let mut text = String::new();
     let _ = writeln!(

@@ -49,6 +49,8 @@ pub struct FigureOptions {
     pub quick: bool,
     pub only: Option<String>,
     pub method: MethodChoice,
+    /// "native", or a peer (lammps, liggghts, yade) that runs the scenes by MD.
+    pub engine: String,
 }
 
 /// Figure families, in the order of the paper.
@@ -135,6 +137,8 @@ pub struct Ctx {
     pub timings: Mutex<Vec<(String, f64)>>,
     /// Which method the runs actually used ("md" or "static").
     pub method_used: Mutex<BTreeMap<String, usize>>,
+    /// Runs a peer engine could not do (job key → why).
+    pub skipped: Mutex<BTreeMap<String, String>>,
 }
 
 impl Ctx {
@@ -147,6 +151,7 @@ impl Ctx {
             metrics: Mutex::new(BTreeMap::new()),
             timings: Mutex::new(Vec::new()),
             method_used: Mutex::new(BTreeMap::new()),
+            skipped: Mutex::new(BTreeMap::new()),
         }
     }
 
@@ -210,6 +215,13 @@ impl Ctx {
     }
 
     pub fn run_uncached(&self, job: &Job) -> Result<ResultSet> {
+        if self.opts.engine != "native" {
+            let r = self.run_peer(job);
+            if let Err(e) = &r {
+                lock(&self.skipped).insert(job.key.clone(), e.to_string());
+            }
+            return r;
+        }
         let (scene, origin) = self.build_scene(&job.scene, &job.overrides)?;
         let t0 = Instant::now();
         let opts = RunOptions {
@@ -234,6 +246,43 @@ impl Ctx {
         lock(&self.timings).push((job.key.clone(), t0.elapsed().as_secs_f64()));
         let m = format!("{:?}", scene.protocol.method).to_lowercase();
         *lock(&self.method_used).entry(m).or_insert(0) += 1;
+        r
+    }
+
+    /// A job in the peer engine `opts.engine` (MD, the paper's method: peers have no
+    /// quasi-static solver), or why it cannot run there.
+    fn run_peer(&self, job: &Job) -> Result<ResultSet> {
+        let name = &self.opts.engine;
+        let engine = crate::engines::by_name(name)?;
+        if engine.version(None).is_none() {
+            return Err(Error::Other(format!(
+                "engine {name} is not installed (no binary found on PATH or in its environment variable)"
+            )));
+        }
+        let text = scene_text(&job.scene).ok_or_else(|| {
+            Error::Other(format!("figures: unknown reference scene `{}`", job.scene))
+        })?;
+        let origin = format!("reference/scenes/{}.toml", job.scene);
+        let mut o = job.overrides.clone();
+        o.push("protocol.method=\"md\"".into());
+        let scene = Scene::from_toml_str(text, &origin, &o)?;
+        engine
+            .supports(&scene)
+            .map_err(|e| Error::Other(format!("engine {name} cannot run {}: {e}", job.key)))?;
+        let scene = engine.adapt(&scene);
+        let t0 = Instant::now();
+        let r = engine.run(
+            &scene,
+            &origin,
+            &crate::engines::PeerOptions {
+                scene_file: origin.clone(),
+                ..Default::default()
+            },
+        );
+        lock(&self.timings).push((job.key.clone(), t0.elapsed().as_secs_f64()));
+        *lock(&self.method_used)
+            .entry(format!("{name} md"))
+            .or_insert(0) += 1;
         r
     }
 
@@ -436,6 +485,10 @@ pub fn run(opts: &FigureOptions, out: &Path) -> Result<String> {
             )));
         }
     }
+    // An unknown engine is a usage error; a known one that is not installed is reported per
+    // run (skipped.csv), so that the claims table still says what was not measured.
+    crate::engines::by_name(&opts.engine)
+        .map_err(|e| Error::Other(format!("figures --engine: {e}")))?;
     std::fs::create_dir_all(out).map_err(|source| Error::Write {
         path: out.to_path_buf(),
         source,
@@ -477,5 +530,19 @@ pub fn run(opts: &FigureOptions, out: &Path) -> Result<String> {
     }
     timing.push_str(&format!("total,{total:.3}\n"));
     ctx.write("timings.csv", timing.as_bytes())?;
+    let skipped = lock(&ctx.skipped).clone();
+    if opts.engine != "native" {
+        let mut csv = String::from("engine,run,reason\n");
+        for (k, why) in &skipped {
+            eprintln!("figures: {} skipped {k}: {why}", opts.engine);
+            csv.push_str(&format!(
+                "{},\"{}\",\"{}\"\n",
+                opts.engine,
+                k.replace('"', "'"),
+                why.replace('"', "'")
+            ));
+        }
+        ctx.write("skipped.csv", csv.as_bytes())?;
+    }
     claims::table(&ctx)
 }
