@@ -36,7 +36,7 @@ pub enum Command {
         /// Run even if dt exceeds the integrator's stability limit.
         #[arg(long)]
         allow_unstable: bool,
-        /// Instruction set of the pair kernel: scalar or avx2 (default: the fastest this CPU
+        /// Instruction set of the pair kernel: scalar, avx2 or avx512 (default: the fastest this CPU
         /// has). The output is bit-identical either way.
         #[arg(long)]
         isa: Option<crate::force::Isa>,

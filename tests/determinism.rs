@@ -125,7 +125,7 @@ fn an_instruction_set_the_cpu_lacks_is_refused_by_name() {
     assert_eq!(st.status.code(), Some(2), "clap usage errors exit 2");
     let err = String::from_utf8_lossy(&st.stderr);
     assert!(
-        err.contains("--isa") && err.contains("scalar or avx2"),
+        err.contains("--isa") && err.contains("scalar, avx2 or avx512"),
         "{err}"
     );
     assert!(!tmp.path().join("o").exists());

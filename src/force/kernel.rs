@@ -1,16 +1,17 @@
-//! The pair loop: the hot 80 % of a step, in two passes.
+//! The pair loop: ~80 % of a step, in two passes.
 //!
-//! Pass 1 computes the contact force of every listed pair into two flat buffers; its lanes are
-//! independent, so it runs four pairs at a time on AVX2. Pass 2 adds the buffers onto the
-//! particles in list order (Newton's third law). The SIMD lanes read the particles from a
-//! 32-byte record per particle, `[x, z, vx, vz]`, refreshed from the structure-of-arrays state
-//! at every evaluation: one aligned load per particle and a 4×4 transpose replace the ten
-//! gathers per pair that the plain arrays would need (gathers are slow on the CPUs measured
-//! here: auto-vectorised gathers gained ×1.3, the records ×2; see `pilestress bench`).
+//! Pass 1 computes the contact force of every listed pair into a flat buffer; its lanes are
+//! independent, so it runs 4 (AVX2) or 8 (AVX-512) pairs at a time. Pass 2 gathers the
+//! buffer onto the particles (Newton's third law) through fixed-width per-particle rows. The
+//! SIMD lanes read the particles from a 32-byte record per particle, `[x, z, vx, vz]`,
+//! refreshed from the structure-of-arrays state at every evaluation: one aligned load per
+//! particle and a transpose replace the ten gathers per pair that the plain arrays would need
+//! (measured here on the 30° L1 = 97 pile: auto-vectorised gathers gained ×1.3 over scalar,
+//! the records ×2).
 //!
-//! Bit-identity: both the SIMD and the scalar path do, for each pair, exactly the IEEE
-//! operations of the scalar formula below, in the same order (no FMA, no reassociation), and
-//! pass 2 is shared, so every instruction set gives the same bits (`tests/determinism.rs`).
+//! Bit-identity: the SIMD and the scalar paths do, for each pair, exactly the IEEE operations
+//! of `pair_force`, in the same order (no FMA, no reassociation), and pass 2 is shared, so
+//! every instruction set gives the same bits (`tests/determinism.rs`, `run --isa`).
 
 use crate::model::{ContactLaw, Particles};
 use crate::neighbor::NeighborList;
@@ -20,6 +21,7 @@ use crate::neighbor::NeighborList;
 pub enum Isa {
     Scalar,
     Avx2,
+    Avx512,
 }
 
 impl Isa {
@@ -27,6 +29,9 @@ impl Isa {
     pub fn detect() -> Isa {
         #[cfg(target_arch = "x86_64")]
         {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Isa::Avx512;
+            }
             if std::arch::is_x86_feature_detected!("avx2") {
                 return Isa::Avx2;
             }
@@ -37,8 +42,14 @@ impl Isa {
     /// Every set this CPU can run (for benchmarks and the bit-identity test).
     pub fn available() -> Vec<Isa> {
         let mut v = vec![Isa::Scalar];
-        if Isa::detect() == Isa::Avx2 {
-            v.push(Isa::Avx2);
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                v.push(Isa::Avx2);
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                v.push(Isa::Avx512);
+            }
         }
         v
     }
@@ -47,6 +58,7 @@ impl Isa {
         match self {
             Isa::Scalar => "scalar",
             Isa::Avx2 => "avx2",
+            Isa::Avx512 => "avx512",
         }
     }
 }
@@ -57,7 +69,8 @@ impl std::str::FromStr for Isa {
         match s {
             "scalar" => Ok(Isa::Scalar),
             "avx2" => Ok(Isa::Avx2),
-            _ => Err(format!("expected scalar or avx2, got `{s}`")),
+            "avx512" => Ok(Isa::Avx512),
+            _ => Err(format!("expected scalar, avx2 or avx512, got `{s}`")),
         }
     }
 }
@@ -146,6 +159,12 @@ impl PairLoop {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above.
             (Isa::Avx2, true) => unsafe { avx2::pass::<true>(&a, &mut self.pf[..m]) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `isa` is Avx512 only if the CPU has AVX-512F (`detect`, `set_isa`).
+            (Isa::Avx512, false) => unsafe { avx512::pass::<false>(&a, &mut self.pf[..m]) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            (Isa::Avx512, true) => unsafe { avx512::pass::<true>(&a, &mut self.pf[..m]) },
             (_, false) => scalar_pass::<false>(&a, 0, &mut self.pf[..m]),
             (_, true) => scalar_pass::<true>(&a, 0, &mut self.pf[..m]),
         }
@@ -279,6 +298,100 @@ mod avx2 {
             }
         }
         scalar_pass::<CLIP>(a, 4 * blocks, pf);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use super::{scalar_pass, Inputs};
+    use std::arch::x86_64::*;
+
+    /// Pass 1, eight pairs per iteration (half the instructions per pair of AVX2, which
+    /// matters because the loop is bound by the latency of sqrt and div in flight).
+    ///
+    /// # Safety
+    /// As `avx2::pass`, with AVX-512F instead of AVX2.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn pass<const CLIP: bool>(a: &Inputs, pf: &mut [[f64; 2]]) {
+        let m = a.pi.len();
+        assert!(a.pj.len() == m && a.reach.len() == m && pf.len() == m);
+        let n = a.rec.len();
+        let rec = a.rec.as_ptr() as *const f64;
+        let (k, mu) = (_mm512_set1_pd(a.k), _mm512_set1_pd(a.mu));
+        let (one, zero, nothing) = (
+            _mm512_set1_pd(1.0),
+            _mm512_setzero_pd(),
+            _mm512_set1_pd(-0.0),
+        );
+        // rec_j − rec_i of pair q, as four lanes.
+        macro_rules! diff {
+            ($q:expr) => {{
+                let (i, j) = (a.pi[$q] as usize, a.pj[$q] as usize);
+                debug_assert!(i < n && j < n);
+                // SAFETY: i, j < n (caller's contract); records are 32-byte aligned.
+                unsafe {
+                    _mm256_sub_pd(
+                        _mm256_load_pd(rec.add(4 * j)),
+                        _mm256_load_pd(rec.add(4 * i)),
+                    )
+                }
+            }};
+        }
+        // Two pairs in one register: [pair a | pair b].
+        macro_rules! two {
+            ($qa:expr, $qb:expr) => {
+                _mm512_insertf64x4::<1>(_mm512_castpd256_pd512(diff!($qa)), diff!($qb))
+            };
+        }
+        // Output interleave [fx0 fz0 fx1 fz1 ...] from unpacklo/hi (see below).
+        let first = _mm512_set_epi64(11, 10, 3, 2, 9, 8, 1, 0);
+        let second = _mm512_set_epi64(15, 14, 7, 6, 13, 12, 5, 4);
+        let blocks = m / 8;
+        for b in 0..blocks {
+            let q = 8 * b;
+            // D0 = [p0|p2], D1 = [p1|p3], D2 = [p4|p6], D3 = [p5|p7], each pair [dx dz dvx dvz].
+            let d0 = two!(q, q + 2);
+            let d1 = two!(q + 1, q + 3);
+            let d2 = two!(q + 4, q + 6);
+            let d3 = two!(q + 5, q + 7);
+            let t0 = _mm512_unpacklo_pd(d0, d1); // dx0 dx1 dvx0 dvx1 dx2 dx3 dvx2 dvx3
+            let t1 = _mm512_unpackhi_pd(d0, d1); // dz0 dz1 dvz0 dvz1 dz2 dz3 dvz2 dvz3
+            let t2 = _mm512_unpacklo_pd(d2, d3); // the same for pairs 4..7
+            let t3 = _mm512_unpackhi_pd(d2, d3);
+            // 128-bit blocks 0 and 2 of each: the positions; blocks 1 and 3: the velocities.
+            let dx = _mm512_shuffle_f64x2::<0x88>(t0, t2);
+            let dvx = _mm512_shuffle_f64x2::<0xDD>(t0, t2);
+            let dz = _mm512_shuffle_f64x2::<0x88>(t1, t3);
+            let dvz = _mm512_shuffle_f64x2::<0xDD>(t1, t3);
+            // SAFETY: q + 7 < m and every slice here is m long (asserted above).
+            let reach = unsafe { _mm512_loadu_pd(a.reach.as_ptr().add(q)) };
+            let r2 = _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dz, dz));
+            let r = _mm512_sqrt_pd(r2);
+            let inv = _mm512_div_pd(one, r);
+            let nx = _mm512_mul_pd(dx, inv);
+            let nz = _mm512_mul_pd(dz, inv);
+            let vn = _mm512_add_pd(_mm512_mul_pd(dvx, nx), _mm512_mul_pd(dvz, nz));
+            let mut f = _mm512_sub_pd(
+                _mm512_mul_pd(k, _mm512_sub_pd(reach, r)),
+                _mm512_mul_pd(mu, vn),
+            );
+            if CLIP {
+                // As in the AVX2 pass: max returns its second operand on NaN, like f64::max.
+                f = _mm512_max_pd(f, zero);
+            }
+            let touching = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, _mm512_mul_pd(reach, reach));
+            let fx = _mm512_mask_blend_pd(touching, nothing, _mm512_mul_pd(f, nx));
+            let fz = _mm512_mask_blend_pd(touching, nothing, _mm512_mul_pd(f, nz));
+            let lo = _mm512_unpacklo_pd(fx, fz); // fx0 fz0 fx2 fz2 fx4 fz4 fx6 fz6
+            let hi = _mm512_unpackhi_pd(fx, fz); // fx1 fz1 fx3 fz3 fx5 fz5 fx7 fz7
+                                                 // SAFETY: as for `reach`; [f64; 2] is two contiguous f64.
+            unsafe {
+                let out = pf.as_mut_ptr().add(q) as *mut f64;
+                _mm512_storeu_pd(out, _mm512_permutex2var_pd(lo, first, hi));
+                _mm512_storeu_pd(out.add(8), _mm512_permutex2var_pd(lo, second, hi));
+            }
+        }
+        scalar_pass::<CLIP>(a, 8 * blocks, pf);
     }
 }
 
