@@ -29,6 +29,8 @@ pub struct NeighborList {
     /// Radii at the last build, and the radii `reach` was computed with.
     r_build: Vec<f64>,
     r_reach: Vec<f64>,
+    /// Largest radius growth from `r_build` to `r_reach`.
+    growth: f64,
     skin: f64,
     x_ref: Vec<f64>,
     z_ref: Vec<f64>,
@@ -83,10 +85,14 @@ impl NeighborList {
     /// Makes the list valid for `p`: rebuilt if needed, else `reach` refreshed if radii
     /// changed (polydisperse growth). Called before every force evaluation.
     pub fn prepare(&mut self, p: &Particles) {
-        if self.needs_rebuild(p) {
-            self.build(p);
-        } else if !same_bits(&p.radius, &self.r_reach) {
+        // One comparison of the radii per step in the common case (unchanged since `reach`
+        // was computed); the growth since the build is then the one stored with `reach`.
+        let valid = self.x_ref.len() == p.len() && self.r_reach.len() == p.len();
+        if valid && !same_bits(&p.radius, &self.r_reach) {
             self.refresh_reach(p);
+        }
+        if !valid || self.moved_too_far(p, self.growth) {
+            self.build(p);
         }
     }
 
@@ -100,6 +106,7 @@ impl NeighborList {
         );
         self.r_reach.clear();
         self.r_reach.extend_from_slice(&p.radius);
+        self.growth = max_growth(&p.radius, &self.r_build);
     }
 
     /// True when the list may miss a contact: a gap can have closed by at most twice the
@@ -109,15 +116,11 @@ impl NeighborList {
         if self.x_ref.len() != p.len() || self.r_build.len() != p.len() {
             return true;
         }
-        let growth = if same_bits(&p.radius, &self.r_build) {
-            0.0
-        } else {
-            p.radius
-                .iter()
-                .zip(&self.r_build)
-                .map(|(r, r0)| r - r0)
-                .fold(0.0, f64::max)
-        };
+        self.moved_too_far(p, max_growth(&p.radius, &self.r_build))
+    }
+
+    /// The displacement half of `needs_rebuild`, given the radius growth since the build.
+    fn moved_too_far(&self, p: &Particles, growth: f64) -> bool {
         if growth.is_nan() || growth >= 0.5 * self.skin {
             return true;
         }
@@ -277,6 +280,15 @@ impl NeighborList {
                 count[i] += 1;
             }
         }
+    }
+}
+
+/// Largest r − r0 (0 when the radii are unchanged, the common case, checked first).
+fn max_growth(r: &[f64], r0: &[f64]) -> f64 {
+    if same_bits(r, r0) {
+        0.0
+    } else {
+        r.iter().zip(r0).map(|(r, r0)| r - r0).fold(0.0, f64::max)
     }
 }
 
