@@ -91,9 +91,32 @@ pub struct PeerRow {
     pub particles: usize,
     pub steps: u64,
     pub wall_seconds: f64,
+    /// CPU time of the run (native: this thread; peers: the child processes), less
+    /// sensitive than wall time to other jobs on a shared machine.
+    pub cpu_seconds: f64,
+    /// Per mobile particle and step, from the wall time (includes start-up and I/O).
     pub ns_per_atom_step: f64,
+    pub ns_per_atom_step_cpu: f64,
+    /// Wall time per atom-step over native's (the default instruction set).
     pub ratio_to_native: f64,
+    pub ratio_to_native_cpu: f64,
     pub note: String,
+}
+
+/// CPU seconds used so far by this thread, and by the waited-for child processes.
+fn cpu_clocks() -> (f64, f64) {
+    // SAFETY: plain libc calls writing into the structs passed.
+    unsafe {
+        let mut ts: libc::timespec = std::mem::zeroed();
+        libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts);
+        let mut ru: libc::rusage = std::mem::zeroed();
+        libc::getrusage(libc::RUSAGE_CHILDREN, &mut ru);
+        let tv = |t: libc::timeval| t.tv_sec as f64 + 1e-6 * t.tv_usec as f64;
+        (
+            ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64,
+            tv(ru.ru_utime) + tv(ru.ru_stime),
+        )
+    }
 }
 
 /// Time to static of the quasi-static solver against MD (native and peers), one run each.
@@ -427,17 +450,67 @@ pub fn pile_accuracy(scene: &Scene, quick: bool) -> Vec<PileAccuracyRow> {
     rows
 }
 
-/// Wall time per atom-step of native and the installed peers on identical scenes.
+/// Wall and CPU time per atom-step of native and the installed peers on identical scenes,
+/// in one run on this machine. Native runs once per instruction set of its pair kernel (the
+/// default, the fastest, first), so the table also shows what SIMD buys.
 pub fn peers(
     scenes: &[(String, Scene)],
     engines_wanted: &[String],
     skipped: &mut Vec<String>,
 ) -> Vec<PeerRow> {
     let mut rows = Vec::new();
+    let default_isa = crate::force::Isa::detect();
+    let mut isas = vec![default_isa];
+    isas.extend(
+        crate::force::Isa::available()
+            .into_iter()
+            .rev()
+            .filter(|i| *i != default_isa),
+    );
     for (name, scene) in scenes {
-        let mut native_ns = f64::NAN;
+        let mut native = (f64::NAN, f64::NAN);
+        let mut push = |engine: String, r: &crate::io::ResultSet, wall: f64, cpu: f64| {
+            let atom_steps = r.summary.steps.max(1) as f64 * r.summary.n_mobile.max(1) as f64;
+            let (ns, ns_cpu) = (wall * 1e9 / atom_steps, cpu * 1e9 / atom_steps);
+            if native.0.is_nan() {
+                native = (ns, ns_cpu);
+            }
+            rows.push(PeerRow {
+                engine,
+                scene: name.clone(),
+                particles: r.summary.n_particles,
+                steps: r.summary.steps,
+                wall_seconds: wall,
+                cpu_seconds: cpu,
+                ns_per_atom_step: ns,
+                ns_per_atom_step_cpu: ns_cpu,
+                ratio_to_native: ns / native.0,
+                ratio_to_native_cpu: ns_cpu / native.1,
+                note: if r.summary.converged {
+                    "static".into()
+                } else {
+                    "not converged".into()
+                },
+            });
+        };
+        for &isa in &isas {
+            let opts = RunOptions {
+                isa: Some(isa),
+                ..Default::default()
+            };
+            let (t0, c0) = (Instant::now(), cpu_clocks().0);
+            match solver::run(scene, name, &opts) {
+                Ok(r) => push(
+                    format!("native ({})", isa.name()),
+                    &r,
+                    t0.elapsed().as_secs_f64(),
+                    cpu_clocks().0 - c0,
+                ),
+                Err(err) => skipped.push(format!("native ({}) on {name}: {err}", isa.name())),
+            }
+        }
         for e in engines::all() {
-            if e.name() != "native" && !engines_wanted.iter().any(|w| w == e.name()) {
+            if e.name() == "native" || !engines_wanted.iter().any(|w| w == e.name()) {
                 continue;
             }
             if e.version(None).is_none() {
@@ -448,31 +521,14 @@ pub fn peers(
             if e.name() == "yade" {
                 sc.protocol.integrator = IntegratorKind::Leapfrog;
             }
-            let t0 = Instant::now();
-            let res = e.run(&sc, name, &PeerOptions::default());
-            let wall = t0.elapsed().as_secs_f64();
-            match res {
-                Ok(r) => {
-                    let n_mobile = r.summary.n_mobile.max(1);
-                    let ns = wall * 1e9 / (r.summary.steps.max(1) as f64 * n_mobile as f64);
-                    if e.name() == "native" {
-                        native_ns = ns;
-                    }
-                    rows.push(PeerRow {
-                        engine: e.name().into(),
-                        scene: name.clone(),
-                        particles: r.summary.n_particles,
-                        steps: r.summary.steps,
-                        wall_seconds: wall,
-                        ns_per_atom_step: ns,
-                        ratio_to_native: ns / native_ns,
-                        note: if r.summary.converged {
-                            "static".into()
-                        } else {
-                            "not converged".into()
-                        },
-                    });
-                }
+            let (t0, c0) = (Instant::now(), cpu_clocks().1);
+            match e.run(&sc, name, &PeerOptions::default()) {
+                Ok(r) => push(
+                    e.name().to_string(),
+                    &r,
+                    t0.elapsed().as_secs_f64(),
+                    cpu_clocks().1 - c0,
+                ),
                 Err(err) => skipped.push(format!(
                     "{} on {name}: {}",
                     e.name(),
@@ -623,16 +679,18 @@ pub fn charts(r: &BenchReport) -> Vec<(String, String)> {
             "ratio to native",
         )
         .log(false, true);
-        let engines: Vec<String> = {
-            let mut v: Vec<String> = r.peers.iter().map(|p| p.engine.clone()).collect();
-            v.dedup();
+        // Distinct names in first-seen order (rows are grouped by scene, so engines repeat).
+        let distinct = |names: Vec<String>| {
+            let mut v: Vec<String> = Vec::new();
+            for n in names {
+                if !v.contains(&n) {
+                    v.push(n);
+                }
+            }
             v
         };
-        let scenes: Vec<String> = {
-            let mut v: Vec<String> = r.peers.iter().map(|p| p.scene.clone()).collect();
-            v.dedup();
-            v
-        };
+        let engines = distinct(r.peers.iter().map(|p| p.engine.clone()).collect());
+        let scenes = distinct(r.peers.iter().map(|p| p.scene.clone()).collect());
         for e in engines {
             let pts = r
                 .peers
@@ -762,18 +820,24 @@ pub fn summary_text(r: &BenchReport) -> String {
         );
     }
     if !r.peers.is_empty() {
-        let _ = writeln!(s, "peers (ns per atom-step):");
+        let _ = writeln!(
+            s,
+            "peers (ns per mobile atom-step, wall and CPU; ratio to native's default):"
+        );
         for p in &r.peers {
             let _ = writeln!(
                 s,
-                "  {:<9} {:<24} {:>6} particles {:>9} steps {:>8.2} s {:>8.2} ns  ×{:.2}",
+                "  {:<16} {:<24} {:>6} particles {:>9} steps {:>8.2} s {:>8.2} ns ×{:<6.2} cpu {:>8.2} s {:>8.2} ns ×{:.2}",
                 p.engine,
                 p.scene,
                 p.particles,
                 p.steps,
                 p.wall_seconds,
                 p.ns_per_atom_step,
-                p.ratio_to_native
+                p.ratio_to_native,
+                p.cpu_seconds,
+                p.ns_per_atom_step_cpu,
+                p.ratio_to_native_cpu
             );
         }
     }

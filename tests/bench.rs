@@ -82,4 +82,33 @@ fn quick_bench_measures_stability_limits_as_theory_says() {
             r["integrator"]
         );
     }
+    // Native runs once per instruction set of its pair kernel; the results are bit-identical,
+    // so every row stops at the same step, and each has a real (positive, finite) cost.
+    let peers: Vec<std::collections::HashMap<String, String>> =
+        csv::Reader::from_path(out.join("peers.csv"))
+            .unwrap()
+            .deserialize()
+            .map(|r| r.unwrap())
+            .collect();
+    let isas = pilestress::force::Isa::available();
+    let native: Vec<_> = peers
+        .iter()
+        .filter(|r| r["engine"].starts_with("native ("))
+        .collect();
+    assert_eq!(
+        native.len(),
+        isas.len(),
+        "one native row per instruction set"
+    );
+    for r in &native {
+        assert_eq!(r["steps"], native[0]["steps"], "{}", r["engine"]);
+        for k in ["ns_per_atom_step", "ns_per_atom_step_cpu"] {
+            let v: f64 = r[k].parse().unwrap();
+            assert!(v.is_finite() && v > 0.0, "{} {k} = {v}", r["engine"]);
+        }
+    }
+    assert!(
+        native[0]["engine"].contains(pilestress::force::Isa::detect().name()),
+        "the default instruction set comes first"
+    );
 }
