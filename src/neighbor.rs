@@ -38,6 +38,8 @@ pub struct NeighborList {
     cell_start: Vec<u32>,
     cell_items: Vec<u32>,
     cell_of: Vec<u32>,
+    /// Counting-sort scratch shared by the cell sort and the per-particle rows.
+    fill: Vec<u32>,
     /// Number of builds so far (diagnostics).
     pub builds: u64,
 }
@@ -212,12 +214,15 @@ impl NeighborList {
         }
         self.cell_items.clear();
         self.cell_items.resize(n, 0);
-        let mut fill: Vec<u32> = self.cell_start[..ncell].to_vec();
+        let mut fill = std::mem::take(&mut self.fill);
+        fill.clear();
+        fill.extend_from_slice(&self.cell_start[..ncell]);
         for i in 0..n {
             let c = self.cell_of[i] as usize;
             self.cell_items[fill[c] as usize] = i as u32;
             fill[c] += 1;
         }
+        self.fill = fill;
         // Each particle looks at its own cell and the 8 around it, keeping j > i.
         for i in 0..n {
             let c = self.cell_of[i] as usize;
@@ -259,7 +264,9 @@ impl NeighborList {
     /// The fixed-width rows `in_slots`, `out_slots`.
     fn index_by_particle(&mut self, n: usize) {
         let m = self.pi.len() as u32;
-        let mut count = vec![0u32; n];
+        let mut count = std::mem::take(&mut self.fill);
+        count.clear();
+        count.resize(n, 0);
         for (slots, width, idx) in [
             (&mut self.in_slots, &mut self.in_width, &self.pj),
             (&mut self.out_slots, &mut self.out_width, &self.pi),
@@ -280,6 +287,7 @@ impl NeighborList {
                 count[i] += 1;
             }
         }
+        self.fill = count;
     }
 }
 
