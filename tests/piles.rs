@@ -96,7 +96,7 @@ fn static_piles_satisfy_invariants() {
         "figt_bumpy60_L1_20_vacancy_R7",
         "fig2b_flat30_L0_22",
         "fig3_flat30_L0_22_c_m2_15",
-        "fig3_flat30_L0_22_c_p1_15",
+        "fig3_flat30_L0_22_c_p1_150",
         "fig2a_flat60_L0_20",
     ];
     for name in scenes {
