@@ -145,7 +145,7 @@ fn size_note(ctx: &Ctx, n: usize) -> String {
 }
 
 pub fn fdis(ctx: &Ctx) -> Result<()> {
-    let (_, v0) = mono(ctx)?;
+    let (mono_res, v0) = mono(ctx)?;
     for (k, (scene, label, tag, full)) in ENSEMBLES.iter().enumerate() {
         let n = size(ctx, *full);
         let ms = members(ctx, scene, n)?;
@@ -221,39 +221,111 @@ pub fn fdis(ctx: &Ctx) -> Result<()> {
             &format!("fdis-{panel}.csv"),
             csv_text(&["index", "X", "V_one_run", "V_mean", "V_mono"], &rows).as_bytes(),
         )?;
-        // Centre of the mean profile against its shoulders: > 1 hump, < 1 dip.
-        let centre = avg
+        // Hump or dip: mean V(1) over the centre |X − 0.5| ≤ 0.06 against the annulus
+        // 0.06 < |X − 0.5| ≤ 0.12. Both windows lie inside the plateau of the monodisperse
+        // pile (it falls off beyond |X − 0.5| ≈ 0.13), so the ratio is 1 for a flat plateau;
+        // computed per run, its standard error over the runs says whether the shape is
+        // resolved (a max over a noisy shoulder, as first used, is biased upwards).
+        let win = |m: &[Rec], inner: bool| {
+            mean_of(m.iter().filter(|r| r.row == 1).filter_map(|r| {
+                let d = (r.x - 0.5).abs();
+                (if inner {
+                    d <= 0.06
+                } else {
+                    d > 0.06 && d <= 0.12
+                })
+                .then_some(r.v)
+            }))
+        };
+        let diffs: Vec<f64> = ms.iter().map(|m| win(m, true) - win(m, false)).collect();
+        let ann = mean_of(ms.iter().map(|m| win(m, false)));
+        let (dm, dse) = mean_se(&diffs);
+        let mono_recs: Vec<Rec> = one
             .iter()
-            .filter(|(x, _)| (x - 0.5).abs() <= 0.06)
-            .map(|p| p.1)
-            .collect::<Vec<_>>();
-        let shoulder = avg
-            .iter()
-            .filter(|(x, _)| (0.12..=0.3).contains(&(x - 0.5).abs()))
-            .map(|p| p.1)
-            .fold(f64::NEG_INFINITY, f64::max);
-        let c = centre.iter().sum::<f64>() / centre.len().max(1) as f64;
+            .filter_map(|r| v0.get(&(1, r.index)).map(|v| Rec { v: *v, ..*r }))
+            .collect();
+        let mono_ratio = win(&mono_recs, true) / win(&mono_recs, false);
         ctx.metric_sized(
-            &format!("fdis_centre_ratio_{tag}"),
-            c / shoulder,
-            format!("{note}; mean V(1) at |X−0.5| ≤ 0.06 over max at 0.12 ≤ |X−0.5| ≤ 0.3"),
+            &format!("fdis_centre_z_{tag}"),
+            dm / dse,
+            format!(
+                "{note}; centre/annulus = {:.4} ± {:.4} (monodisperse {mono_ratio:.4}); z = (centre − annulus)/SE over runs",
+                1.0 + dm / ann,
+                dse / ann
+            ),
             ctx.opts.quick,
         );
-        let dev: Vec<f64> = one
+        // Fluctuations over every run and particle 10 ≤ i ≤ 87 (the ends, where V_mono → 0,
+        // are left out as in fdis3), scaled by the monodisperse V.
+        let (lo, hi) = (interval(&v0, 1, 10, 87).1, interval(&v0, 1, 10, 87).2);
+        let devs: Vec<Vec<f64>> = ms
             .iter()
-            .filter_map(|r| v0.get(&(1, r.index)).map(|m| r.v / m - 1.0))
+            .map(|m| {
+                m.iter()
+                    .filter(|r| r.row == 1 && (lo..=hi).contains(&r.index))
+                    .filter_map(|r| v0.get(&(1, r.index)).map(|v| r.v / v - 1.0))
+                    .collect()
+            })
             .collect();
-        let sd = (dev.iter().map(|d| d * d).sum::<f64>() / dev.len().max(1) as f64).sqrt();
+        let all: Vec<f64> = devs.iter().flatten().cloned().collect();
+        let rms = (all.iter().map(|d| d * d).sum::<f64>() / all.len().max(1) as f64).sqrt();
         ctx.metric_sized(
             &format!("fdis_fluct_{tag}"),
-            sd,
-            format!("{note}; rms of V_run/V_mono − 1 over row 1, seed 0"),
+            rms,
+            format!("{note}; rms of V_run/V_mono − 1 over row 1, 10 ≤ i ≤ 87, all runs"),
             ctx.opts.quick,
         );
+        let mut maxes: Vec<f64> = devs
+            .iter()
+            .map(|d| d.iter().map(|x| x.abs()).fold(0.0, f64::max))
+            .collect();
+        maxes.sort_by(f64::total_cmp);
+        let med = maxes.get(maxes.len() / 2).cloned().unwrap_or(f64::NAN);
+        let top = maxes.last().cloned().unwrap_or(f64::NAN);
+        let above = maxes.iter().filter(|x| **x > 1.0).count();
         ctx.metric_sized(
             &format!("fdis_maxdev_{tag}"),
-            dev.iter().map(|d| d.abs()).fold(0.0, f64::max),
-            format!("{note}; max |V_run/V_mono − 1| over row 1, seed 0"),
+            med,
+            format!("{note}; median over runs of max |V_run/V_mono − 1| over 10 ≤ i ≤ 87; largest over all runs {top:.3}; {above} of {} runs exceed 1; rms {rms:.3}", maxes.len()),
+            ctx.opts.quick,
+        );
+    }
+    // Disorder against elastic scale: the half-width r d0/2 of the size distribution over the
+    // mean overlap of the row-0/row-1 contacts of the monodisperse pile. The static state
+    // depends on r through this ratio (as c through ξ in fnet): ≪ 1, the sizes hardly open a
+    // contact.
+    let ov = mean_of(
+        mono_res
+            .contacts
+            .iter()
+            .filter(|c| c.j >= 0)
+            .filter_map(|c| {
+                let (a, b) = (
+                    mono_res.particles[c.i].row,
+                    mono_res.particles[c.j as usize].row,
+                );
+                (a.min(b) == 0 && a.max(b) == 1).then_some(c.overlap)
+            }),
+    );
+    let d0 = mono_res.summary.d0;
+    for (scene, _, tag, _) in ENSEMBLES {
+        let r = crate::scene::Scene::from_toml_str(
+            super::scene_text(scene).unwrap_or_default(),
+            scene,
+            &[],
+        )
+        .ok()
+        .and_then(|s| s.pile.polydispersity.map(|p| p.r))
+        .unwrap_or(f64::NAN);
+        ctx.metric_sized(
+            &format!("fdis_disorder_over_overlap_{tag}"),
+            0.5 * r * d0 / ov,
+            format!(
+                "r d0/2 = {:.2e} d0 over the mean base overlap {:.2e} d0 of the monodisperse pile (g = {})",
+                0.5 * r,
+                ov / d0,
+                mono_res.summary.g
+            ),
             ctx.opts.quick,
         );
     }
@@ -263,7 +335,12 @@ pub fn fdis(ctx: &Ctx) -> Result<()> {
         "fdis_fluct_increasing",
         (g("fdis_fluct_r2_300") - g("fdis_fluct_r2_3000"))
             .min(g("fdis_fluct_r1_30") - g("fdis_fluct_r2_300")),
-        "min of successive differences of the rms fluctuation with r",
+        format!(
+            "min of successive differences of the rms fluctuation with r: {:.4}, {:.4}, {:.4}",
+            g("fdis_fluct_r2_3000"),
+            g("fdis_fluct_r2_300"),
+            g("fdis_fluct_r1_30")
+        ),
         ctx.opts.quick,
     );
     Ok(())
@@ -360,23 +437,79 @@ fn max_row(r: &ResultSet) -> usize {
     r.particles.iter().map(|p| p.row).max().unwrap_or(0)
 }
 
-/// Sorted T = V^(r)/V^(0) − min T over the given (row, index range) of every member.
-fn t_sample(
+/// V^(r)/V^(0) over the given (row, index range), one vector per member (run).
+fn ratios(
     ms: &[Vec<Rec>],
     v0: &BTreeMap<(usize, usize), f64>,
     sel: (usize, usize, usize),
-) -> Vec<f64> {
+) -> Vec<Vec<f64>> {
     let (rw, lo, hi) = sel;
-    let mut t: Vec<f64> = ms
-        .iter()
-        .flat_map(|m| m.iter())
-        .filter(|r| r.row == rw && (lo..=hi).contains(&r.index))
-        .filter_map(|r| v0.get(&(r.row, r.index)).map(|m| r.v / m))
-        .filter(|t| t.is_finite())
-        .collect();
+    ms.iter()
+        .map(|m| {
+            m.iter()
+                .filter(|r| r.row == rw && (lo..=hi).contains(&r.index))
+                .filter_map(|r| v0.get(&(r.row, r.index)).map(|m| r.v / m))
+                .filter(|t| t.is_finite())
+                .collect()
+        })
+        .collect()
+}
+
+/// Sorted T = ratio − `min` of the runs `which` (all runs: `None`).
+fn t_of(runs: &[Vec<f64>], which: Option<&[usize]>, min: f64) -> Vec<f64> {
+    let mut t: Vec<f64> = match which {
+        None => runs.iter().flatten().map(|x| x - min).collect(),
+        Some(w) => w
+            .iter()
+            .flat_map(|&k| runs[k].iter())
+            .map(|x| x - min)
+            .collect(),
+    };
     t.sort_by(f64::total_cmp);
-    let min = t.first().cloned().unwrap_or(0.0);
-    t.iter().map(|x| x - min).collect()
+    t
+}
+
+/// Do the intervals `x` and `y` (ratios per run, the same runs) give the same P(T)
+/// "besides fluctuations"? T values within one pile are correlated (stress chains span
+/// several particles), so a textbook KS critical value assumes too many independent values.
+/// The test is on the width of T (the offset min T is common, and the means agree to 0.01
+/// and better): ln(std_x/std_y), with its standard error from a bootstrap over runs (500
+/// resamples of whole runs, fixed seed), which is valid whatever the correlation within a
+/// pile. Returns (std_x/std_y, SE of the log ratio, |ln ratio|/(2.58 SE)): ≤ 1, no difference
+/// at the 1 % level.
+fn same_width(x: &[Vec<f64>], y: &[Vec<f64>]) -> (f64, f64, f64) {
+    let sd = |runs: &[&Vec<f64>]| {
+        let (mut s, mut s2, mut n) = (0.0, 0.0, 0.0);
+        for v in runs.iter().flat_map(|r| r.iter()) {
+            s += v;
+            s2 += v * v;
+            n += 1.0;
+        }
+        let m = s / n;
+        (s2 / n - m * m).max(0.0).sqrt()
+    };
+    let all_x: Vec<&Vec<f64>> = x.iter().collect();
+    let all_y: Vec<&Vec<f64>> = y.iter().collect();
+    let ratio = sd(&all_x) / sd(&all_y);
+    let n = x.len();
+    let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    let logs: Vec<f64> = (0..500)
+        .map(|_| {
+            let pick: Vec<usize> = (0..n).map(|_| (next() % n as u64) as usize).collect();
+            let bx: Vec<&Vec<f64>> = pick.iter().map(|&k| &x[k]).collect();
+            let by: Vec<&Vec<f64>> = pick.iter().map(|&k| &y[k]).collect();
+            (sd(&bx) / sd(&by)).ln()
+        })
+        .collect();
+    let m = logs.iter().sum::<f64>() / logs.len() as f64;
+    let se = (logs.iter().map(|l| (l - m).powi(2)).sum::<f64>() / (logs.len() - 1) as f64).sqrt();
+    (ratio, se, ratio.ln().abs() / (2.58 * se))
 }
 
 /// The paper's intervals at L1 = 97 scaled to the row lengths present (row, lo, hi).
@@ -392,29 +525,71 @@ fn interval(
     (rw, s(lo), s(hi))
 }
 
-/// Exponent of P(T) ∝ T^a at small T from the empirical CDF F ∝ T^(a+1) between the 2 %
-/// and 25 % quantiles (robust against binning); and the exponential rate λ of the tail from
-/// ln S(T) between the 50 % and 98 % quantiles.
-fn fits(t: &[f64]) -> (f64, f64) {
+/// Exponent a of P(T) ∝ T^a from the empirical CDF F ∝ T^(a+1) between the quantiles
+/// `q1` and `q2` (no binning).
+fn power_exponent(t: &[f64], q1: f64, q2: f64) -> f64 {
     let n = t.len();
-    if n < 20 {
-        return (f64::NAN, f64::NAN);
-    }
     let q = |a: f64| ((a * n as f64) as usize).min(n - 1);
     let (mut xs, mut ys) = (Vec::new(), Vec::new());
-    for (i, &ti) in t.iter().enumerate().take(q(0.25) + 1).skip(q(0.02)) {
+    for (i, &ti) in t.iter().enumerate().take(q(q2) + 1).skip(q(q1)) {
         if ti > 0.0 {
             xs.push(ti.ln());
             ys.push(((i + 1) as f64 / n as f64).ln());
         }
     }
-    let a = slope(&xs, &ys) - 1.0;
+    slope(&xs, &ys) - 1.0
+}
+
+/// The exponent at small T (2–25 % quantiles), the exponential rate λ of the tail from
+/// ln S(T) between the 50 % and 98 % quantiles, and how exponential that tail is: R² of
+/// ln S linear in T minus R² of ln S linear in (T − mean)² (a Gaussian tail); > 0: the
+/// tail is closer to exponential than to Gaussian.
+fn fits(t: &[f64]) -> (f64, f64, f64) {
+    let n = t.len();
+    if n < 20 {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    let a = power_exponent(t, 0.02, 0.25);
+    let q = |a: f64| ((a * n as f64) as usize).min(n - 1);
     let (mut xs, mut ys) = (Vec::new(), Vec::new());
     for (i, &ti) in t.iter().enumerate().take(q(0.98)).skip(q(0.5)) {
         xs.push(ti);
         ys.push(((n - i) as f64 / n as f64).ln());
     }
-    (a, -slope(&xs, &ys))
+    let mu = t.iter().sum::<f64>() / n as f64;
+    let x2: Vec<f64> = xs.iter().map(|x| (x - mu).powi(2)).collect();
+    (a, -slope(&xs, &ys), r2(&xs, &ys) - r2(&x2, &ys))
+}
+
+/// R² of the least-squares line y(x).
+fn r2(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    let b = slope(x, y);
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let ss: f64 = x
+        .iter()
+        .zip(y)
+        .map(|(a, c)| (c - my - b * (a - mx)).powi(2))
+        .sum();
+    let tot: f64 = y.iter().map(|c| (c - my).powi(2)).sum();
+    1.0 - ss / tot
+}
+
+fn mean_of(v: impl Iterator<Item = f64>) -> f64 {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    if n == 0 {
+        f64::NAN
+    } else {
+        s / n as f64
+    }
+}
+
+/// Mean and standard error of the mean.
+fn mean_se(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let m = x.iter().sum::<f64>() / n;
+    let var = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+    (m, (var / n).sqrt())
 }
 
 fn slope(x: &[f64], y: &[f64]) -> f64 {
@@ -493,18 +668,43 @@ pub fn fdis3(ctx: &Ctx) -> Result<()> {
     for (scene, label, tag, full) in &ENSEMBLES[1..] {
         let n = size(ctx, *full);
         let ms = members(ctx, scene, n)?;
-        let main = t_sample(&ms, &v0, interval(&v0, 1, 10, 87));
-        let mid = t_sample(&ms, &v0, interval(&v0, 1, 33, 67));
-        let r2 = t_sample(&ms, &v0, interval(&v0, 2, 33, 67));
+        // T = V^(r)/V^(0) − min T, "the minimum of all T" over 10 ≤ i ≤ 87 of row 1 and all
+        // runs: one offset for every interval (per-interval minima shift the smaller
+        // intervals' distributions and made them differ spuriously).
+        let main_r = ratios(&ms, &v0, interval(&v0, 1, 10, 87));
+        let mid_r = ratios(&ms, &v0, interval(&v0, 1, 33, 67));
+        let r2_r = ratios(&ms, &v0, interval(&v0, 2, 33, 67));
+        let tmin = main_r
+            .iter()
+            .flatten()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
+        let main = t_of(&main_r, None, tmin);
         if main.is_empty() {
             return Err(Error::Other(format!("fdis3: no T values for {scene}")));
         }
-        let (expo, rate) = fits(&main);
-        let note = format!("{}; {} values of T", size_note(ctx, n), main.len());
+        let (expo, rate, expness) = fits(&main);
+        let note = format!(
+            "{}; {} values of T; min V(r)/V(0) = {tmin:.3}",
+            size_note(ctx, n),
+            main.len()
+        );
+        let others = [(0.001, 0.01), (0.01, 0.05), (0.05, 0.3)]
+            .iter()
+            .map(|(a, b)| {
+                format!(
+                    "{:.1}–{:.0} %: {:.2}",
+                    a * 100.0,
+                    b * 100.0,
+                    power_exponent(&main, *a, *b)
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(", ");
         ctx.metric_sized(
             &format!("fdis3_power_{tag}"),
             expo,
-            format!("{note}; CDF fit, 2–25 % quantiles"),
+            format!("{note}; CDF fit, 2–25 % quantiles (T from {:.3} to {:.3}); other quantile ranges: {others}", main[(0.02 * main.len() as f64) as usize], main[(0.25 * main.len() as f64) as usize]),
             ctx.opts.quick,
         );
         ctx.metric_sized(
@@ -513,17 +713,42 @@ pub fn fdis3(ctx: &Ctx) -> Result<()> {
             format!("{note}; survival fit, 50–98 % quantiles"),
             ctx.opts.quick,
         );
-        let crit = |x: &[f64], y: &[f64]| {
-            let (p, q) = (x.len() as f64, y.len() as f64);
-            1.63 * ((p + q) / (p * q)).sqrt()
-        };
-        let (k1, k2) = (ks(&main, &mid), ks(&main, &r2));
-        // Ratio of the KS distance to its 1 % critical value: ≤ 1 means no difference found.
-        let worst = (k1 / crit(&main, &mid)).max(k2 / crit(&main, &r2));
+        ctx.metric_sized(
+            &format!("fdis3_exp_tail_{tag}"),
+            expness,
+            format!("{note}; R²(ln S vs T) − R²(ln S vs (T − mean)²) over the 50–98 % quantiles"),
+            ctx.opts.quick,
+        );
+        // Shielded particles (the paper: min T comes from particles that feel only their own
+        // weight, "this occurs frequently, even inside the pile"): V below twice the V of a
+        // row-1 end particle of the monodisperse pile, which carries only its own weight.
+        let own = v0.get(&(1, 1)).cloned().unwrap_or(f64::NAN);
+        let (lo, hi) = (interval(&v0, 1, 10, 87).1, interval(&v0, 1, 10, 87).2);
+        let sel: Vec<f64> = ms
+            .iter()
+            .flat_map(|m| m.iter())
+            .filter(|r| r.row == 1 && (lo..=hi).contains(&r.index))
+            .map(|r| r.v)
+            .collect();
+        let shielded = sel.iter().filter(|v| **v < 2.0 * own).count();
+        ctx.metric_sized(
+            &format!("fdis3_shielded_{tag}"),
+            shielded as f64 / sel.len().max(1) as f64,
+            format!(
+                "{note}; {shielded} of {} row-1 values (10 ≤ i ≤ 87) below 2 V_own = {:.4} (V_own: a row-1 end particle of the monodisperse pile)",
+                sel.len(),
+                2.0 * own
+            ),
+            ctx.opts.quick,
+        );
+        let (sr1, se1, w1) = same_width(&main_r, &mid_r);
+        let (sr2, se2, w2) = same_width(&main_r, &r2_r);
+        let (mid, r2t) = (t_of(&mid_r, None, tmin), t_of(&r2_r, None, tmin));
+        let mean = |t: &[f64]| t.iter().sum::<f64>() / t.len().max(1) as f64;
         ctx.metric_sized(
             &format!("fdis3_ks_{tag}"),
-            worst,
-            format!("{note}; KS(10–87 vs 33–67) = {k1:.3}, KS(10–87 vs row 2 130–164) = {k2:.3}, over the 1 % critical value (samples within a pile are correlated: indicative)"),
+            w1.max(w2),
+            format!("{note}; std of T 10–87 over 33–67 = {sr1:.3} (SE of ln {se1:.3}), over row 2 130–164 = {sr2:.3} (SE of ln {se2:.3}), bootstrap over runs; mean T {:.3}, {:.3}, {:.3}; KS distances {:.3}, {:.3} (for information: the textbook critical value ignores the correlation within a pile)", mean(&main), mean(&mid), mean(&r2t), ks(&main, &mid), ks(&main, &r2t)),
             ctx.opts.quick,
         );
         let hl = histogram(&main, 16, true);
