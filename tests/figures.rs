@@ -142,7 +142,25 @@ fn figures_quick() {
     assert!((e - 0.19886).abs() < 1e-4, "eps = {e}");
     assert_eq!(get("tc_k_over_mij_literal").1, "no");
     assert_eq!(get("eps_k_over_mij_literal").1, "no");
+    // figt (same piles at quick size, g = 0.01): asymmetry about the vacancy 0.048, 0.202,
+    // 0.293 for R = 7, 5, 3; the left line of R = 3 is no local minimum (5 of 6 lines).
+    let (v, h) = get("figt_asym_R7");
+    assert!(v < 0.1 && h == "yes", "asym R = 7 {v}");
+    let (v, h) = get("figt_asym_growing");
+    assert!(v > 0.05 && h == "yes", "asymmetry growth {v}");
+    let (v, h) = get("figt_minima_lines");
+    assert!((v - 5.0 / 6.0).abs() < 1e-3 && h == "no", "line minima {v}");
+    // FPA for c = -1/750: none at g = 9.81 (std 6.8 degrees), fixed at g = 1 (0.05).
+    let (v, h) = get("fpa_m1_750");
+    assert!(v > 4.0 && h == "no", "std phi(-1/750, 9.81) {v}");
+    let (v, h) = get("fpa_m1_750_g1");
+    assert!(v < 1.0 && h == "yes", "std phi(-1/750, 1) {v}");
+    // The flat 60-degree L0 = 20 pile has a 2.5 % dip at g = 0.1.
+    let (v, h) = get("flat60_no_dip_20");
+    assert!(v > 0.01 && h == "no", "flat60 L0 = 20 dip {v}");
     // Full-size statistics are not judged on the quick ensembles.
+    assert_eq!(get("fdis3_intervals_1_30").1, "not measured at this size");
+    assert_eq!(get("fdis_dip").1, "not measured at this size");
     assert_eq!(get("fdis3_power_1_30").1, "not measured at this size");
 
     // Ensembles are resumable: 4 members each, and a rerun does not rewrite them.

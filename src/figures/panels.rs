@@ -486,6 +486,59 @@ fn fnet_g_sweep(ctx: &Ctx) -> Result<()> {
         &ch.log(true, false),
         &csv_text(&["series", "g", "xi", "dip", "horizontal_contacts"], &rows),
     )?;
+    // Fixed principal axes across g: std of φ(1) over the outer parts (as fphi).
+    let mut fpa = Vec::new();
+    for (ci, (_, _, c)) in cs.iter().enumerate() {
+        if *c == 0.0 {
+            continue;
+        }
+        for (gi, g) in gs.iter().enumerate() {
+            fpa.push((ci, *g, outer_phi_std(&rs[ci * gs.len() + gi]).0));
+        }
+    }
+    let fsweep = |ci: usize| {
+        fpa.iter()
+            .filter(|x| x.0 == ci)
+            .map(|(_, g, s)| format!("g={g}: {s:.2}°"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let fat = |ci: usize, g: f64| {
+        fpa.iter()
+            .find(|x| x.0 == ci && (x.1 - g).abs() < 1e-9)
+            .map_or(f64::NAN, |x| x.2)
+    };
+    // Largest g up to which every smaller swept g has FPA (std φ < 2°) for c = −1/750.
+    let mut up: Vec<(f64, f64)> = fpa
+        .iter()
+        .filter(|x| x.0 == 1)
+        .map(|x| (x.1, x.2))
+        .collect();
+    up.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let fgmax = up
+        .iter()
+        .take_while(|x| x.1 < 2.0)
+        .map(|x| x.0)
+        .fold(f64::NAN, f64::max);
+    ctx.metric_sized(
+        "fphi_outer_std_m1_750_g1",
+        fat(1, 1.0),
+        format!(
+            "g = 1; c = -1/750: {}; c = -1/150: {}",
+            fsweep(1),
+            fsweep(2)
+        ),
+        false,
+    );
+    ctx.metric_sized(
+        "fphi_fpa_m1_750_gmax",
+        fgmax,
+        format!(
+            "largest swept g up to which every smaller g has std φ < 2° for c = -1/750: {}",
+            fsweep(1)
+        ),
+        quick_sweep(ctx),
+    );
     let gi = |g: f64| gs.iter().position(|x| (x - g).abs() < 1e-9);
     let at = |ci: usize, g: f64| gi(g).map_or(f64::NAN, |k| dip[&(ci, k)]);
     let sweep = |ci: usize| {
@@ -495,7 +548,7 @@ fn fnet_g_sweep(ctx: &Ctx) -> Result<()> {
             .collect::<Vec<_>>()
             .join(", ")
     };
-    let quick = ctx.opts.quick;
+    let quick = quick_sweep(ctx);
     ctx.metric_sized(
         "fnet_dip_m1_750_g1",
         at(1, 1.0),
@@ -601,23 +654,8 @@ pub fn fphi(ctx: &Ctx) -> Result<()> {
     }
     panel(ctx, "fphi-a", &a, &csv)?;
     panel(ctx, "fphi-b", &b, &csv)?;
-    // φ in the outer parts (0.05 ≤ X ≤ 0.3 on the left, mirrored on the right as 180 − φ).
     for ((scene, _, tag), r) in FNET.iter().zip(&rs) {
-        let outer: Vec<f64> = row(r, 1)
-            .iter()
-            .filter_map(|s| {
-                if (0.05..=0.3).contains(&s.x_scaled) {
-                    Some(s.phi)
-                } else if (0.7..=0.95).contains(&s.x_scaled) {
-                    Some(180.0 - s.phi)
-                } else {
-                    None
-                }
-            })
-            .collect();
-        let m = mean(outer.iter().cloned());
-        let sd =
-            (outer.iter().map(|p| (p - m).powi(2)).sum::<f64>() / outer.len().max(1) as f64).sqrt();
+        let (sd, m) = outer_phi_std(r);
         ctx.metric(
             &format!("fphi_outer_std_{tag}"),
             sd,
@@ -625,6 +663,31 @@ pub fn fphi(ctx: &Ctx) -> Result<()> {
         );
     }
     Ok(())
+}
+
+fn quick_sweep(ctx: &Ctx) -> bool {
+    ctx.opts.quick
+}
+
+/// φ in the outer parts (0.05 ≤ X ≤ 0.3 on the left, mirrored on the right as 180 − φ): its
+/// standard deviation and mean (degrees). Fixed principal axes: a small std.
+fn outer_phi_std(r: &ResultSet) -> (f64, f64) {
+    let outer: Vec<f64> = row(r, 1)
+        .iter()
+        .filter_map(|s| {
+            if (0.05..=0.3).contains(&s.x_scaled) {
+                Some(s.phi)
+            } else if (0.7..=0.95).contains(&s.x_scaled) {
+                Some(180.0 - s.phi)
+            } else {
+                None
+            }
+        })
+        .collect();
+    let m = mean(outer.iter().cloned());
+    let sd =
+        (outer.iter().map(|p| (p - m).powi(2)).sum::<f64>() / outer.len().max(1) as f64).sqrt();
+    (sd, m)
 }
 
 const FIGT: &[(&str, usize)] = &[
@@ -729,6 +792,23 @@ pub fn figt(ctx: &Ctx) -> Result<()> {
                 None => jump_ok = false,
             }
         }
+        // Asymmetry about the vacancy: the particles of row 1 mirrored through x_v, from the
+        // outer neighbours of the two line particles inwards (|x − x_v| ≤ 4 d0).
+        let mut asym: f64 = 0.0;
+        for s in r1
+            .iter()
+            .filter(|s| (px(s) - xv).abs() <= 4.0 * d0 + 0.3 * d0)
+        {
+            let mirror = 2.0 * xv - px(s);
+            if let Some(m) = r1.iter().find(|q| (px(q) - mirror).abs() < 0.3 * d0) {
+                asym = asym.max((s.v - m.v).abs());
+            }
+        }
+        ctx.metric(
+            &format!("figt_asym_R{rr}"),
+            asym / v0,
+            format!("{scene}: max |V(x_v + u) − V(x_v − u)|/V_complete over |u| ≤ 4 d0"),
+        );
         // X of the vacancy in the stress records' convention (X of row-1 particle 1 + offset).
         let xs = r1
             .first()
@@ -746,6 +826,18 @@ pub fn figt(ctx: &Ctx) -> Result<()> {
         lines_min += line_ok;
         all_jump &= jump_ok;
     }
+    let m = super::lock(&ctx.metrics).clone();
+    let g = |k: &str| m.get(k).map(|x| x.value).unwrap_or(f64::NAN);
+    ctx.metric(
+        "figt_asym_growing",
+        (g("figt_asym_R5") - g("figt_asym_R7")).min(g("figt_asym_R3") - g("figt_asym_R5")),
+        format!(
+            "asymmetry about the vacancy: R = 7 {:.3}, R = 5 {:.3}, R = 3 {:.3}",
+            g("figt_asym_R7"),
+            g("figt_asym_R5"),
+            g("figt_asym_R3")
+        ),
+    );
     ctx.metric(
         "figt_line_minima",
         lines_min as f64 / (2 * FIGT.len()) as f64,
@@ -824,6 +916,63 @@ pub fn fig2(ctx: &Ctx) -> Result<()> {
         &profile_csv(&[("L0=20", &rs[0]), (l40, &rs[1])], &[0]),
     )?;
     ctx.metric("fig2a_dip_20", centre_dip(&p20), ctx.size_note(&a20));
+    // The flat scenes' g = 0.1 is ours (g = 9.81 collapses them): the dip of V(0) against g.
+    let sweep_g = [0.03, 0.1, 0.3, 1.0, 3.0];
+    let jobs: Vec<Job> = [&a20, &a40]
+        .iter()
+        .flat_map(|j| {
+            sweep_g.iter().map(move |g| {
+                let mut o = j.overrides.clone();
+                o.push(format!("protocol.g={g:?}"));
+                Job::new(&j.scene, &o)
+            })
+        })
+        .collect();
+    let srs = ctx.run_all(&jobs);
+    let mut desc = Vec::new();
+    let mut dips = std::collections::BTreeMap::new();
+    for (k, r) in srs.iter().enumerate() {
+        let (l, g) = (
+            if k < sweep_g.len() { 20 } else { 40 },
+            sweep_g[k % sweep_g.len()],
+        );
+        let d = match r {
+            Ok(r) if r.summary.converged => centre_dip(&row(r, 0)),
+            _ => f64::NAN,
+        };
+        dips.insert((l, k % sweep_g.len()), d);
+        desc.push(format!(
+            "L0={l} g={g}: {}",
+            if d.is_finite() {
+                format!("{d:.4}")
+            } else {
+                "no static state".into()
+            }
+        ));
+    }
+    let desc = desc.join(", ");
+    // Largest swept g at which L0 = 20 still has a dip (> 0.005).
+    let gmax20 = (0..sweep_g.len())
+        .filter(|k| dips[&(20, *k)] > 0.005)
+        .map(|k| sweep_g[k])
+        .fold(f64::NAN, f64::max);
+    let none20 = (0..sweep_g.len())
+        .filter(|k| dips[&(20, *k)] <= 0.005)
+        .map(|k| sweep_g[k])
+        .fold(f64::NAN, f64::min);
+    ctx.metric_sized("fig2a_dip_20_gmax", gmax20, desc.clone(), quick);
+    // Is there a g at which L0 = 20 has no dip and L0 = 40 has one?
+    let both = (0..sweep_g.len())
+        .filter(|k| dips[&(20, *k)] <= 0.005 && dips[&(40, *k)] > 0.005)
+        .count();
+    ctx.metric_sized(
+        "fig2a_dip_40_only",
+        both as f64,
+        format!(
+            "swept g with dip(20) <= 0.005 < dip(40); L0 = 20 has no dip from g = {none20}; {desc}"
+        ),
+        quick,
+    );
     ctx.metric_sized("fig2a_dip_40", centre_dip(&p40), ctx.size_note(&a40), quick);
     let hend = |p: &[&StressRecord]| {
         let c = p
