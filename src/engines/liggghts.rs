@@ -37,32 +37,22 @@
 //! - After the loop a `run 0` re-evaluates forces at the final positions and full-step
 //!   velocities (as the native observables do) and writes the final dumps at full precision.
 
-use super::dump::{self, DumpKind, Frame};
-use super::lammps::{
-    add_bottom_wall_contacts, apply_checks, atom_types, first_check, log_tail_of, num, read_checks,
-    run_with_limit,
+use super::dump::{self, Frame};
+use super::lammps_family::{
+    self as family, num, Dialect, Identity, ATOMS_DUMP, CHECKS, CONTACTS_DUMP, SCREEN,
 };
-use super::{Engine, PeerOptions, PeerState};
+pub use super::lammps_family::{Deck, DATA, INPUT};
+use super::{PeerOptions, PeerState};
 use crate::error::{Error, Result};
-use crate::io::ResultSet;
-use crate::scene::build::{self, InitialState};
-use crate::scene::{IntegratorKind, Scene};
+use crate::observe::Contact;
+use crate::scene::build::InitialState;
+use crate::scene::Scene;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 
 /// Environment variable naming the `liggghts` binary.
 pub const ENV_VAR: &str = "PILESTRESS_LIGGGHTS";
-/// Names of the binary on PATH.
-const BINARIES: &[&str] = &["liggghts", "lmp_auto"];
-/// Files of the deck and of its output.
-pub const INPUT: &str = "in.pile";
-pub const DATA: &str = "data.pile";
-const CHECKS: &str = "checks.txt";
-const ATOMS_DUMP: &str = "final_atoms.dump";
-const CONTACTS_DUMP: &str = "final_contacts.dump";
-/// The run's screen output (LIGGGHTS runs with `-log none`: see `run_with_log`).
-const SCREEN: &str = "screen.txt";
 
 /// Columns of `compute pair/gran/local pos id force delta` (fixed by LIGGGHTS's code):
 /// x1 y1 z1 x2 y2 z2 id1 id2 periodic-flag fx fy fz delta, force on id1 from id2.
@@ -70,103 +60,159 @@ const PAIR_COLUMNS: usize = 13;
 
 pub struct Liggghts;
 
-fn engine_err(message: String, log_tail: String) -> Error {
-    Error::Engine {
-        engine: "liggghts".into(),
-        message,
-        log_tail,
+impl Dialect for Liggghts {
+    const ID: Identity = Identity {
+        engine: "liggghts",
+        title: "LIGGGHTS",
+        env_var: ENV_VAR,
+        binaries: &["liggghts", "lmp_auto"],
+        bin_flag: "--bin",
+        integrate_fix: "nve/sphere",
+        // LIGGGHTS runs with `-log none` (see `command`): the screen output is the log.
+        log: SCREEN,
+        log_name: "the screen output",
+        variables: "variables",
+    };
+    fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
+        deck(scene, init)
+    }
+    fn version_of(binary: &Path) -> Option<String> {
+        version_of(binary)
+    }
+    fn check_options(opts: &PeerOptions) -> Result<()> {
+        if opts.mpi.is_some_and(|n| n > 1) {
+            return Err(family::engine_err(
+                "liggghts",
+                "engine liggghts runs on one process only (--mpi is for lammps)".into(),
+                String::new(),
+            ));
+        }
+        Ok(())
+    }
+    fn command(binary: &Path, _opts: &PeerOptions) -> Command {
+        // Unbuffered, and no log file: some fatal errors abort through MPI and would lose
+        // buffered output, so the screen (kept in screen.txt) is the log.
+        let mut cmd = if Path::new("/usr/bin/stdbuf").is_file() {
+            let mut c = Command::new("/usr/bin/stdbuf");
+            c.args(["-o0", "-e0"]).arg(binary);
+            c
+        } else {
+            Command::new(binary)
+        };
+        cmd.args(["-in", INPUT, "-log", "none"]);
+        cmd
+    }
+    /// LIGGGHTS can report an ERROR and still exit 0 on some paths.
+    fn reported_error(log: &str) -> Option<String> {
+        log.lines()
+            .find(|l| l.trim_start().starts_with("ERROR"))
+            .map(|l| format!("liggghts reported an error: {}", l.trim()))
+    }
+    /// The masses must be the pilestress masses (a wrong density or `set` would show here).
+    fn check_atoms(init: &InitialState, atoms: &Frame, arr: &dump::AtomArrays) -> Result<()> {
+        for i in 0..init.len() {
+            let (a, b) = (arr.mass[i], init.mass[i]);
+            if (a - b).abs() > 1e-12 * b.abs() {
+                return Err(Error::Data {
+                    path: atoms.path.clone(),
+                    message: format!("atom {} has mass {a} where the scene has {b}", i + 1),
+                });
+            }
+        }
+        Ok(())
+    }
+    fn pair_contacts(
+        init: &InitialState,
+        arr: &dump::AtomArrays,
+        cont: &Frame,
+    ) -> Result<Vec<Contact>> {
+        let n = init.len();
+        let names: Vec<String> = (1..=PAIR_COLUMNS).map(|c| format!("c_pg[{c}]")).collect();
+        let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+        let cc = cont.columns_of(&refs)?;
+        let mut contacts = Vec::new();
+        for r in &cont.rows {
+            // Columns 7, 8: ids; 10, 11: force on id1 (x, y); 13: overlap delta.
+            let (fx, fy) = (r[cc[9]], r[cc[10]]);
+            let delta = r[cc[12]];
+            let a = dump::as_index(r[cc[6]], cont, "contact atom id")?;
+            let b = dump::as_index(r[cc[7]], cont, "contact atom id")?;
+            if a == 0 || b == 0 || a > n || b > n {
+                return Err(Error::Data {
+                    path: cont.path.clone(),
+                    message: format!("contact ({a}, {b}) names atoms outside 1..{n}"),
+                });
+            }
+            // Signed normal force (> 0 repulsive): the force on id1 along id2 → id1.
+            let (dx, dz) = (arr.x[a - 1] - arr.x[b - 1], arr.z[a - 1] - arr.z[b - 1]);
+            let rr = (dx * dx + dz * dz).sqrt();
+            let fn_ = if rr > 0.0 {
+                (fx * dx + fy * dz) / rr
+            } else {
+                0.0
+            };
+            if let Some(c) =
+                dump::pair_contact(cont, (r[cc[6]], r[cc[7]]), (fx, fy), fn_, |_, _| delta, arr)?
+            {
+                contacts.push(c);
+            }
+        }
+        Ok(contacts)
+    }
+    fn finish(st: &mut PeerState, _atoms: &Frame, _opts: &PeerOptions) -> Result<()> {
+        // How much stricter the in-deck KE/PE was: its PE bound against the exact pair PE.
+        let deltas: Vec<f64> = st
+            .contacts
+            .iter()
+            .filter(|c| c.j >= 0)
+            .map(|c| c.overlap)
+            .collect();
+        if !deltas.is_empty() {
+            let sum: f64 = deltas.iter().sum();
+            let sq: f64 = deltas.iter().map(|d| d * d).sum();
+            let bound = sum * sum / deltas.len() as f64;
+            st.notes.push(format!(
+                "KE/PE in LIGGGHTS used the pair-PE lower bound k (sum delta)(mean delta)/2 = {:.4} of the exact k sum delta^2/2 at the final state",
+                bound / sq
+            ));
+        }
+        st.notes.push(
+            "criteria evaluated inside LIGGGHTS: residual and stress from the step's forces (half-step velocity); checks between `run ... pre no post no` chunks of static.check_every steps (no fix halt in LIGGGHTS)".into(),
+        );
+        Ok(())
     }
 }
 
 /// Refuse what the deck cannot reproduce, before anything runs.
 pub fn check_supported(scene: &Scene) -> Result<()> {
-    if scene.protocol.integrator != IntegratorKind::Verlet {
-        return Err(engine_err(
-            format!(
-                "engine liggghts supports only protocol.integrator = verlet (fix nve/sphere), got {}",
-                scene.protocol.integrator.name()
-            ),
-            String::new(),
-        ));
-    }
-    if scene.pile.polydispersity.is_some() {
-        return Err(engine_err(
-            "engine liggghts does not support pile.polydispersity (diameter growth) yet".into(),
-            String::new(),
-        ));
-    }
-    Ok(())
-}
-
-/// The deck: input script and data file.
-#[derive(Debug, Clone)]
-pub struct Deck {
-    pub input: String,
-    pub data: String,
+    family::check_supported(&Liggghts::ID, scene)
 }
 
 /// Build the deck for a scene (positions after `build` and `jitter`).
 pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     check_supported(scene)?;
-    let d0 = init.geometry.d0;
-    let (types, kinds) = atom_types(init);
-    let nt = kinds.len();
-    let dmax = init.diameter.iter().cloned().fold(0.0, f64::max);
-    let xlo = init.x.iter().cloned().fold(f64::INFINITY, f64::min) - 5.0 * dmax;
-    let xhi = init.x.iter().cloned().fold(f64::NEG_INFINITY, f64::max) + 5.0 * dmax;
-    let ylo = -5.0 * dmax;
-    let yhi = init.z.iter().cloned().fold(f64::NEG_INFINITY, f64::max) + 5.0 * dmax;
     let name = scene.display_name();
-
-    let mut data = String::new();
-    let _ = writeln!(
-        data,
-        "LIGGGHTS data file of pilestress scene {name}: ids = pilestress id + 1, y = pilestress z, density = 2D density m/(pi r^2) (masses are also set in {INPUT})"
+    let data = family::data_file(
+        init,
+        &format!("LIGGGHTS data file of pilestress scene {name}: ids = pilestress id + 1, y = pilestress z, density = 2D density m/(pi r^2) (masses are also set in {INPUT})"),
+        "Atoms",
+        |i| {
+            let r = 0.5 * init.diameter[i];
+            num(init.mass[i] / (std::f64::consts::PI * r * r))
+        },
     );
-    let _ = writeln!(data);
-    let _ = writeln!(data, "{} atoms", init.len());
-    let _ = writeln!(data, "{nt} atom types");
-    let _ = writeln!(data);
-    let _ = writeln!(data, "{} {} xlo xhi", num(xlo), num(xhi));
-    let _ = writeln!(data, "{} {} ylo yhi", num(ylo), num(yhi));
-    let _ = writeln!(data, "{} {} zlo zhi", num(-0.5 * d0), num(0.5 * d0));
-    let _ = writeln!(data);
-    let _ = writeln!(data, "Atoms");
-    let _ = writeln!(data);
-    for (i, t) in types.iter().enumerate() {
-        let r = 0.5 * init.diameter[i];
-        let rho = init.mass[i] / (std::f64::consts::PI * r * r);
-        let _ = writeln!(
-            data,
-            "{} {} {} {} {} {} 0",
-            i + 1,
-            t,
-            num(init.diameter[i]),
-            num(rho),
-            num(init.x[i]),
-            num(init.z[i])
-        );
-    }
 
+    let (_, kinds) = family::atom_types(init);
+    let nt = kinds.len();
     let mat = &scene.material;
     let (k, mu) = (mat.k(), mat.mu());
     let pr = &scene.protocol;
-    let st = &scene.stop;
-    let every = st.check_every.max(1);
-    let c0 = first_check(scene);
+    let every = scene.stop.check_every.max(1);
+    let c0 = family::first_check(scene);
     let flat = init.walls.bottom.is_some();
     let zw = init.walls.bottom.unwrap_or(0.0);
     let has_fixed = init.info.iter().any(|p| p.fixed);
     let has_xheld = init.info.iter().any(|p| p.x_fixed);
-    let type_list = |role: u8| -> String {
-        kinds
-            .iter()
-            .enumerate()
-            .filter(|(_, k)| k.0 == role)
-            .map(|(t, _)| (t + 1).to_string())
-            .collect::<Vec<_>>()
-            .join(" ")
-    };
     // Model keywords follow the model names in pair_style, but come after the wall style
     // and its arguments in fix wall/gran (the LIGGGHTS 3.8 parser insists on that order).
     let model_names = "model hooke/stiffness tangential no_history";
@@ -179,45 +225,20 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
 
     let mut s = String::new();
     macro_rules! w { ($($t:tt)*) => { let _ = writeln!(s, $($t)*); } }
-    w!("# LIGGGHTS deck of pilestress scene {name}");
-    if !scene.scene.description.is_empty() {
-        w!("# {}", scene.scene.description);
-    }
-    w!(
-        "# Generated by pilestress {} (`pilestress export liggghts`); run by hand with",
-        env!("CARGO_PKG_VERSION")
+    family::preamble(
+        &mut s,
+        &Liggghts::ID,
+        scene,
+        &format!("stdbuf -o0 -e0 liggghts -in {INPUT} -log none"),
+        &["communicate     single vel yes", "newton          off"],
     );
-    w!("#   stdbuf -o0 -e0 liggghts -in {INPUT} -log none");
-    w!("# It starts from the positions pilestress builds ({DATA}) and applies the native");
-    w!("# solver's physics: F_n = k delta - mu v_n, no tangential force, velocity Verlet,");
-    w!(
-        "# gravity ramped over {} steps, and the same three-part stopping rule.",
-        pr.ramp_steps
-    );
-    w!("# Output: {ATOMS_DUMP}, {CONTACTS_DUMP} (final state), {CHECKS} (criteria per check).");
-    w!("");
-    w!("units           si");
-    w!("dimension       2");
-    w!("boundary        f f p");
-    w!("atom_style      sphere");
-    w!("atom_modify     map array");
-    w!("# the granular pair style needs ghost velocities");
-    w!("communicate     single vel yes");
-    w!("newton          off");
-    w!("read_data       {DATA}");
-    w!("");
     w!("# Masses per type, exactly the pilestress masses.");
-    for (t, kd) in kinds.iter().enumerate() {
-        let role = ["immobile", "mobile", "held in x"][kd.0 as usize];
-        w!(
-            "set             type {} mass {}   # {role}, d = {} m",
-            t + 1,
-            num(kd.2),
-            num(kd.1)
-        );
-    }
+    family::set_masses(&mut s, &kinds);
     if has_fixed {
-        w!("group           immobile type {}", type_list(0));
+        w!(
+            "group           immobile type {}",
+            family::type_list(&kinds, 0)
+        );
         w!("group           mobile subtract all immobile");
     } else {
         // LIGGGHTS 3.8 has no `group ID empty`: without immobile particles every type is mobile.
@@ -225,7 +246,10 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
         w!("group           mobile type {}", all.join(" "));
     }
     if has_xheld {
-        w!("group           xheld type {}", type_list(2));
+        w!(
+            "group           xheld type {}",
+            family::type_list(&kinds, 2)
+        );
     }
     w!("");
     w!(
@@ -233,9 +257,7 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
         num(k),
         num(mu)
     );
-    w!("variable        k equal {}", num(k));
-    w!("variable        mu equal {}", num(mu));
-    w!("variable        g equal {}", num(pr.g));
+    family::law_variables(&mut s, scene);
     w!(
         "fix             kn all property/global kn peratomtypepair {nt} {}",
         pair_values(&num(k))
@@ -258,25 +280,7 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     );
     w!("pair_style      gran {model}");
     w!("pair_coeff      * *");
-    w!("neighbor        {} bin", num(scene.neighbor.skin * d0));
-    w!("neigh_modify    delay 0 every 1 check yes");
-    if has_fixed {
-        w!("# Immobile particles never interact (a squeezed bumpy base overlaps itself).");
-        w!("neigh_modify    exclude group immobile immobile");
-    }
-    w!("timestep        {}", num(pr.dt));
-    w!("");
-    w!("# Velocity Verlet on mobile particles; immobile ones are in no integrating fix.");
-    w!("fix             integrate mobile nve/sphere");
-    w!(
-        "# Gravity g*min(step/N, 1), N = {} (no two-argument min() in variables).",
-        pr.ramp_steps
-    );
-    w!(
-        "variable        gnow equal v_g*((step<{n})*step/{n}+(step>={n}))",
-        n = pr.ramp_steps.max(1)
-    );
-    w!("fix             gravity mobile gravity v_gnow vector 0 -1 0");
+    family::neighbors_integration_gravity(&mut s, &Liggghts::ID, scene, init);
     if flat {
         w!(
             "# Flat base: a plane at y = {} with the same model (the wall has material type 1;",
@@ -288,13 +292,7 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
             num(zw)
         );
     }
-    if has_xheld {
-        w!("# The outermost row-0 particles are held in x by the side walls.");
-        w!("fix             sidewalls xheld setforce 0.0 NULL NULL");
-    }
-    w!("fix             planar all enforce2d");
-    w!("");
-    w!("# ---- stopping rule, evaluated every {every} steps from step {c0} ----");
+    family::side_walls_and_rule_heading(&mut s, init, every, c0);
     w!("# Contacts (defined before the first run): x1 y1 z1 x2 y2 z2 id1 id2 periodic fx fy fz delta");
     w!("compute         pg all pair/gran/local pos id force delta");
     w!("# (1) kinetic / elastic energy. compute reduce has no sumsq in LIGGGHTS 3.8 and pair gran");
@@ -305,57 +303,25 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     w!("compute         dsum all reduce sum c_pg[13]");
     w!("compute         dave all reduce ave c_pg[13]");
     if flat {
-        w!(
-            "variable        pen atom (c_rad-(y-{zw}))*(c_rad>(y-{zw}))",
-            zw = num(zw)
-        );
-        w!("variable        pewall atom 0.5*v_k*v_pen^2");
-        w!("compute         pew mobile reduce sum v_pewall");
+        family::wall_energy(&mut s, zw);
         w!("variable        pe equal 0.5*v_k*c_dsum*c_dave+c_pew");
     } else {
         w!("variable        pe equal 0.5*v_k*c_dsum*c_dave");
     }
-    w!("variable        kepe equal (v_pe>0)*c_ke/(v_pe+(v_pe<=0))+(v_pe<=0)*1e300");
-    w!("# (2) largest net force (gravity included) over m g; x-held particles have fx = 0");
-    w!("variable        fres atom sqrt(fx^2+fy^2)/(mass*v_g)");
-    w!("compute         fres mobile reduce max v_fres");
-    w!("variable        resid equal c_fres");
-    w!("# (3) largest change of a stress component since the previous check / largest component.");
-    w!("# Per-particle stress, compression positive, over the cell area V = (sqrt(3)/2) d^2:");
-    w!("# -stress/atom (pair part; LIGGGHTS order xx yy zz xy xz yz) / V, plus the wall contact.");
-    w!("compute         S all stress/atom pair");
-    w!("variable        area atom 2*sqrt(3)*c_rad^2");
-    w!("variable        sxx atom -c_S[1]/v_area");
-    if flat {
-        w!("variable        syy atom (-c_S[2]+(c_rad-0.5*v_pen)*(v_k*v_pen-v_mu*vy)*(v_pen>0))/v_area");
-    } else {
-        w!("variable        syy atom -c_S[2]/v_area");
-    }
-    w!("variable        sxy atom -c_S[4]/v_area");
-    w!("# f_prev holds the values of the previous check (its fix runs after the print and the decision).");
-    w!("variable        dxx atom abs(v_sxx-f_prev[1])");
-    w!("variable        dyy atom abs(v_syy-f_prev[2])");
-    w!("variable        dxy atom abs(v_sxy-f_prev[3])");
-    w!("variable        axx atom abs(v_sxx)");
-    w!("variable        ayy atom abs(v_syy)");
-    w!("variable        axy atom abs(v_sxy)");
-    w!("compute         dsig all reduce max v_dxx v_dyy v_dxy");
-    w!("compute         asig all reduce max v_axx v_ayy v_axy");
-    w!("# (no two-argument max() in variables: a*(a>=b)+b*(a<b))");
-    w!("variable        d12 equal c_dsig[1]*(c_dsig[1]>=c_dsig[2])+c_dsig[2]*(c_dsig[1]<c_dsig[2])");
-    w!("variable        dmax equal v_d12*(v_d12>=c_dsig[3])+c_dsig[3]*(v_d12<c_dsig[3])");
-    w!("variable        a12 equal c_asig[1]*(c_asig[1]>=c_asig[2])+c_asig[2]*(c_asig[1]<c_asig[2])");
-    w!("variable        amax equal v_a12*(v_a12>=c_asig[3])+c_asig[3]*(v_a12<c_asig[3])");
-    w!("# the first check after the ramp has no previous stress (as in pilestress): infinite");
-    w!(
-        "variable        dsig equal (step>={c1})*(v_amax>0)*v_dmax/(v_amax+(v_amax<=0))+((step<{c1})+(v_amax<=0)>0)*1e300",
-        c1 = c0 + every
+    family::residual_and_stress(
+        &mut s,
+        flat,
+        [
+            "# -stress/atom (pair part; LIGGGHTS order xx yy zz xy xz yz) / V, plus the wall contact.",
+            "compute         S all stress/atom pair",
+        ],
     );
-    w!(
-        "variable        done equal (step>={c0})*(v_kepe<{})*(v_resid<{})*(v_dsig<{})",
-        num(st.ke_over_pe),
-        num(st.residual),
-        num(st.stress_change)
+    family::stress_change_and_decision(
+        &mut s,
+        &Liggghts::ID,
+        scene,
+        every,
+        "the print and the decision",
     );
     w!("# Initialise LIGGGHTS's compute bookkeeping at step 0 (fix store/state cannot be");
     w!("# created before the first run); forces at rest, so the dynamics is untouched.");
@@ -432,250 +398,11 @@ pub fn version_of(binary: &Path) -> Option<String> {
         })
 }
 
-/// Parse the final dumps into a peer state (wall contacts rebuilt from positions).
-fn parse_state(scene: &Scene, init: &InitialState, dir: &Path) -> Result<(PeerState, Frame)> {
-    let n = init.len();
-    let atoms = dump::read_last_frame(&dir.join(ATOMS_DUMP), DumpKind::Atoms)?;
-    let arr = dump::atom_arrays(&atoms, n)?;
-    // The masses must be the pilestress masses (a wrong density or `set` would show here).
-    for i in 0..n {
-        let (a, b) = (arr.mass[i], init.mass[i]);
-        if (a - b).abs() > 1e-12 * b.abs() {
-            return Err(Error::Data {
-                path: atoms.path.clone(),
-                message: format!("atom {} has mass {a} where the scene has {b}", i + 1),
-            });
-        }
-    }
-    let cont = dump::read_last_frame(&dir.join(CONTACTS_DUMP), DumpKind::Entries)?;
-    let names: Vec<String> = (1..=PAIR_COLUMNS).map(|c| format!("c_pg[{c}]")).collect();
-    let refs: Vec<&str> = names.iter().map(String::as_str).collect();
-    let cc = cont.columns_of(&refs)?;
-    let mut contacts = Vec::new();
-    for r in &cont.rows {
-        // Columns 7, 8: ids; 10, 11: force on id1 (x, y); 13: overlap delta.
-        let (fx, fy) = (r[cc[9]], r[cc[10]]);
-        let delta = r[cc[12]];
-        let a = dump::as_index(r[cc[6]], &cont, "contact atom id")?;
-        let b = dump::as_index(r[cc[7]], &cont, "contact atom id")?;
-        if a == 0 || b == 0 || a > n || b > n {
-            return Err(Error::Data {
-                path: cont.path.clone(),
-                message: format!("contact ({a}, {b}) names atoms outside 1..{n}"),
-            });
-        }
-        // Signed normal force (> 0 repulsive): the force on id1 along id2 → id1.
-        let (dx, dz) = (arr.x[a - 1] - arr.x[b - 1], arr.z[a - 1] - arr.z[b - 1]);
-        let rr = (dx * dx + dz * dz).sqrt();
-        let fn_ = if rr > 0.0 {
-            (fx * dx + fy * dz) / rr
-        } else {
-            0.0
-        };
-        if let Some(c) = dump::pair_contact(
-            &cont,
-            (r[cc[6]], r[cc[7]]),
-            (fx, fy),
-            fn_,
-            |_, _| delta,
-            &arr,
-        )? {
-            contacts.push(c);
-        }
-    }
-    contacts.sort_by_key(|c| (c.i, c.j));
-    contacts.dedup_by_key(|c| (c.i, c.j));
-    add_bottom_wall_contacts(scene, init, &arr, &mut contacts);
-    let dump::AtomArrays {
-        x,
-        z,
-        diameter,
-        mass,
-        ..
-    } = arr;
-    let st = PeerState {
-        x,
-        z,
-        diameter,
-        mass,
-        contacts,
-        steps: atoms.timestep,
-        converged: false,
-        converged_by: String::new(),
-        criteria: Vec::new(),
-        ke_over_pe: f64::NAN,
-        wall_seconds: 0.0,
-        engine_version: String::new(),
-        notes: Vec::new(),
-    };
-    Ok((st, atoms))
-}
-
-impl Liggghts {
-    /// Run and return the result with the screen output (kept beside the result as
-    /// `liggghts.log`).
-    pub fn run_with_log(
-        &self,
-        scene: &Scene,
-        origin: &str,
-        opts: &PeerOptions,
-    ) -> Result<(ResultSet, Vec<u8>)> {
-        check_supported(scene)?;
-        if opts.mpi.is_some_and(|n| n > 1) {
-            return Err(engine_err(
-                "engine liggghts runs on one process only (--mpi is for lammps)".into(),
-                String::new(),
-            ));
-        }
-        let init = build::initial_state(scene, origin)?;
-        let binary = super::find_binary(opts.binary.as_deref(), ENV_VAR, BINARIES).ok_or_else(|| {
-            engine_err(
-                format!("the LIGGGHTS binary was not found: pass --bin PATH, set ${ENV_VAR}, or install LIGGGHTS (Debian: apt-get install liggghts) so that `liggghts` is on PATH"),
-                String::new(),
-            )
-        })?;
-        if !binary.is_file() {
-            return Err(engine_err(
-                format!("the LIGGGHTS binary {} does not exist", binary.display()),
-                String::new(),
-            ));
-        }
-        let tmp;
-        let dir: PathBuf = match &opts.work_dir {
-            Some(d) => {
-                std::fs::create_dir_all(d).map_err(|source| Error::Write {
-                    path: d.clone(),
-                    source,
-                })?;
-                d.clone()
-            }
-            None => {
-                tmp = tempfile::Builder::new()
-                    .prefix("pilestress-liggghts-")
-                    .tempdir()
-                    .map_err(|source| Error::Write {
-                        path: std::env::temp_dir(),
-                        source,
-                    })?;
-                tmp.path().to_path_buf()
-            }
-        };
-        for f in [SCREEN, CHECKS, ATOMS_DUMP, CONTACTS_DUMP] {
-            let _ = std::fs::remove_file(dir.join(f));
-        }
-        self.export_init(scene, &init, &dir)?;
-        // Unbuffered, and no log file: some fatal errors abort through MPI and would lose
-        // buffered output, so the screen (kept in screen.txt) is the log.
-        let mut cmd = if Path::new("/usr/bin/stdbuf").is_file() {
-            let mut c = Command::new("/usr/bin/stdbuf");
-            c.args(["-o0", "-e0"]).arg(&binary);
-            c
-        } else {
-            Command::new(&binary)
-        };
-        cmd.args(["-in", INPUT, "-log", "none"]);
-        let (status, wall) =
-            run_with_limit(cmd, opts.time_limit, &dir, "liggghts", "liggghts", &[])?;
-        let log = std::fs::read(dir.join(SCREEN)).unwrap_or_default();
-        let tail = || log_tail_of(&dir, &[]);
-        if !status.success() {
-            return Err(engine_err(
-                format!(
-                    "liggghts exited with {} (see the screen output in {})",
-                    status,
-                    if opts.work_dir.is_some() {
-                        dir.display().to_string()
-                    } else {
-                        "the kept work dir: rerun with --keep DIR".into()
-                    }
-                ),
-                tail(),
-            ));
-        }
-        // LIGGGHTS can report an ERROR and still exit 0 on some paths.
-        let screen = String::from_utf8_lossy(&log);
-        if let Some(l) = screen.lines().find(|l| l.trim_start().starts_with("ERROR")) {
-            return Err(engine_err(
-                format!("liggghts reported an error: {}", l.trim()),
-                tail(),
-            ));
-        }
-        let wrap = |e: Error| engine_err(format!("cannot read the LIGGGHTS output: {e}"), tail());
-        let (mut st, _atoms) = parse_state(scene, &init, &dir).map_err(wrap)?;
-        let checks = read_checks(&dir.join(CHECKS)).map_err(wrap)?;
-        apply_checks(scene, &checks, &mut st);
-        st.wall_seconds = wall;
-        st.engine_version =
-            version_of(&binary).unwrap_or_else(|| "LIGGGHTS (unknown version)".into());
-        // How much stricter the in-deck KE/PE was: its PE bound against the exact pair PE.
-        let deltas: Vec<f64> = st
-            .contacts
-            .iter()
-            .filter(|c| c.j >= 0)
-            .map(|c| c.overlap)
-            .collect();
-        if !deltas.is_empty() {
-            let sum: f64 = deltas.iter().sum();
-            let sq: f64 = deltas.iter().map(|d| d * d).sum();
-            let bound = sum * sum / deltas.len() as f64;
-            st.notes.push(format!(
-                "KE/PE in LIGGGHTS used the pair-PE lower bound k (sum delta)(mean delta)/2 = {:.4} of the exact k sum delta^2/2 at the final state",
-                bound / sq
-            ));
-        }
-        st.notes.push(
-            "criteria evaluated inside LIGGGHTS: residual and stress from the step's forces (half-step velocity); checks between `run ... pre no post no` chunks of static.check_every steps (no fix halt in LIGGGHTS)".into(),
-        );
-        let res = super::assemble("liggghts", scene, &init, st, &opts.scene_file);
-        Ok((res, log))
-    }
-
-    fn export_init(&self, scene: &Scene, init: &InitialState, dir: &Path) -> Result<Vec<PathBuf>> {
-        let d = deck(scene, init)?;
-        let files = [(INPUT, d.input), (DATA, d.data)];
-        let mut out = Vec::new();
-        for (name, text) in files {
-            let p = dir.join(name);
-            crate::io::write_file_atomic(&p, text.as_bytes())?;
-            out.push(p);
-        }
-        Ok(out)
-    }
-}
-
-impl Engine for Liggghts {
-    fn supports(&self, scene: &Scene) -> Result<()> {
-        check_supported(scene)
-    }
-    fn name(&self) -> &'static str {
-        "liggghts"
-    }
-    fn version(&self, binary: Option<&Path>) -> Option<String> {
-        let b = super::find_binary(binary, ENV_VAR, BINARIES)?;
-        version_of(&b)
-    }
-    fn export(&self, scene: &Scene, origin: &str, dir: &Path) -> Result<Vec<PathBuf>> {
-        check_supported(scene)?;
-        let init = build::initial_state(scene, origin)?;
-        self.export_init(scene, &init, dir)
-    }
-    fn run(&self, scene: &Scene, origin: &str, opts: &PeerOptions) -> Result<ResultSet> {
-        self.run_with_log(scene, origin, opts).map(|(r, _)| r)
-    }
-    fn run_keep(
-        &self,
-        scene: &Scene,
-        origin: &str,
-        opts: &PeerOptions,
-    ) -> Result<(ResultSet, super::ExtraFiles)> {
-        let (r, log) = self.run_with_log(scene, origin, opts)?;
-        Ok((r, vec![("liggghts.log".into(), log)]))
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scene::build;
+    use crate::scene::IntegratorKind;
 
     fn scene() -> Scene {
         Scene::from_toml_str(

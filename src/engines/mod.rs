@@ -1,5 +1,6 @@
 //! Engines behind one trait: the native solver and the peer codes (LAMMPS, LIGGGHTS, YADE).
-//! Adding a peer is one file: implement `Engine` and register it in `all()`.
+//! Adding a peer is one file: implement `Engine` (a LAMMPS-family peer implements
+//! `lammps_family::Dialect` instead) and register it in `all()`.
 //!
 //! A peer adapter exports a self-contained input deck that starts from the very positions
 //! `scene::build` produces, runs the peer binary with a time limit, and parses its dumps
@@ -9,6 +10,7 @@
 
 pub mod dump;
 pub mod lammps;
+mod lammps_family;
 pub mod liggghts;
 pub mod native;
 pub mod yade;
