@@ -14,7 +14,7 @@
 use crate::error::{Error, Result};
 use crate::force::{ForceField, PileField};
 use crate::integrate::{self, Integrator};
-use crate::io::{Criterion, ResultSet, Summary};
+use crate::io::{Criterion, ResultSet, RunEnd, Summary};
 use crate::model::{ContactLaw, Particles};
 use crate::observe::{self, Contact, ParticleRecord, Scale};
 use crate::scene::build::{self, InitialState};
@@ -451,36 +451,28 @@ pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> 
     let criteria = det.criteria();
     let converged_by = crate::io::converged_by(&criteria, converged, pr.max_steps);
     let ke_over_pe = criteria[0].value;
-    let max_overlap = contacts.iter().map(|c| c.overlap).fold(0.0, f64::max) / geo.d0;
     let summary = Summary {
-        scene: scene.display_name(),
-        scene_file: opts.scene_file.clone(),
-        engine: "native".into(),
-        engine_version: format!("pilestress {}", env!("CARGO_PKG_VERSION")),
-        integrator: pr.integrator.name().into(),
-        dt: pr.dt,
-        g: pr.g,
-        ramp_steps: pr.ramp_steps,
-        steps: pile.step,
-        converged,
-        converged_by,
-        criteria,
-        ke_over_pe,
-        wall_seconds: t0.elapsed().as_secs_f64(),
-        version: env!("CARGO_PKG_VERSION").into(),
-        n_particles: records.len(),
-        n_mobile: records.iter().filter(|r| !r.fixed).count(),
-        n_contacts: contacts.len(),
-        l: geo.l,
-        mass,
-        d0: geo.d0,
-        m0: geo.m0,
-        max_overlap_over_d0: max_overlap,
-        invariants: inv,
         neighbor_builds: pile.field.neighbors.builds,
         force_evaluations: pile.field.evaluations,
-        notes,
-        static_solver: None,
+        ..Summary::of_run(
+            scene,
+            &opts.scene_file,
+            &geo,
+            &records,
+            &contacts,
+            inv,
+            RunEnd {
+                engine: "native".into(),
+                engine_version: format!("pilestress {}", env!("CARGO_PKG_VERSION")),
+                steps: pile.step,
+                converged,
+                converged_by,
+                criteria,
+                ke_over_pe,
+                wall_seconds: t0.elapsed().as_secs_f64(),
+                notes,
+            },
+        )
     };
     Ok(ResultSet {
         particles: records,

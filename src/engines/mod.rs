@@ -16,7 +16,7 @@ pub mod native;
 pub mod yade;
 
 use crate::error::{Error, Result};
-use crate::io::{Criterion, ResultSet, Summary};
+use crate::io::{Criterion, ResultSet, RunEnd, Summary};
 use crate::model::{ContactLaw, ParticleInfo};
 use crate::observe::{self, Contact, ParticleRecord, Scale};
 use crate::scene::build::InitialState;
@@ -176,37 +176,25 @@ pub fn assemble(
     };
     let stress = observe::stress_records(&records, &contacts, &scale);
     let inv = observe::invariants(&records, &contacts, g);
-    let d0 = init.geometry.d0;
-    let summary = Summary {
-        scene: scene.display_name(),
-        scene_file: scene_file.to_string(),
-        engine: engine.to_string(),
-        engine_version: st.engine_version,
-        integrator: scene.protocol.integrator.name().into(),
-        dt: scene.protocol.dt,
-        g,
-        ramp_steps: scene.protocol.ramp_steps,
-        steps: st.steps,
-        converged: st.converged,
-        converged_by: st.converged_by,
-        criteria: st.criteria,
-        ke_over_pe: st.ke_over_pe,
-        wall_seconds: st.wall_seconds,
-        version: env!("CARGO_PKG_VERSION").into(),
-        n_particles: records.len(),
-        n_mobile: records.iter().filter(|r| !r.fixed).count(),
-        n_contacts: contacts.len(),
-        l: init.geometry.l,
-        mass,
-        d0,
-        m0: init.geometry.m0,
-        max_overlap_over_d0: contacts.iter().map(|c| c.overlap).fold(0.0, f64::max) / d0,
-        invariants: inv,
-        neighbor_builds: 0,
-        force_evaluations: 0,
-        notes: st.notes,
-        static_solver: None,
-    };
+    let summary = Summary::of_run(
+        scene,
+        scene_file,
+        &init.geometry,
+        &records,
+        &contacts,
+        inv,
+        RunEnd {
+            engine: engine.to_string(),
+            engine_version: st.engine_version,
+            steps: st.steps,
+            converged: st.converged,
+            converged_by: st.converged_by,
+            criteria: st.criteria,
+            ke_over_pe: st.ke_over_pe,
+            wall_seconds: st.wall_seconds,
+            notes: st.notes,
+        },
+    );
     ResultSet {
         particles: records,
         contacts,

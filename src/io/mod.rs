@@ -96,6 +96,71 @@ pub struct Summary {
     pub static_solver: Option<StaticReport>,
 }
 
+/// How a run ended, as its engine reports it: the summary fields that do not follow from
+/// the scene and the final state (`Summary::of_run` counts those).
+#[derive(Debug, Clone)]
+pub struct RunEnd {
+    pub engine: String,
+    pub engine_version: String,
+    pub steps: u64,
+    pub converged: bool,
+    pub converged_by: String,
+    pub criteria: Vec<Criterion>,
+    pub ke_over_pe: f64,
+    pub wall_seconds: f64,
+    pub notes: Vec<String>,
+}
+
+impl Summary {
+    /// The summary of an MD run of `scene` that ended in `records` and `contacts`. What is
+    /// counted from the final state (mobile mass, particle and contact counts, the largest
+    /// overlap) is counted here, so that every engine's summary counts it the same way;
+    /// runs that report more (native counters, the static solver) set those fields with
+    /// struct-update syntax.
+    pub fn of_run(
+        scene: &crate::scene::Scene,
+        scene_file: &str,
+        geometry: &crate::scene::build::Geometry,
+        records: &[ParticleRecord],
+        contacts: &[Contact],
+        invariants: Invariants,
+        end: RunEnd,
+    ) -> Summary {
+        let pr = &scene.protocol;
+        Summary {
+            scene: scene.display_name(),
+            scene_file: scene_file.to_string(),
+            engine: end.engine,
+            engine_version: end.engine_version,
+            integrator: pr.integrator.name().into(),
+            dt: pr.dt,
+            g: pr.g,
+            ramp_steps: pr.ramp_steps,
+            steps: end.steps,
+            converged: end.converged,
+            converged_by: end.converged_by,
+            criteria: end.criteria,
+            ke_over_pe: end.ke_over_pe,
+            wall_seconds: end.wall_seconds,
+            version: env!("CARGO_PKG_VERSION").into(),
+            n_particles: records.len(),
+            n_mobile: records.iter().filter(|r| !r.fixed).count(),
+            n_contacts: contacts.len(),
+            l: geometry.l,
+            mass: records.iter().filter(|r| !r.fixed).map(|r| r.mass).sum(),
+            d0: geometry.d0,
+            m0: geometry.m0,
+            max_overlap_over_d0: contacts.iter().map(|c| c.overlap).fold(0.0, f64::max)
+                / geometry.d0,
+            invariants,
+            neighbor_builds: 0,
+            force_evaluations: 0,
+            notes: end.notes,
+            static_solver: None,
+        }
+    }
+}
+
 /// What the quasi-static solver did along the gravity path, and the buckling indicator.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StaticReport {

@@ -25,7 +25,7 @@ pub mod skyline;
 pub mod system;
 
 use crate::error::Result;
-use crate::io::{Criterion, ResultSet, StaticReport, Summary};
+use crate::io::{Criterion, ResultSet, RunEnd, StaticReport, Summary};
 use crate::model::{ContactLaw, Particles};
 use crate::observe::{self, Contact, ParticleRecord, Scale};
 use crate::scene::build::{self, InitialState};
@@ -297,36 +297,12 @@ pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> 
             stats.negative_curvature_steps
         ));
     }
-    let max_overlap = contacts.iter().map(|c| c.overlap).fold(0.0, f64::max) / geo.d0;
-    let pr = &scene.protocol;
     let summary = Summary {
-        scene: scene.display_name(),
-        scene_file: opts.scene_file.clone(),
-        engine: "native".into(),
-        engine_version: format!("pilestress {}", env!("CARGO_PKG_VERSION")),
         integrator: "static".into(),
         dt: 0.0,
-        g: pr.g,
         ramp_steps: stats.stages as u64,
-        steps: iters,
-        converged,
-        converged_by,
-        ke_over_pe: 0.0,
-        criteria,
-        wall_seconds: t0.elapsed().as_secs_f64(),
-        version: env!("CARGO_PKG_VERSION").into(),
-        n_particles: records.len(),
-        n_mobile: records.iter().filter(|r| !r.fixed).count(),
-        n_contacts: contacts.len(),
-        l: geo.l,
-        mass,
-        d0: geo.d0,
-        m0: geo.m0,
-        max_overlap_over_d0: max_overlap,
-        invariants: inv,
         neighbor_builds: sys.nl.builds,
         force_evaluations: sys.evaluations,
-        notes,
         static_solver: Some(StaticReport {
             stages: stats.stages,
             newton_iterations: stats.newton,
@@ -341,6 +317,25 @@ pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> 
             first_indefinite_g: stats.first_indefinite_g,
             negative_curvature_steps: stats.negative_curvature_steps,
         }),
+        ..Summary::of_run(
+            scene,
+            &opts.scene_file,
+            &geo,
+            &records,
+            &contacts,
+            inv,
+            RunEnd {
+                engine: "native".into(),
+                engine_version: format!("pilestress {}", env!("CARGO_PKG_VERSION")),
+                steps: iters,
+                converged,
+                converged_by,
+                criteria,
+                ke_over_pe: 0.0,
+                wall_seconds: t0.elapsed().as_secs_f64(),
+                notes,
+            },
+        )
     };
     Ok(ResultSet {
         particles: records,
