@@ -245,12 +245,18 @@ pub fn export_all(
     Ok((done, skipped))
 }
 
-fn print_summary(res: &ResultSet, out: &Path) {
+/// What a finished run prints; `peer` adds the engine's name and the result's notes (a
+/// native run prints neither, as it always has).
+fn print_summary(res: &ResultSet, out: &Path, peer: bool) {
     let s = &res.summary;
     println!(
-        "{} [{}]: {} particles, {} steps, {:.2} s wall, {}",
+        "{}{}: {} particles, {} steps, {:.2} s wall, {}",
         s.scene,
-        s.engine,
+        if peer {
+            format!(" [{}]", s.engine)
+        } else {
+            String::new()
+        },
         s.n_particles,
         s.steps,
         s.wall_seconds,
@@ -267,10 +273,29 @@ fn print_summary(res: &ResultSet, out: &Path) {
         s.invariants.virial_error,
         s.max_overlap_over_d0
     );
-    for n in &s.notes {
-        println!("  note: {n}");
+    if peer {
+        for n in &s.notes {
+            println!("  note: {n}");
+        }
     }
     println!("  results in {}", out.display());
+}
+
+/// `pilestress peer ENGINE SCENE --out DIR ...`: run the scene in the peer and write the
+/// result with the peer's log atomically (nothing is written when the run fails). Exit
+/// status 0 static, 2 not converged.
+pub fn run_peer(engine: &str, scene: &Path, out: &Path, args: &PeerArgs) -> Result<i32> {
+    let eng = engines::by_name(engine)?;
+    let sc = Scene::load(scene, &args.set)?;
+    let (res, extra) = eng.run_keep(&sc, &scene.display().to_string(), &args.options(scene))?;
+    let mut files = res.files();
+    let mut refs: Vec<(&str, &[u8])> = files.iter_mut().map(|(n, b)| (*n, b.as_slice())).collect();
+    for (n, b) in &extra {
+        refs.push((n.as_str(), b.as_slice()));
+    }
+    crate::io::write_dir_atomic(out, &refs)?;
+    print_summary(&res, out, true);
+    Ok(if res.summary.converged { 0 } else { 2 })
 }
 
 /// Exit status: 0 success, 1 error, 2 "ran but did not converge / did not agree".
@@ -292,28 +317,8 @@ pub fn run(cli: Cli) -> Result<i32> {
             };
             let res = solver::run(&sc, &scene.display().to_string(), &opts)?;
             res.write(&out)?;
-            let s = &res.summary;
-            println!(
-                "{}: {} particles, {} steps, {:.2} s wall, {}",
-                s.scene,
-                s.n_particles,
-                s.steps,
-                s.wall_seconds,
-                if s.converged {
-                    "static"
-                } else {
-                    "NOT CONVERGED"
-                }
-            );
-            println!("  {}", s.converged_by);
-            println!(
-                "  base force / weight - 1 = {:.2e}, virial error {:.2e}, max overlap {:.2e} d0",
-                (s.invariants.base_force - s.invariants.weight) / s.invariants.weight,
-                s.invariants.virial_error,
-                s.max_overlap_over_d0
-            );
-            println!("  results in {}", out.display());
-            Ok(if s.converged { 0 } else { 2 })
+            print_summary(&res, &out, false);
+            Ok(if res.summary.converged { 0 } else { 2 })
         }
         Command::Bench {
             quick,
@@ -465,22 +470,7 @@ pub fn run(cli: Cli) -> Result<i32> {
             scene,
             out,
             peer,
-        } => {
-            let eng = engines::by_name(&engine)?;
-            let sc = Scene::load(&scene, &peer.set)?;
-            let (res, extra) =
-                eng.run_keep(&sc, &scene.display().to_string(), &peer.options(&scene))?;
-            let mut files = res.files();
-            let extra_refs: Vec<(String, Vec<u8>)> = extra;
-            let mut refs: Vec<(&str, &[u8])> =
-                files.iter_mut().map(|(n, b)| (*n, b.as_slice())).collect();
-            for (n, b) in &extra_refs {
-                refs.push((n.as_str(), b.as_slice()));
-            }
-            crate::io::write_dir_atomic(&out, &refs)?;
-            print_summary(&res, &out);
-            Ok(if res.summary.converged { 0 } else { 2 })
-        }
+        } => run_peer(&engine, &scene, &out, &peer),
         Command::Pin {
             engine,
             scenes,
@@ -499,7 +489,7 @@ pub fn run(cli: Cli) -> Result<i32> {
                 };
                 match run() {
                     Ok(res) => {
-                        print_summary(&res, &out.join(&res.summary.scene));
+                        print_summary(&res, &out.join(&res.summary.scene), true);
                         if !res.summary.converged && code == 0 {
                             code = 2;
                         }

@@ -208,15 +208,14 @@ fn failed_peer_leaves_no_result_directory() {
     )
     .unwrap();
     let out = dir.path().join("result");
-    let r = yade::cli_peer(
-        &scene_file,
-        &out,
-        &["protocol.integrator=leapfrog".into()],
-        Some(bin),
-        30.0,
-        None,
-        false,
-    );
+    let args = pilestress::cli::PeerArgs {
+        set: vec!["protocol.integrator=leapfrog".into()],
+        binary: Some(bin),
+        timeout: 30,
+        mpi: None,
+        keep: None,
+    };
+    let r = pilestress::cli::run_peer("yade", &scene_file, &out, &args);
     assert!(matches!(r, Err(Error::Engine { .. })));
     assert!(!out.exists());
 }

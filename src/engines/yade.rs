@@ -800,60 +800,6 @@ pub fn cli_export(scene_path: &Path, set: &[String], out: &Path) -> Result<i32> 
     Ok(0)
 }
 
-/// `pilestress peer yade SCENE --out DIR [--set k=v] [--yade PATH] [--timeout S] [--keep DIR]`.
-pub fn cli_peer(
-    scene_path: &Path,
-    out: &Path,
-    set: &[String],
-    yade: Option<PathBuf>,
-    timeout_s: f64,
-    keep: Option<PathBuf>,
-    reuse: bool,
-) -> Result<i32> {
-    if !timeout_s.is_finite() || timeout_s <= 0.0 {
-        return Err(Error::Other(format!(
-            "--timeout must be a positive number of seconds, got {timeout_s}"
-        )));
-    }
-    let sc = Scene::load(scene_path, set)?;
-    let origin = scene_path.display().to_string();
-    let opts = PeerOptions {
-        binary: yade,
-        time_limit: Duration::from_secs_f64(timeout_s),
-        mpi: None,
-        work_dir: keep,
-        scene_file: origin.clone(),
-    };
-    let res = if reuse {
-        let dir = opts.work_dir.as_deref().ok_or_else(|| {
-            Error::Other("--reuse needs --keep DIR (the kept run to parse)".into())
-        })?;
-        reassemble(&sc, &origin, dir, &origin)?
-    } else {
-        Yade.run(&sc, &origin, &opts)?
-    };
-    res.write(out)?;
-    let s = &res.summary;
-    println!(
-        "{} (yade): {} particles, {} steps, {:.2} s wall, {}",
-        s.scene,
-        s.n_particles,
-        s.steps,
-        s.wall_seconds,
-        if s.converged {
-            "static"
-        } else {
-            "NOT CONVERGED"
-        }
-    );
-    println!("  {}", s.converged_by);
-    for n in &s.notes {
-        println!("  {n}");
-    }
-    println!("  results in {}", out.display());
-    Ok(if s.converged { 0 } else { 2 })
-}
-
 /// Write the decks of every scene file in `scenes` into `root/<scene name>/`. Returns the
 /// deck directories and the messages of scenes whose initial state cannot be built.
 pub fn export_all(scenes: &Path, root: &Path) -> Result<(Vec<PathBuf>, Vec<String>)> {
