@@ -24,21 +24,13 @@
 
 mod common;
 
-use common::*;
-use pilestress::engines::liggghts::Liggghts;
-use pilestress::engines::{find_binary, Engine, PeerOptions};
-use pilestress::io::ResultSet;
-use pilestress::scene::Scene;
-use std::path::Path;
+use common::family::{self, Case};
+use common::stress_deviation;
+use pilestress::engines::liggghts::{self, Liggghts};
+use std::path::PathBuf;
 
-/// A well-posed scene and its same-step tolerances (stress, contact force), relative to
-/// the largest stress component / contact force.
-struct Case {
-    name: &'static str,
-    stress_tol: f64,
-    force_tol: f64,
-}
-
+// A well-posed scene and its same-step tolerances (stress, contact force), relative to
+// the largest stress component / contact force.
 const WELL_POSED: &[Case] = &[
     // Measured at step 386000: stress 1.07e-10, contact force 1.08e-10: the same numbers,
     // at the same particle, as a live LAMMPS run against native (the slowly settling pile
@@ -79,137 +71,42 @@ const OWN_STOP_TOL: f64 = 2e-7;
 /// Row-mean V (in units of m g / l) tolerance for the buckled pile.
 const ROW_MEAN_TOL: f64 = 1e-6;
 
-fn scene_file(name: &str) -> String {
-    format!("reference/scenes/{name}.toml")
-}
-
 /// The LIGGGHTS binary, or None (with a message) when it is absent and not required.
-fn liggghts() -> Option<std::path::PathBuf> {
-    let required = std::env::var("PILESTRESS_REQUIRE_PEERS")
-        .map(|v| v.to_lowercase().contains("liggghts"))
-        .unwrap_or(false);
-    match find_binary(None, pilestress::engines::liggghts::ENV_VAR, &["liggghts"]) {
-        Some(b) if b.is_file() => Some(b),
-        _ => {
-            assert!(
-                !required,
-                "PILESTRESS_REQUIRE_PEERS names liggghts but no liggghts was found (PATH or $PILESTRESS_LIGGGHTS)"
-            );
-            println!("liggghts not found: skipping the live LIGGGHTS comparison (set PILESTRESS_REQUIRE_PEERS=liggghts to make this a failure)");
-            None
-        }
-    }
-}
-
-fn run_liggghts(bin: &Path, name: &str) -> ResultSet {
-    let f = scene_file(name);
-    let sc = Scene::load(Path::new(&f), &[]).expect("scene");
-    let opts = PeerOptions {
-        binary: Some(bin.to_path_buf()),
-        scene_file: f.clone(),
-        ..PeerOptions::default()
-    };
-    Liggghts.run(&sc, &f, &opts).expect("LIGGGHTS run")
-}
-
-/// Per-particle and per-contact agreement of a LIGGGHTS result with native at the same step.
-fn check_same_step(case: &Case, lig: &ResultSet, what: &str) {
-    assert!(lig.summary.converged, "{what}: LIGGGHTS did not converge");
-    assert_eq!(lig.summary.engine, "liggghts");
-    let nat = native_at_step(&scene_file(case.name), lig.summary.steps);
-    let (ds, at) = stress_deviation(&nat, lig);
-    let (only_n, only_l, df) = contact_deviation(&nat, lig);
-    println!(
-        "{what} {}: step {}: stress {ds:.3e} (particle {at}), contact force {df:.3e}, network only native {only_n}, only LIGGGHTS {only_l}",
-        case.name, lig.summary.steps
-    );
-    assert!(ds < case.stress_tol, "{what} {}: per-particle stress differs by {ds:.3e} of the largest component at particle {at} (tolerance {:.1e})", case.name, case.stress_tol);
-    assert_eq!(
-        (only_n, only_l),
-        (0, 0),
-        "{what} {}: contact networks differ",
-        case.name
-    );
-    assert!(
-        df < case.force_tol,
-        "{what} {}: contact forces differ by {df:.3e} (tolerance {:.1e})",
-        case.name,
-        case.force_tol
-    );
-    assert_invariants(lig, what);
+fn liggghts() -> Option<PathBuf> {
+    family::peer_binary("liggghts", "LIGGGHTS", liggghts::ENV_VAR, "liggghts")
 }
 
 #[test]
 fn live_liggghts_agrees_with_native() {
     let Some(bin) = liggghts() else { return };
-    for case in WELL_POSED {
-        let l = run_liggghts(&bin, case.name);
-        check_same_step(case, &l, "live");
-        let nat = native(&scene_file(case.name));
-        assert!(nat.summary.converged);
-        let (ds, at) = stress_deviation(&nat, &l);
-        println!(
-            "live {}: own stopping rules (steps native {}, LIGGGHTS {}): stress {ds:.3e}",
-            case.name, nat.summary.steps, l.summary.steps
-        );
-        assert!(
-            ds < OWN_STOP_TOL,
-            "{}: own-stop stress difference {ds:.3e} at particle {at}",
-            case.name
-        );
-    }
+    family::live_cases_agree(&Liggghts, "LIGGGHTS", &bin, WELL_POSED, OWN_STOP_TOL);
 }
 
 #[test]
 fn live_liggghts_buckled_pile_invariants_and_row_means() {
     let Some(bin) = liggghts() else { return };
-    let l = run_liggghts(&bin, BUCKLED);
+    let l = family::run_peer(&Liggghts, "LIGGGHTS", &bin, BUCKLED);
     assert!(l.summary.converged);
-    assert_invariants(&l, "live LIGGGHTS");
-    let nat = native(&scene_file(BUCKLED));
-    let dv = row_mean_deviation(&nat, &l);
-    println!("live {BUCKLED}: row-mean V differs by at most {dv:.3e}");
-    assert!(dv < ROW_MEAN_TOL, "row means differ by {dv:.3e}");
-}
-
-fn pinned(engine: &str, name: &str) -> ResultSet {
-    let dir = format!("reference/{engine}/{name}");
-    let r = ResultSet::read(Path::new(&dir)).expect("pinned result");
-    assert_eq!(r.summary.engine, engine);
-    let sc = Scene::load(Path::new(&scene_file(name)), &[]).expect("scene");
-    // Compared as parsed scenes (defaults filled in), so that a key added later with a
-    // default that does not change the run does not invalidate the pins.
-    let pinned_scene = Scene::from_toml_str(&r.scene_toml, &dir, &[]).expect("pinned scene.toml");
-    assert_eq!(
-        pinned_scene,
-        sc,
-        "{dir} was pinned for another version of the scene: re-pin with `pilestress pin {engine} {} --out reference/{engine}`",
-        scene_file(name)
-    );
-    r
+    family::buckled_agrees(&l, BUCKLED, "live LIGGGHTS", ROW_MEAN_TOL);
 }
 
 #[test]
 fn native_agrees_with_pinned_liggghts() {
     for case in WELL_POSED {
-        let l = pinned("liggghts", case.name);
-        check_same_step(case, &l, "pinned");
+        let l = family::pinned("liggghts", case.name);
+        family::check_same_step(case, &l, "liggghts", "LIGGGHTS", "pinned");
     }
 }
 
 #[test]
 fn native_agrees_with_pinned_liggghts_buckled_pile() {
-    let l = pinned("liggghts", BUCKLED);
-    assert_invariants(&l, "pinned LIGGGHTS");
-    let nat = native(&scene_file(BUCKLED));
-    let dv = row_mean_deviation(&nat, &l);
-    println!("pinned {BUCKLED}: row-mean V differs by at most {dv:.3e}");
-    assert!(dv < ROW_MEAN_TOL, "row means differ by {dv:.3e}");
+    let l = family::pinned("liggghts", BUCKLED);
+    family::buckled_agrees(&l, BUCKLED, "pinned LIGGGHTS", ROW_MEAN_TOL);
     // Reported, not asserted: the buckled pattern is not unique (it flips under a 1e-12 m
     // jitter), yet the same protocol lands every engine on the same pattern.
-    let same = native_at_step(&scene_file(BUCKLED), l.summary.steps);
+    let same = common::native_at_step(&family::scene_file(BUCKLED), l.summary.steps);
     let (ds, at) = stress_deviation(&same, &l);
-    let m = pinned("lammps", BUCKLED);
+    let m = family::pinned("lammps", BUCKLED);
     let (dm, atm) = stress_deviation(&m, &l);
     println!(
         "pinned {BUCKLED}: per-particle stress native (same step {}) vs LIGGGHTS {ds:.3e} (particle {at}); LAMMPS ({} steps) vs LIGGGHTS {dm:.3e} (particle {atm})",
@@ -225,8 +122,8 @@ fn native_agrees_with_pinned_liggghts_buckled_pile() {
 #[test]
 fn pinned_liggghts_agrees_with_pinned_lammps() {
     for case in WELL_POSED {
-        let l = pinned("liggghts", case.name);
-        let m = pinned("lammps", case.name);
+        let l = family::pinned("liggghts", case.name);
+        let m = family::pinned("lammps", case.name);
         let (ds, at) = stress_deviation(&m, &l);
         println!(
             "{}: steps LAMMPS {}, LIGGGHTS {}: stress {ds:.3e} (particle {at})",
@@ -243,29 +140,5 @@ fn pinned_liggghts_agrees_with_pinned_lammps() {
 
 #[test]
 fn committed_decks_are_current() {
-    let tmp = tempfile::tempdir().unwrap();
-    let (done, _) =
-        pilestress::cli::export_all(&Liggghts, Path::new("reference/scenes"), tmp.path(), &[])
-            .expect("export");
-    assert!(!done.is_empty());
-    let stale = || {
-        "lammps_inputs/liggghts/ is stale: regenerate with `pilestress export liggghts --all reference/scenes --out lammps_inputs/liggghts`"
-    };
-    let mut committed: Vec<String> = std::fs::read_dir("lammps_inputs/liggghts")
-        .expect("lammps_inputs/liggghts/")
-        .filter_map(|e| e.ok())
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .collect();
-    committed.sort();
-    let mut fresh = done.clone();
-    fresh.sort();
-    assert_eq!(committed, fresh, "{}", stale());
-    for name in &done {
-        for f in ["in.pile", "data.pile"] {
-            let a = std::fs::read(tmp.path().join(name).join(f)).unwrap();
-            let b = std::fs::read(Path::new("lammps_inputs/liggghts").join(name).join(f))
-                .unwrap_or_default();
-            assert!(a == b, "{name}/{f}: {}", stale());
-        }
-    }
+    family::committed_decks_are_current(&Liggghts, "lammps_inputs/liggghts", None);
 }

@@ -2,6 +2,8 @@
 //! in `src/compare/`; these are deliberately minimal and local to the tests).
 #![allow(dead_code)]
 
+pub mod family;
+
 use pilestress::io::ResultSet;
 use pilestress::observe::{contact_key, profile};
 use pilestress::scene::Scene;
