@@ -2,7 +2,7 @@
 //! from `reference/scenes/` gives the same bytes. To regenerate after a deliberate change:
 //! `PILESTRESS_BLESS=1 cargo test --test yade_scripts`.
 
-use pilestress::engines::yade;
+use pilestress::engines::yade::Yade;
 use std::path::Path;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
@@ -13,14 +13,15 @@ fn yade_scripts_are_current() {
     let scenes = root.join("reference/scenes");
     let committed = root.join("yade_scripts");
     if std::env::var_os("PILESTRESS_BLESS").is_some() {
-        yade::export_all(&scenes, &committed).unwrap();
+        pilestress::cli::export_all(&Yade, &scenes, &committed, &[]).unwrap();
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
-    let (dirs, skipped) = yade::export_all(&scenes, tmp.path()).unwrap();
-    for s in &skipped {
-        println!("no deck (the pile cannot be built): {s}");
+    let (names, skipped) = pilestress::cli::export_all(&Yade, &scenes, tmp.path(), &[]).unwrap();
+    for (name, why) in &skipped {
+        println!("no deck for {name}: {why}");
     }
+    let dirs: Vec<_> = names.iter().map(|n| tmp.path().join(n)).collect();
     assert!(dirs.len() + skipped.len() >= 20, "{} scenes", dirs.len());
     for d in dirs {
         let name = d.file_name().unwrap();
