@@ -10,14 +10,15 @@ const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 #[test]
 fn yade_scripts_are_current() {
     let root = Path::new(ROOT);
-    let scenes = root.join("reference/scenes");
+    // Relative, as the decks record their scene's path (cargo runs tests in the package root).
+    let scenes = Path::new("reference/scenes");
     let committed = root.join("yade_scripts");
     if std::env::var_os("PILESTRESS_BLESS").is_some() {
-        pilestress::cli::export_all(&Yade, &scenes, &committed, &[]).unwrap();
+        pilestress::cli::export_all(&Yade, scenes, &committed, &[]).unwrap();
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
-    let (names, skipped) = pilestress::cli::export_all(&Yade, &scenes, tmp.path(), &[]).unwrap();
+    let (names, skipped) = pilestress::cli::export_all(&Yade, scenes, tmp.path(), &[]).unwrap();
     for (name, why) in &skipped {
         println!("no deck for {name}: {why}");
     }
