@@ -151,9 +151,12 @@ pub struct BenchReport {
 }
 
 /// Time to static: native quasi-static, native MD and the installed MD peers, in one run.
+/// MD runs already timed by `peers` on the same scene are reused, not repeated (a YADE run
+/// of the 1717-particle pile takes ~10 minutes).
 pub fn static_speed(
     name: &str,
     scene: &Scene,
+    timed: &[PeerRow],
     engines_wanted: &[String],
     skipped: &mut Vec<String>,
 ) -> Vec<StaticSpeedRow> {
@@ -181,6 +184,23 @@ pub fn static_speed(
             continue;
         }
         if e.version(None).is_none() || e.supports(scene).is_err() {
+            continue;
+        }
+        // Native's first row in `peers` is its default instruction set, as run here.
+        let label = if e.name() == "native" {
+            format!("native ({})", crate::force::Isa::detect().name())
+        } else {
+            e.name().to_string()
+        };
+        if let Some(p) = timed.iter().find(|p| p.scene == name && p.engine == label) {
+            rows.push(StaticSpeedRow {
+                scene: name.into(),
+                engine: e.name().into(),
+                method: "md".into(),
+                wall_seconds: p.wall_seconds,
+                speedup_of_static: p.wall_seconds / t_static,
+                note: format!("{} steps (the run timed in peers)", p.steps),
+            });
             continue;
         }
         let sc = e.adapt(scene);
@@ -752,6 +772,7 @@ pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
     let static_speed = static_speed(
         speed_scene,
         &load(speed_scene)?,
+        &peers,
         &opts.engines,
         &mut skipped,
     );
