@@ -693,12 +693,13 @@ pub fn charts(r: &BenchReport) -> Vec<(String, String)> {
     }
     out.push(("stability.svg".into(), ch.svg()));
     if !r.peers.is_empty() {
+        // x: the scene's particle count, so the two piles (231 and 1717) sit where they are.
         let mut ch = Chart::new(
-            "Wall time per atom-step relative to native",
-            "scene index",
+            "Wall time per atom-step relative to native (default instruction set)",
+            "particles in the pile",
             "ratio to native",
         )
-        .log(false, true);
+        .log(true, true);
         // Distinct names in first-seen order (rows are grouped by scene, so engines repeat).
         let distinct = |names: Vec<String>| {
             let mut v: Vec<String> = Vec::new();
@@ -710,18 +711,12 @@ pub fn charts(r: &BenchReport) -> Vec<(String, String)> {
             v
         };
         let engines = distinct(r.peers.iter().map(|p| p.engine.clone()).collect());
-        let scenes = distinct(r.peers.iter().map(|p| p.scene.clone()).collect());
         for e in engines {
             let pts = r
                 .peers
                 .iter()
                 .filter(|p| p.engine == e)
-                .map(|p| {
-                    (
-                        scenes.iter().position(|s| *s == p.scene).unwrap_or(0) as f64,
-                        p.ratio_to_native,
-                    )
-                })
+                .map(|p| (p.particles as f64, p.ratio_to_native))
                 .collect();
             ch = ch.with(Series::new(e, pts));
         }
