@@ -461,17 +461,15 @@ pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> 
             &records,
             &contacts,
             inv,
-            RunEnd {
-                engine: "native".into(),
-                engine_version: format!("pilestress {}", env!("CARGO_PKG_VERSION")),
-                steps: pile.step,
+            RunEnd::native(
+                pile.step,
                 converged,
                 converged_by,
                 criteria,
                 ke_over_pe,
-                wall_seconds: t0.elapsed().as_secs_f64(),
+                t0.elapsed().as_secs_f64(),
                 notes,
-            },
+            ),
         )
     };
     Ok(ResultSet {

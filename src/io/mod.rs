@@ -111,6 +111,31 @@ pub struct RunEnd {
     pub notes: Vec<String>,
 }
 
+impl RunEnd {
+    /// How a native run (MD or quasi-static) ended: the engine fields are pilestress's own.
+    pub fn native(
+        steps: u64,
+        converged: bool,
+        converged_by: String,
+        criteria: Vec<Criterion>,
+        ke_over_pe: f64,
+        wall_seconds: f64,
+        notes: Vec<String>,
+    ) -> RunEnd {
+        RunEnd {
+            engine: "native".into(),
+            engine_version: format!("pilestress {}", env!("CARGO_PKG_VERSION")),
+            steps,
+            converged,
+            converged_by,
+            criteria,
+            ke_over_pe,
+            wall_seconds,
+            notes,
+        }
+    }
+}
+
 impl Summary {
     /// The summary of an MD run of `scene` that ended in `records` and `contacts`. What is
     /// counted from the final state (mobile mass, particle and contact counts, the largest

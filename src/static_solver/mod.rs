@@ -324,17 +324,15 @@ pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> 
             &records,
             &contacts,
             inv,
-            RunEnd {
-                engine: "native".into(),
-                engine_version: format!("pilestress {}", env!("CARGO_PKG_VERSION")),
-                steps: iters,
+            RunEnd::native(
+                iters,
                 converged,
                 converged_by,
                 criteria,
-                ke_over_pe: 0.0,
-                wall_seconds: t0.elapsed().as_secs_f64(),
+                0.0,
+                t0.elapsed().as_secs_f64(),
                 notes,
-            },
+            ),
         )
     };
     Ok(ResultSet {
