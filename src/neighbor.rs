@@ -9,9 +9,9 @@ use crate::model::Particles;
 
 #[derive(Debug, Clone, Default)]
 pub struct NeighborList {
-    /// Pairs (i, j), i < j, in a deterministic order.
-    pub pairs: Vec<(u32, u32)>,
-    /// The same pairs as two flat index arrays, the layout the vectorised force kernel reads.
+    /// Pairs (pi[q], pj[q]), pi < pj, sorted by (i, j) so the order (and so the
+    /// floating-point sums) does not depend on the cell grid. Two flat index arrays: the
+    /// layout the vectorised force kernel reads.
     pub pi: Vec<u32>,
     pub pj: Vec<u32>,
     /// Pairs by particle, for the gather of pass 2 of the pair loop, as fixed-width rows
@@ -54,8 +54,7 @@ impl NeighborList {
 
     /// Bytes held by the list and its scratch.
     pub fn memory_bytes(&self) -> usize {
-        8 * self.pairs.capacity()
-            + 4 * (self.pi.capacity() + self.pj.capacity())
+        4 * (self.pi.capacity() + self.pj.capacity())
             + 4 * (self.in_slots.capacity() + self.out_slots.capacity())
             + 8 * (self.reach.capacity() + self.r_build.capacity() + self.r_reach.capacity())
             + 8 * (self.x_ref.capacity() + self.z_ref.capacity())
@@ -66,6 +65,14 @@ impl NeighborList {
 
     pub fn skin(&self) -> f64 {
         self.skin
+    }
+
+    /// The pairs (i, j), i < j, in list order.
+    pub fn pairs(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.pi
+            .iter()
+            .zip(&self.pj)
+            .map(|(&i, &j)| (i as usize, j as usize))
     }
 
     /// Rows of pairs where each particle is second, and their width (see the field docs).
@@ -162,7 +169,6 @@ impl NeighborList {
         self.z_ref.extend_from_slice(&p.z);
         self.r_build.clear();
         self.r_build.extend_from_slice(&p.radius);
-        self.pairs.clear();
         self.pi.clear();
         self.pj.clear();
         if n == 0 {
@@ -225,6 +231,7 @@ impl NeighborList {
         self.fill = fill;
         // Each particle looks at its own cell and the 8 around it, keeping j > i.
         for i in 0..n {
+            let start = self.pj.len();
             let c = self.cell_of[i] as usize;
             let (cx, cz) = ((c % nx) as isize, (c / nx) as isize);
             for dz in -1..=1isize {
@@ -247,16 +254,16 @@ impl NeighborList {
                         let ddx = p.x[j] - p.x[i];
                         let ddz = p.z[j] - p.z[i];
                         if ddx * ddx + ddz * ddz < reach * reach {
-                            self.pairs.push((i as u32, j as u32));
+                            self.pj.push(j as u32);
                         }
                     }
                 }
             }
+            // i ascends in the outer loop: sorting each i's partners sorts the list by (i, j).
+            self.pj[start..].sort_unstable();
+            let found = self.pj.len() - start;
+            self.pi.extend(std::iter::repeat_n(i as u32, found));
         }
-        // Sorting makes the order (and so the floating-point sums) independent of the grid.
-        self.pairs.sort_unstable();
-        self.pi.extend(self.pairs.iter().map(|&(i, _)| i));
-        self.pj.extend(self.pairs.iter().map(|&(_, j)| j));
         self.index_by_particle(n);
         self.refresh_reach(p);
     }

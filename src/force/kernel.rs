@@ -101,10 +101,6 @@ impl Default for PairLoop {
 }
 
 impl PairLoop {
-    pub fn isa(&self) -> Isa {
-        self.isa
-    }
-
     /// Run on `isa` instead of the detected one; refused (false) if this CPU lacks it.
     pub fn set_isa(&mut self, isa: Isa) -> bool {
         if Isa::available().contains(&isa) {

@@ -21,6 +21,23 @@ pub struct Criterion {
     pub held_since: Option<u64>,
 }
 
+/// Each criterion's last value against its threshold, for "not converged" messages.
+pub fn criteria_values(criteria: &[Criterion]) -> String {
+    criteria
+        .iter()
+        .map(|c| {
+            format!(
+                "{} = {:.3e} ({} {:.1e})",
+                c.name,
+                c.value,
+                if c.held { "<" } else { "not <" },
+                c.threshold
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// How a run ended, in the words every engine's summary uses: which criteria held since
 /// when, or which did not when the step limit stopped the run.
 pub fn converged_by(criteria: &[Criterion], converged: bool, max_steps: u64) -> String {
@@ -41,17 +58,7 @@ pub fn converged_by(criteria: &[Criterion], converged: bool, max_steps: u64) -> 
     } else {
         format!(
             "not converged: step limit protocol.max_steps = {max_steps} reached; {}",
-            criteria
-                .iter()
-                .map(|c| format!(
-                    "{} = {:.3e} ({} {:.1e})",
-                    c.name,
-                    c.value,
-                    if c.held { "<" } else { "not <" },
-                    c.threshold
-                ))
-                .collect::<Vec<_>>()
-                .join(", ")
+            criteria_values(criteria)
         )
     }
 }

@@ -134,13 +134,9 @@ pub fn contacts(
         // fresh list (identical pairs in contact).
         let mut fresh = NeighborList::new(nl.skin());
         fresh.build(p);
-        for &(i, j) in &fresh.pairs {
-            push_pair(i as usize, j as usize);
-        }
+        fresh.pairs().for_each(|(i, j)| push_pair(i, j));
     } else {
-        for &(i, j) in &nl.pairs {
-            push_pair(i as usize, j as usize);
-        }
+        nl.pairs().for_each(|(i, j)| push_pair(i, j));
     }
     if let Some(zw) = walls.bottom {
         for i in p.first_mobile..p.len() {

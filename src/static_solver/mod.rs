@@ -254,17 +254,7 @@ pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> 
             "not converged: the quasi-static path stopped after {} Newton iterations (stage halved to {:.1e} g); {}",
             iters,
             step / g,
-            criteria
-                .iter()
-                .map(|c| format!(
-                    "{} = {:.3e} ({} {:.1e})",
-                    c.name,
-                    c.value,
-                    if c.held { "<" } else { "not <" },
-                    c.threshold
-                ))
-                .collect::<Vec<_>>()
-                .join(", ")
+            crate::io::criteria_values(&criteria)
         )
     };
     notes.push(format!(

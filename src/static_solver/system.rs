@@ -112,8 +112,8 @@ impl System {
                 first[b] = first[b].min(a);
             }
         }
-        for &(i, j) in &self.nl.pairs {
-            let (di, dj) = (self.dofs(i as usize), self.dofs(j as usize));
+        for (i, j) in self.nl.pairs() {
+            let (di, dj) = (self.dofs(i), self.dofs(j));
             for &a in di.iter().filter(|&&a| a != NONE) {
                 for &b in dj.iter().filter(|&&b| b != NONE) {
                     let (hi, lo) = (a.max(b), a.min(b));
@@ -215,9 +215,8 @@ impl System {
             grad[self.dof_z[i]] += self.p.mass[i] * g;
         }
         let geometric = self.geometric;
-        for pi in 0..self.nl.pairs.len() {
-            let (i, j) = self.nl.pairs[pi];
-            let (i, j) = (i as usize, j as usize);
+        for pi in 0..self.nl.pi.len() {
+            let (i, j) = (self.nl.pi[pi] as usize, self.nl.pj[pi] as usize);
             let dx = self.p.x[j] - self.p.x[i];
             let dz = self.p.z[j] - self.p.z[i];
             let reach = self.p.radius[i] + self.p.radius[j];
@@ -324,8 +323,7 @@ impl System {
     /// Contacts with positive overlap as sorted keys (pairs, then wall contacts as (i, −1)).
     pub fn contact_set(&self) -> Vec<(i64, i64)> {
         let mut out = Vec::new();
-        for &(i, j) in &self.nl.pairs {
-            let (i, j) = (i as usize, j as usize);
+        for (i, j) in self.nl.pairs() {
             let dx = self.p.x[j] - self.p.x[i];
             let dz = self.p.z[j] - self.p.z[i];
             let reach = self.p.radius[i] + self.p.radius[j];
