@@ -314,18 +314,10 @@ fn stress_atom_discrepancy(atoms: &Frame, st: &PeerState) -> Result<(f64, f64, u
 
 #[cfg(test)]
 mod tests {
+    use super::super::lammps_family::tiny_scene as scene;
     use super::*;
     use crate::scene::build;
     use crate::scene::IntegratorKind;
-
-    fn scene() -> Scene {
-        Scene::from_toml_str(
-            "[pile]\nslope = 60\nl0 = 3\nbase = \"bumpy\"\n[protocol]\nramp_steps = 1500\nmax_steps = 10000\n",
-            "t",
-            &[],
-        )
-        .unwrap()
-    }
 
     #[test]
     fn deck_refuses_other_integrators_and_sets_masses_per_type() {

@@ -836,18 +836,21 @@ impl<D: Dialect> Engine for D {
     }
 }
 
+/// The 6-particle 60° pile the unit tests of the LAMMPS-family adapters write decks for.
+#[cfg(test)]
+pub(crate) fn tiny_scene() -> Scene {
+    Scene::from_toml_str(
+        "[pile]\nslope = 60\nl0 = 3\nbase = \"bumpy\"\n[protocol]\nramp_steps = 1500\nmax_steps = 10000\n",
+        "t",
+        &[],
+    )
+    .unwrap()
+}
+
 #[cfg(test)]
 mod tests {
+    use super::tiny_scene as scene;
     use super::*;
-
-    fn scene() -> Scene {
-        Scene::from_toml_str(
-            "[pile]\nslope = 60\nl0 = 3\nbase = \"bumpy\"\n[protocol]\nramp_steps = 1500\nmax_steps = 10000\n",
-            "t",
-            &[],
-        )
-        .unwrap()
-    }
 
     #[test]
     fn criteria_replay_the_native_bookkeeping() {

@@ -400,18 +400,10 @@ pub fn version_of(binary: &Path) -> Option<String> {
 
 #[cfg(test)]
 mod tests {
+    use super::super::lammps_family::tiny_scene as scene;
     use super::*;
     use crate::scene::build;
     use crate::scene::IntegratorKind;
-
-    fn scene() -> Scene {
-        Scene::from_toml_str(
-            "[pile]\nslope = 60\nl0 = 3\nbase = \"bumpy\"\n[protocol]\nramp_steps = 1500\nmax_steps = 10000\n",
-            "t",
-            &[],
-        )
-        .unwrap()
-    }
 
     #[test]
     fn deck_has_exact_masses_frictionless_law_and_check_loop() {
