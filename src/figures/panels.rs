@@ -1015,40 +1015,43 @@ pub fn fig2(ctx: &Ctx) -> Result<()> {
     );
     ctx.metric("fig2b_dip_22", centre_dip(&p22), ctx.size_note(&b22));
     // (c) left half of the bumpy pile, (d) right half of the flat pile, with V over them.
+    let half_network = |name: &str, r: &ResultSet, series: &str, label: &str, v: &str, prof, xs| {
+        let svg = network::svg(
+            r,
+            None,
+            &NetworkStyle {
+                width_px: 900.0,
+                title: format!("{name}: contact network, {label}; dashed: {v}"),
+                ..Default::default()
+            },
+        );
+        let svg = super::crop_svg(&super::overlay_profile(&svg, r, prof, v), xs, (0.0, 1.0));
+        ctx.write(&format!("{name}.svg"), svg.as_bytes())?;
+        ctx.write(
+            &format!("{name}.csv"),
+            network_csv(&[(series, r)]).as_bytes(),
+        )
+    };
     let vc: Vec<(f64, f64)> = pts(&pb, |s| s.v);
-    let c = network::svg(
+    half_network(
+        "fig2c",
         &rs[4],
-        None,
-        &NetworkStyle {
-            width_px: 900.0,
-            title: format!("fig2c: contact network, bumpy 30° {lb}, left half; dashed: V(1)"),
-            ..Default::default()
-        },
-    );
-    let c = super::crop_svg(
-        &super::overlay_profile(&c, &rs[4], &vc, "V(1)"),
+        lb,
+        &format!("bumpy 30° {lb}, left half"),
+        "V(1)",
+        &vc,
         (0.0, 0.55),
-        (0.0, 1.0),
-    );
-    ctx.write("fig2c.svg", c.as_bytes())?;
-    ctx.write("fig2c.csv", network_csv(&[(lb, &rs[4])]).as_bytes())?;
+    )?;
     let vd: Vec<(f64, f64)> = pts(&p100, |s| s.v);
-    let d = network::svg(
+    half_network(
+        "fig2d",
         &rs[2],
-        None,
-        &NetworkStyle {
-            width_px: 900.0,
-            title: format!("fig2d: contact network, flat 30° {l100}; dashed: V(0)"),
-            ..Default::default()
-        },
-    );
-    let d = super::crop_svg(
-        &super::overlay_profile(&d, &rs[2], &vd, "V(0)"),
+        l100,
+        &format!("flat 30° {l100}"),
+        "V(0)",
+        &vd,
         (0.45, 1.0),
-        (0.0, 1.0),
-    );
-    ctx.write("fig2d.svg", d.as_bytes())?;
-    ctx.write("fig2d.csv", network_csv(&[(l100, &rs[2])]).as_bytes())?;
+    )?;
     Ok(())
 }
 
