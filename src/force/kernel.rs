@@ -25,21 +25,12 @@ pub enum Isa {
 }
 
 impl Isa {
-    /// The fastest set this CPU has.
+    /// The fastest set this CPU has (the last of `available`).
     pub fn detect() -> Isa {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                return Isa::Avx512;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                return Isa::Avx2;
-            }
-        }
-        Isa::Scalar
+        Isa::available().last().copied().unwrap_or(Isa::Scalar)
     }
 
-    /// Every set this CPU can run (for benchmarks and the bit-identity test).
+    /// Every set this CPU can run, slowest first (for benchmarks and the bit-identity test).
     pub fn available() -> Vec<Isa> {
         let mut v = vec![Isa::Scalar];
         #[cfg(target_arch = "x86_64")]
