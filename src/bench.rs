@@ -8,7 +8,7 @@ use crate::analytic::{closed_form, simulate, Collision};
 use crate::engines::{self, PeerOptions};
 use crate::error::{Error, Result};
 use crate::integrate::{self, oscillator};
-use crate::io::write_dir_atomic;
+use crate::io::{write_dir_atomic, Kind, Out};
 use crate::model::ContactLaw;
 use crate::report::plot::{Chart, Series};
 use crate::scene::{IntegratorKind, Scene};
@@ -31,6 +31,8 @@ pub struct BenchOptions {
     pub scenes: PathBuf,
     /// Peers to time besides native; missing ones are reported as skipped.
     pub engines: Vec<String>,
+    /// Write into a directory that is not a pilestress bench directory (`--force`).
+    pub force: bool,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -741,6 +743,10 @@ pub fn charts(r: &BenchReport) -> Vec<(String, String)> {
 
 /// Run everything and write DIR.
 pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
+    let out = &Out::new(out, Kind::Bench, opts.force);
+    // Refuse a location that cannot take the result before the runs, not after.
+    out.check()?;
+    crate::engines::check_names(&opts.engines, "bench --engines")?;
     let load = |name: &str| Scene::load(&opts.scenes.join(format!("{name}.toml")), &[]);
     let small = load("fig1b_bumpy30_L1_20")?;
     let (collisions, orders) = collisions(opts.quick);

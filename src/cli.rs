@@ -3,7 +3,8 @@
 use crate::compare;
 use crate::engines::{self, PeerOptions};
 use crate::error::{Error, Result};
-use crate::io::ResultSet;
+use crate::io::output::WorkLock;
+use crate::io::{Kind, Out, ResultSet};
 use crate::scene::Scene;
 use crate::solver::{self, RunOptions};
 use clap::{Parser, Subcommand};
@@ -40,6 +41,10 @@ pub enum Command {
         /// has). The output is bit-identical either way.
         #[arg(long)]
         isa: Option<crate::force::Isa>,
+        /// Write into an existing directory that is not pilestress's own output of this kind:
+        /// pilestress's files are written one by one and nothing else in it is touched.
+        #[arg(long)]
+        force: bool,
     },
     /// Speed against accuracy, stability limits, peers and scaling: CSV + SVG into DIR.
     Bench {
@@ -54,6 +59,10 @@ pub enum Command {
         /// Peers to time besides native (those not installed are skipped and said so).
         #[arg(long, value_delimiter = ',', default_value = "lammps,liggghts,yade")]
         engines: Vec<String>,
+        /// Write into an existing directory that is not pilestress's own output of this kind:
+        /// pilestress's files are written one by one and nothing else in it is touched.
+        #[arg(long)]
+        force: bool,
     },
     /// Every figure of the paper as SVG + CSV, and the claims table (claims.md, claims.csv).
     Figures {
@@ -74,6 +83,10 @@ pub enum Command {
         engine: String,
         #[arg(long)]
         out: PathBuf,
+        /// Write into an existing directory that is not pilestress's own output of this kind:
+        /// pilestress's files are written one by one and nothing else in it is touched.
+        #[arg(long)]
+        force: bool,
     },
     /// Every reference scene on every available engine, compared pairwise, in one report.
     Validate {
@@ -99,6 +112,10 @@ pub enum Command {
         /// claims.csv of `pilestress figures`, to include in the report.
         #[arg(long)]
         claims: Option<PathBuf>,
+        /// Write into an existing directory that is not pilestress's own output of this kind:
+        /// pilestress's files are written one by one and nothing else in it is touched.
+        #[arg(long)]
+        force: bool,
     },
     /// Compare two result directories of the same scene (exit 0 agree, 2 disagree, 1 error).
     Compare {
@@ -123,7 +140,7 @@ pub enum Command {
         /// Seed of a jittered rerun (repeatable; default 1, 2, 3).
         #[arg(long = "seed")]
         seed: Vec<u64>,
-        /// Where to write the comparison as JSON (default ./compare.json).
+        /// Also write the comparison as JSON to this file (nothing is written without it).
         #[arg(long)]
         json: Option<PathBuf>,
     },
@@ -142,6 +159,10 @@ pub enum Command {
         /// Override a scene key (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// Write into an existing directory that is not pilestress's own output of this kind:
+        /// pilestress's files are written one by one and nothing else in it is touched.
+        #[arg(long)]
+        force: bool,
     },
     /// Run a scene in a peer engine and write its result in the common schema.
     Peer {
@@ -186,21 +207,83 @@ pub struct PeerArgs {
     /// Run under `mpirun --allow-run-as-root -np N`.
     #[arg(long, value_name = "N")]
     pub mpi: Option<usize>,
-    /// Keep the peer's working folder (deck, log, dumps) here instead of a temporary one.
+    /// Keep the peer's working folder (deck, log, dumps) here instead of a temporary one
+    /// (`pin` with several scenes keeps DIR/<scene name>/).
     #[arg(long, value_name = "DIR")]
     pub keep: Option<PathBuf>,
+    /// Write into an existing directory that is not pilestress's own output of this kind:
+    /// pilestress's files are written one by one and nothing else in it is touched.
+    #[arg(long)]
+    pub force: bool,
 }
 
 impl PeerArgs {
-    fn options(&self, scene_file: &Path) -> PeerOptions {
+    fn options(&self, scene_file: &Path, keep: Option<&Path>) -> PeerOptions {
         PeerOptions {
             binary: self.binary.clone(),
             time_limit: Duration::from_secs(self.timeout),
             mpi: self.mpi,
-            work_dir: self.keep.clone(),
+            work_dir: keep.map(Path::to_path_buf),
             scene_file: scene_file.display().to_string(),
         }
     }
+}
+
+/// A `--keep` work directory under the output contract, held for one run.
+struct Keep {
+    out: Out,
+    _lock: WorkLock,
+}
+
+impl Keep {
+    /// Refuses a work directory that is, holds or lies inside the result directory (the
+    /// result replaces `--out` atomically, which would take the kept files with it), then
+    /// claims it (refused if it holds anything of the user's), locks it against a second
+    /// run and empties it of an earlier kept run, so that the peer never reads a stale dump.
+    fn prepare(keep: &Path, result: &Path, force: bool) -> Result<Keep> {
+        if crate::io::output::nested(keep, result) {
+            return Err(Error::Output {
+                path: keep.to_path_buf(),
+                message: format!(
+                    "--keep must not be, contain or lie inside --out {} (the result replaces --out as a whole); choose a separate folder",
+                    result.display()
+                ),
+            });
+        }
+        let out = Out::new(keep, Kind::Work, force);
+        out.claim()?;
+        let lock = WorkLock::take(keep)?;
+        out.clear_ours()?;
+        Ok(Keep { out, _lock: lock })
+    }
+
+    /// Lists what the peer wrote, so that a later `--keep` of the same folder may replace it.
+    fn finish(&self) {
+        let _ = self.out.record_all();
+    }
+}
+
+/// Run a peer on one scene with an optional kept work directory.
+fn peer_run(
+    eng: &dyn engines::Engine,
+    sc: &Scene,
+    scene: &Path,
+    args: &PeerArgs,
+    keep: Option<&Path>,
+    result: &Path,
+) -> Result<(ResultSet, engines::ExtraFiles)> {
+    let keep = keep
+        .map(|k| Keep::prepare(k, result, args.force))
+        .transpose()?;
+    let r = eng.run_keep(
+        sc,
+        &scene.display().to_string(),
+        &args.options(scene, keep.as_ref().map(|k| k.out.dir.as_path())),
+    );
+    if let Some(k) = &keep {
+        k.finish();
+    }
+    r
 }
 
 /// Scene files of a folder, sorted by name (deterministic export order).
@@ -227,15 +310,28 @@ pub fn export_all(
     dir: &Path,
     out: &Path,
     set: &[String],
+    force: bool,
 ) -> Result<(Vec<String>, Skipped)> {
     let mut done = Vec::new();
     let mut skipped = Vec::new();
+    // Every deck folder is checked before any is written: a refusal leaves all as they were.
+    let mut scenes = Vec::new();
     for f in scene_files(dir)? {
         let sc = Scene::load(&f, set)?;
+        let target = Out::new(out.join(sc.display_name()), Kind::Deck, force);
+        target.check()?;
+        scenes.push((f, sc, target));
+    }
+    for (f, sc, target) in scenes {
         let name = sc.display_name();
-        let dest = out.join(&name);
-        match engine.export(&sc, &f.display().to_string(), &dest) {
-            Ok(_) => done.push(name),
+        if engine.supports(&sc).is_ok() {
+            target.claim()?;
+        }
+        match engine.export(&sc, &f.display().to_string(), &target.dir) {
+            Ok(_) => {
+                target.record_all()?;
+                done.push(name)
+            }
             Err(Error::Engine { message, .. }) => skipped.push((name, message)),
             // A scene whose start is invalid has no deck in any engine.
             Err(e @ Error::InitialState { .. }) => skipped.push((name, e.to_string())),
@@ -287,13 +383,15 @@ fn print_summary(res: &ResultSet, out: &Path, peer: bool) {
 pub fn run_peer(engine: &str, scene: &Path, out: &Path, args: &PeerArgs) -> Result<i32> {
     let eng = engines::by_name(engine)?;
     let sc = Scene::load(scene, &args.set)?;
-    let (res, extra) = eng.run_keep(&sc, &scene.display().to_string(), &args.options(scene))?;
+    let target = Out::new(out, Kind::Result, args.force);
+    target.check()?;
+    let (res, extra) = peer_run(eng.as_ref(), &sc, scene, args, args.keep.as_deref(), out)?;
     let mut files = res.files();
     let mut refs: Vec<(&str, &[u8])> = files.iter_mut().map(|(n, b)| (*n, b.as_slice())).collect();
     for (n, b) in &extra {
         refs.push((n.as_str(), b.as_slice()));
     }
-    crate::io::write_dir_atomic(out, &refs)?;
+    crate::io::write_dir_atomic(&target, &refs)?;
     print_summary(&res, out, true);
     Ok(if res.summary.converged { 0 } else { 2 })
 }
@@ -307,8 +405,11 @@ pub fn run(cli: Cli) -> Result<i32> {
             set,
             allow_unstable,
             isa,
+            force,
         } => {
             let sc = Scene::load(&scene, &set)?;
+            let target = Out::new(&out, Kind::Result, force);
+            target.check()?;
             let opts = RunOptions {
                 allow_unstable,
                 progress: true,
@@ -316,7 +417,7 @@ pub fn run(cli: Cli) -> Result<i32> {
                 isa,
             };
             let res = solver::run(&sc, &scene.display().to_string(), &opts)?;
-            res.write(&out)?;
+            res.write_out(&target)?;
             print_summary(&res, &out, false);
             Ok(if res.summary.converged { 0 } else { 2 })
         }
@@ -325,11 +426,13 @@ pub fn run(cli: Cli) -> Result<i32> {
             out,
             scenes,
             engines,
+            force,
         } => {
             let opts = crate::bench::BenchOptions {
                 quick,
                 scenes,
                 engines,
+                force,
             };
             let r = crate::bench::run(&opts, &out)?;
             print!("{}", crate::bench::summary_text(&r));
@@ -342,12 +445,14 @@ pub fn run(cli: Cli) -> Result<i32> {
             method,
             engine,
             out,
+            force,
         } => {
             let opts = crate::figures::FigureOptions {
                 quick,
                 only,
                 method,
                 engine,
+                force,
             };
             let table = crate::figures::run(&opts, &out)?;
             print!("{table}");
@@ -361,6 +466,7 @@ pub fn run(cli: Cli) -> Result<i32> {
             quick,
             report,
             claims,
+            force,
         } => {
             let opts = crate::report::validate::ValidateOptions {
                 engines,
@@ -369,6 +475,7 @@ pub fn run(cli: Cli) -> Result<i32> {
                 quick,
                 report: report.clone(),
                 claims,
+                force,
             };
             let v = crate::report::validate::run(&opts)?;
             for (e, ver) in &v.engines {
@@ -440,18 +547,22 @@ pub fn run(cli: Cli) -> Result<i32> {
             all,
             out,
             set,
+            force,
         } => {
             let eng = engines::by_name(&engine)?;
             match (scene, all) {
                 (Some(scene), None) => {
                     let sc = Scene::load(&scene, &set)?;
+                    let target = Out::new(&out, Kind::Deck, force);
+                    target.claim()?;
                     let files = eng.export(&sc, &scene.display().to_string(), &out)?;
+                    target.record_all()?;
                     for f in files {
                         println!("{}", f.display());
                     }
                 }
                 (None, Some(dir)) => {
-                    let (done, skipped) = export_all(eng.as_ref(), &dir, &out, &set)?;
+                    let (done, skipped) = export_all(eng.as_ref(), &dir, &out, &set, force)?;
                     println!("{} decks written into {}", done.len(), out.display());
                     for (n, why) in skipped {
                         println!("  skipped {n}: {why}");
@@ -483,8 +594,15 @@ pub fn run(cli: Cli) -> Result<i32> {
             for scene in scenes {
                 let run = || -> Result<ResultSet> {
                     let sc = Scene::load(&scene, &peer.set)?;
-                    let res = eng.run(&sc, &scene.display().to_string(), &peer.options(&scene))?;
-                    res.write(&out.join(sc.display_name()))?;
+                    // scene.name is checked at load to be a plain folder name.
+                    let dest = out.join(sc.display_name());
+                    let target = Out::new(&dest, Kind::Result, peer.force);
+                    target.check()?;
+                    // Each scene keeps its own work folder, so runs never share one.
+                    let keep = peer.keep.as_ref().map(|k| k.join(sc.display_name()));
+                    let (res, _) =
+                        peer_run(eng.as_ref(), &sc, &scene, &peer, keep.as_deref(), &dest)?;
+                    res.write_out(&target)?;
                     Ok(res)
                 };
                 match run() {
@@ -505,8 +623,20 @@ pub fn run(cli: Cli) -> Result<i32> {
     }
 }
 
+/// Parses the command line and runs it. Exit status: 0 success, 1 error — usage errors
+/// included (clap's own status 2 would read as "did not converge / disagree") — and 2 only
+/// for a run that did not converge or a comparison that disagrees.
 pub fn main_exit() -> i32 {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return match e.kind() {
+                clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion => 0,
+                _ => 1,
+            };
+        }
+    };
     match run(cli) {
         Ok(code) => code,
         Err(e) => {

@@ -15,6 +15,8 @@ pub enum Error {
         path: PathBuf,
         source: std::io::Error,
     },
+    #[error("{path}: {message}")]
+    Output { path: PathBuf, message: String },
     #[error("{path}: malformed scene file: {message}")]
     SceneSyntax { path: String, message: String },
     #[error("{path}: key `{key}`: {message}")]

@@ -7,13 +7,34 @@
 
 use crate::model::Particles;
 
+/// The pair arrays are private: the force kernel's unchecked SIMD loads trust them, so no
+/// safe code outside this module may change them.
+///
+/// ```compile_fail
+/// let mut nl = pilestress::neighbor::NeighborList::new(0.2);
+/// nl.pi.push(1_000_000); // an index far beyond any particle: refused by the compiler
+/// ```
+///
+/// ```compile_fail
+/// let mut nl = pilestress::neighbor::NeighborList::new(0.2);
+/// nl.reach.clear(); // a length the kernel would not expect
+/// ```
+///
+/// ```
+/// let nl = pilestress::neighbor::NeighborList::new(0.2);
+/// assert!(nl.pi().is_empty() && nl.pj().is_empty() && nl.reach().is_empty());
+/// ```
 #[derive(Debug, Clone, Default)]
 pub struct NeighborList {
     /// Pairs (pi[q], pj[q]), pi < pj, sorted by (i, j) so the order (and so the
     /// floating-point sums) does not depend on the cell grid. Two flat index arrays: the
-    /// layout the vectorised force kernel reads.
-    pub pi: Vec<u32>,
-    pub pj: Vec<u32>,
+    /// layout the vectorised force kernel reads. Private, as `reach` and the slot rows:
+    /// the kernel's unchecked SIMD loads trust that every index is below the particle
+    /// count the list was built for, and that `pi`, `pj`, `reach` have one length, which
+    /// only `build` and `prepare` establish; safe code outside this module reads them
+    /// through the accessors and cannot break that.
+    pi: Vec<u32>,
+    pj: Vec<u32>,
     /// Pairs by particle, for the gather of pass 2 of the pair loop, as fixed-width rows
     /// (so the per-particle loops have one trip count and predict): row i of `in_slots`
     /// (width `in_width`) holds, in list order, the pairs with i as second index, row i of
@@ -25,7 +46,7 @@ pub struct NeighborList {
     in_width: usize,
     out_width: usize,
     /// r_i + r_j of each pair, for the current radii (see `prepare`).
-    pub reach: Vec<f64>,
+    reach: Vec<f64>,
     /// Radii at the last build, and the radii `reach` was computed with.
     r_build: Vec<f64>,
     r_reach: Vec<f64>,
@@ -73,6 +94,21 @@ impl NeighborList {
             .iter()
             .zip(&self.pj)
             .map(|(&i, &j)| (i as usize, j as usize))
+    }
+
+    /// First indices of the pairs, in list order.
+    pub fn pi(&self) -> &[u32] {
+        &self.pi
+    }
+
+    /// Second indices of the pairs, in list order.
+    pub fn pj(&self) -> &[u32] {
+        &self.pj
+    }
+
+    /// r_i + r_j of each pair, for the radii of the last `prepare`.
+    pub fn reach(&self) -> &[f64] {
+        &self.reach
     }
 
     /// Rows of pairs where each particle is second, and their width (see the field docs).

@@ -174,6 +174,39 @@ impl Pile {
             .collect()
     }
 
+    /// What a collapse says about its cause: the largest overlap and where, against the
+    /// overlap the weight of the pile's height makes (H m g / k), and the base's part in it.
+    fn collapse_cause(&self, contacts: &[Contact]) -> String {
+        let d0 = self.state.geometry.d0;
+        let m0 = self.state.geometry.m0;
+        let rows = self.state.info.iter().map(|p| p.row).max().unwrap_or(0) + 1;
+        let (g, k) = (self.field.g, self.field.law.k);
+        let column = rows as f64 * m0 * g / k / d0;
+        let worst = contacts
+            .iter()
+            .max_by(|a, b| a.overlap.total_cmp(&b.overlap))
+            .map(|c| {
+                let (x, z) = (self.p.x[c.i], self.p.z[c.i]);
+                format!(
+                    "The largest overlap is {:.3e} d0, between particle {} (row {}, x = {x:.4e} m, z = {z:.4e} m) and {}. ",
+                    c.overlap / d0,
+                    c.i,
+                    self.state.info[c.i].row,
+                    if c.j >= 0 { format!("particle {}", c.j) } else { "the bottom wall".into() }
+                )
+            })
+            .unwrap_or_default();
+        let bumpy = self.state.geometry.lowest_mobile_row > 0;
+        let base = if bumpy {
+            "On this bumpy base the lowest mobile row rests in the hollows of the immobile row: when the overlaps reach a few percent of d0 the edge particles are squeezed through between the base particles"
+        } else {
+            "On this flat base the side walls hold the two end particles of row 0 against the horizontal thrust: when the overlaps reach a few percent of d0 the end particles are squeezed out upwards"
+        };
+        format!(
+            "{worst}The weight of the pile's {rows} rows compresses a contact near the base by about H m g / k = {column:.3e} d0 at g = {g:.4} m/s^2. {base}: g/k is too large for a pile of this height (lower protocol.g, or raise material.k_over_m). If the time step is the cause instead, a smaller protocol.dt removes it."
+        )
+    }
+
     /// Blow-up diagnosis: non-finite numbers or an overlap beyond BLOWUP_OVERLAP·d0.
     fn check_sane(&self, contacts: &[Contact]) -> Result<()> {
         for i in 0..self.p.len() {
@@ -207,11 +240,20 @@ impl Pile {
         for i in self.p.first_mobile..self.p.len() {
             let (x, z) = (self.p.x[i], self.p.z[i]);
             if x < x0 - margin || x > x1 + margin || z > z1 + margin || z < -margin {
+                let whither = if z < -margin {
+                    "fell below the base"
+                } else if z > z1 + margin {
+                    "was thrown above the pile"
+                } else {
+                    "left the pile sideways"
+                };
                 return Err(Error::BlowUp {
                     step: self.step,
                     particle: i,
                     what: format!(
-                        "left the pile (x = {x:.4e} m, z = {z:.4e} m; the start spans x in [{x0:.4e}, {x1:.4e}] m): the pile collapsed or blew up. With a stable protocol.dt, this happens on a flat base when g/k is too large for the side walls to hold the horizontal thrust (try a smaller protocol.g)"
+                        "(row {} at the start) {whither}: x = {x:.4e} m, z = {z:.4e} m, while the start spans x in [{x0:.4e}, {x1:.4e}] m, z up to {z1:.4e} m. {}",
+                        self.state.info[i].row,
+                        self.collapse_cause(contacts)
                     ),
                 });
             }
@@ -225,9 +267,14 @@ impl Pile {
                     step: self.step,
                     particle: c.i,
                     what: format!(
-                        "overlaps {} by {:.3e} d0 (limit {BLOWUP_OVERLAP} d0): dt is too large for k/m, or g/k too large",
-                        if c.j >= 0 { format!("particle {}", c.j) } else { "a wall".into() },
-                        c.overlap / d0
+                        "overlaps {} by {:.3e} d0 (limit {BLOWUP_OVERLAP} d0). {}",
+                        if c.j >= 0 {
+                            format!("particle {}", c.j)
+                        } else {
+                            "a wall".into()
+                        },
+                        c.overlap / d0,
+                        self.collapse_cause(contacts)
                     ),
                 });
             }

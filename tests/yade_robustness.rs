@@ -214,6 +214,7 @@ fn failed_peer_leaves_no_result_directory() {
         timeout: 30,
         mpi: None,
         keep: None,
+        force: false,
     };
     let r = pilestress::cli::run_peer("yade", &scene_file, &out, &args);
     assert!(matches!(r, Err(Error::Engine { .. })));

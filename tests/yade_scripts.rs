@@ -14,11 +14,12 @@ fn yade_scripts_are_current() {
     let scenes = Path::new("reference/scenes");
     let committed = root.join("yade_scripts");
     if std::env::var_os("PILESTRESS_BLESS").is_some() {
-        pilestress::cli::export_all(&Yade, scenes, &committed, &[]).unwrap();
+        pilestress::cli::export_all(&Yade, scenes, &committed, &[], false).unwrap();
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
-    let (names, skipped) = pilestress::cli::export_all(&Yade, scenes, tmp.path(), &[]).unwrap();
+    let (names, skipped) =
+        pilestress::cli::export_all(&Yade, scenes, tmp.path(), &[], false).unwrap();
     for (name, why) in &skipped {
         println!("no deck for {name}: {why}");
     }

@@ -1060,6 +1060,11 @@ fn read_dir(dir: &Path) -> Result<ResultSet> {
 /// `pilestress compare`: print the table, write compare.json; 0 agree, 2 disagree.
 pub fn run_cli(o: &CompareOptions) -> Result<i32> {
     let (la, lb) = (o.a.display().to_string(), o.b.display().to_string());
+    // The JSON goes only where --json says, and never over a file pilestress did not write:
+    // checked before the (possibly long) well-posedness reruns.
+    if let Some(p) = &o.json {
+        crate::io::output::check_json_file(p)?;
+    }
     let ra = read_dir(&o.a)?;
     let rb = read_dir(&o.b)?;
     let tol = choose_tolerance(o.tolerance.as_deref(), &ra, &rb)?;
@@ -1101,14 +1106,21 @@ pub fn run_cli(o: &CompareOptions) -> Result<i32> {
         c = c.with_sensitivity(s);
     }
     print!("{}", report::render(&c));
-    let json_path = o
-        .json
-        .clone()
-        .unwrap_or_else(|| std::path::PathBuf::from("compare.json"));
-    let mut bytes = serde_json::to_vec_pretty(&c)
-        .map_err(|e| Error::Other(format!("cannot serialise the comparison: {e}")))?;
-    bytes.push(b'\n');
-    crate::io::write_file_atomic(&json_path, &bytes)?;
-    println!("  written {}", json_path.display());
+    if let Some(json_path) = &o.json {
+        let mut v = serde_json::to_value(&c)
+            .map_err(|e| Error::Other(format!("cannot serialise the comparison: {e}")))?;
+        if let Some(obj) = v.as_object_mut() {
+            // Marks the file as pilestress's, so a later --json may replace it.
+            obj.insert(
+                "pilestress".into(),
+                serde_json::Value::String(env!("CARGO_PKG_VERSION").into()),
+            );
+        }
+        let mut bytes = serde_json::to_vec_pretty(&v)
+            .map_err(|e| Error::Other(format!("cannot serialise the comparison: {e}")))?;
+        bytes.push(b'\n');
+        crate::io::write_file_atomic(json_path, &bytes)?;
+        println!("  written {}", json_path.display());
+    }
     Ok(if c.verdict == Verdict::Disagree { 2 } else { 0 })
 }

@@ -108,6 +108,17 @@ pub fn by_name(name: &str) -> Result<Box<dyn Engine>> {
     })
 }
 
+/// Every name of an `--engines` list must be an engine pilestress knows: a typo is an
+/// error, never a silently skipped engine.
+pub fn check_names(names: &[String], option: &str) -> Result<()> {
+    for n in names {
+        if let Err(e) = by_name(n) {
+            return Err(Error::Other(format!("{option}: {e}")));
+        }
+    }
+    Ok(())
+}
+
 /// A parsed final state of a peer run, before observables.
 #[derive(Debug, Clone)]
 pub struct PeerState {

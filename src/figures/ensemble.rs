@@ -6,7 +6,7 @@
 use super::panels::big_bumpy30;
 use super::{csv_text, f, lock, row, Ctx, Job};
 use crate::error::{Error, Result};
-use crate::io::{write_file_atomic, ResultSet};
+use crate::io::ResultSet;
 use crate::report::network::{self, NetworkStyle};
 use crate::report::plot::{Chart, Series};
 use rayon::prelude::*;
@@ -97,7 +97,7 @@ pub fn members(ctx: &Ctx, scene: &str, n: usize) -> Result<Vec<Vec<Rec>>> {
     } else {
         scene.to_string()
     };
-    let dir = ctx.out.join("ensembles").join(name);
+    let dir = ctx.out.join("ensembles").join(&name);
     let done: Vec<Option<Vec<Rec>>> = (0..n)
         .map(|s| {
             std::fs::read_to_string(dir.join(format!("{s}.csv")))
@@ -119,7 +119,10 @@ pub fn members(ctx: &Ctx, scene: &str, n: usize) -> Result<Vec<Vec<Rec>>> {
             } else {
                 small(&ctx.run_uncached(&job)?)
             };
-            write_file_atomic(&dir.join(format!("{seed}.csv")), to_csv(&recs).as_bytes())?;
+            ctx.write(
+                &format!("ensembles/{name}/{seed}.csv"),
+                to_csv(&recs).as_bytes(),
+            )?;
             Ok(recs)
         })
         .collect();

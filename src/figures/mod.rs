@@ -13,7 +13,7 @@ pub mod ensemble;
 pub mod panels;
 
 use crate::error::{Error, Result};
-use crate::io::{write_file_atomic, ResultSet};
+use crate::io::{Kind, Out, ResultSet};
 use crate::observe::{Contact, StressRecord};
 use crate::scene::Scene;
 use crate::solver::{self, RunOptions};
@@ -51,6 +51,8 @@ pub struct FigureOptions {
     pub method: MethodChoice,
     /// "native", or a peer (lammps, liggghts, yade) that runs the scenes by MD.
     pub engine: String,
+    /// Write into a directory that is not a pilestress figures directory (`--force`).
+    pub force: bool,
 }
 
 /// Figure families, in the order of the paper.
@@ -291,8 +293,9 @@ impl Ctx {
         jobs.par_iter().map(|j| self.run(j)).collect()
     }
 
+    /// Write one output file (name relative to the figures directory) atomically.
     pub fn write(&self, name: &str, bytes: &[u8]) -> Result<()> {
-        write_file_atomic(&self.out.join(name), bytes)
+        Out::new(&self.out, Kind::Figures, self.opts.force).write_file(name, bytes)
     }
 
     /// Size note for a metric: the scene and overrides it came from.
@@ -489,10 +492,9 @@ pub fn run(opts: &FigureOptions, out: &Path) -> Result<String> {
     // run (skipped.csv), so that the claims table still says what was not measured.
     crate::engines::by_name(&opts.engine)
         .map_err(|e| Error::Other(format!("figures --engine: {e}")))?;
-    std::fs::create_dir_all(out).map_err(|source| Error::Write {
-        path: out.to_path_buf(),
-        source,
-    })?;
+    // The output contract, checked before hours of runs: a figures directory of an
+    // earlier run is updated (and its ensembles resumed), anything else is refused.
+    Out::new(out, Kind::Figures, opts.force).claim()?;
     let ctx = Ctx::new(opts.clone(), out);
     let t0 = Instant::now();
     let mut family_times = Vec::new();

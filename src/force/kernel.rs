@@ -117,8 +117,8 @@ impl PairLoop {
             nl.built_for(n),
             "neighbour list not prepared for {n} particles"
         );
-        let m = nl.pi.len();
-        assert!(nl.pj.len() == m && nl.reach.len() == m);
+        let m = nl.pi().len();
+        assert!(nl.pj().len() == m && nl.reach().len() == m);
         self.rec.resize(n, Rec::default());
         for (r, (((x, z), vx), vz)) in self
             .rec
@@ -133,9 +133,9 @@ impl PairLoop {
         self.pf[m] = [-0.0; 2];
         let a = Inputs {
             rec: &self.rec,
-            pi: &nl.pi,
-            pj: &nl.pj,
-            reach: &nl.reach,
+            pi: nl.pi(),
+            pj: nl.pj(),
+            reach: nl.reach(),
             k: law.k,
             mu: law.mu,
         };
@@ -415,7 +415,7 @@ fn gather_rows<const WI: usize, const WO: usize>(
     assert!(ins.len() == n * wi && outs.len() == n * wo);
     // Slots hold pair indices or the padding index m, never more (`NeighborList`, whose
     // slot rows are private to it), and pf has m + 1 entries.
-    assert!(pf.len() == nl.pi.len() + 1);
+    assert!(pf.len() == nl.pi().len() + 1);
     let at = |q: u32| {
         // SAFETY: q <= m < pf.len(), as above.
         V2::load(unsafe { pf.get_unchecked(q as usize) })

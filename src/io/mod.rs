@@ -8,7 +8,10 @@
 use crate::error::{Error, Result};
 use crate::observe::{Contact, Invariants, ParticleRecord, StressRecord};
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::Path;
+
+pub mod output;
+pub use output::{write_file_atomic, Kind, Out};
 
 /// One static criterion, its threshold, the value at the end and when it first held.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -306,10 +309,17 @@ impl ResultSet {
         ]
     }
 
+    /// Write the result directory `dir` (replacing an earlier result there atomically,
+    /// refusing anything else: see `output`).
     pub fn write(&self, dir: &Path) -> Result<()> {
+        self.write_out(&Out::new(dir, Kind::Result, false))
+    }
+
+    /// Write the result to `out` under the output contract.
+    pub fn write_out(&self, out: &Out) -> Result<()> {
         let files = self.files();
         let refs: Vec<(&str, &[u8])> = files.iter().map(|(n, b)| (*n, b.as_slice())).collect();
-        write_dir_atomic(dir, &refs)
+        out.write_all(&refs)
     }
 
     pub fn read(dir: &Path) -> Result<ResultSet> {
@@ -376,92 +386,7 @@ pub fn read_csv<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<Vec<T>> {
     Ok(out)
 }
 
-/// Write `files` into `dir` so that `dir` either keeps its old content or has all the new
-/// files: write into a temporary sibling, then rename over.
-pub fn write_dir_atomic(dir: &Path, files: &[(&str, &[u8])]) -> Result<()> {
-    let parent = match dir.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&parent).map_err(|source| Error::Write {
-        path: parent.clone(),
-        source,
-    })?;
-    let tmp = tempfile::Builder::new()
-        .prefix(".pilestress-tmp-")
-        .tempdir_in(&parent)
-        .map_err(|source| Error::Write {
-            path: parent.clone(),
-            source,
-        })?;
-    for (name, bytes) in files {
-        let p = tmp.path().join(name);
-        if let Some(sub) = p.parent() {
-            std::fs::create_dir_all(sub).map_err(|source| Error::Write {
-                path: sub.to_path_buf(),
-                source,
-            })?;
-        }
-        std::fs::write(&p, bytes).map_err(|source| Error::Write {
-            path: dir.join(name),
-            source,
-        })?;
-    }
-    replace_dir(tmp, dir)
-}
-
-/// Move a finished temporary directory to `dir`, replacing what was there.
-pub fn replace_dir(tmp: tempfile::TempDir, dir: &Path) -> Result<()> {
-    if dir.exists() {
-        let old = dir.with_file_name(format!(
-            ".{}.old-{}",
-            dir.file_name()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default(),
-            std::process::id()
-        ));
-        std::fs::rename(dir, &old).map_err(|source| Error::Write {
-            path: dir.to_path_buf(),
-            source,
-        })?;
-        let kept = tmp.keep();
-        std::fs::rename(&kept, dir).map_err(|source| Error::Write {
-            path: dir.to_path_buf(),
-            source,
-        })?;
-        let _ = std::fs::remove_dir_all(&old);
-    } else {
-        let kept = tmp.keep();
-        std::fs::rename(&kept, dir).map_err(|source| Error::Write {
-            path: dir.to_path_buf(),
-            source,
-        })?;
-    }
-    Ok(())
-}
-
-/// Write one file atomically (temporary file in the same directory, then rename).
-pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    use std::io::Write;
-    let parent = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&parent).map_err(|source| Error::Write {
-        path: parent.clone(),
-        source,
-    })?;
-    let mut f = tempfile::NamedTempFile::new_in(&parent).map_err(|source| Error::Write {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    f.write_all(bytes).map_err(|source| Error::Write {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    f.persist(path).map_err(|e| Error::Write {
-        path: path.to_path_buf(),
-        source: e.error,
-    })?;
-    Ok(())
+/// Write `files` as the output `out`, under the output contract (see `output`).
+pub fn write_dir_atomic(out: &Out, files: &[(&str, &[u8])]) -> Result<()> {
+    out.write_all(files)
 }

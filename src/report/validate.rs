@@ -8,7 +8,7 @@ use crate::analytic;
 use crate::compare::{self, sensitivity, Comparison, Mode, Verdict};
 use crate::engines::{self, PeerOptions};
 use crate::error::{Error, Result};
-use crate::io::{write_dir_atomic, ResultSet};
+use crate::io::{write_dir_atomic, Kind, Out, ResultSet};
 use crate::model::ContactLaw;
 use crate::observe::profile;
 use crate::scene::{IntegratorKind, Material, Scene};
@@ -41,6 +41,8 @@ pub struct ValidateOptions {
     pub report: PathBuf,
     /// A `claims.csv` written by `pilestress figures`, to include.
     pub claims: Option<PathBuf>,
+    /// Write into a directory that is not a pilestress report directory (`--force`).
+    pub force: bool,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -240,7 +242,14 @@ fn pair(a: &Labeled, b: &Labeled, mode: &Mode) -> Result<(PairResult, Comparison
 }
 
 /// Run the validation; returns the report and whether it passed.
+fn report_out(opts: &ValidateOptions) -> Out {
+    Out::new(&opts.report, Kind::Report, opts.force)
+}
+
 pub fn run(opts: &ValidateOptions) -> Result<Validation> {
+    // Refuse a report location that cannot take the report before the runs, not after.
+    report_out(opts).check()?;
+    crate::engines::check_names(&opts.engines, "validate --engines")?;
     let mut skipped = Vec::new();
     let mut versions = vec![(
         "native".to_string(),
@@ -326,7 +335,7 @@ pub fn run(opts: &ValidateOptions) -> Result<Validation> {
     let html = html(&v, &html_sections, claims.as_deref());
     let json = serde_json::to_vec_pretty(&v).unwrap_or_default();
     write_dir_atomic(
-        &opts.report,
+        &report_out(opts),
         &[
             ("report.md", md.as_bytes()),
             ("report.html", html.as_bytes()),

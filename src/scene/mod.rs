@@ -405,12 +405,84 @@ impl Scene {
         }
     }
 
+    /// Number of particles before vacancies (row 0 included).
+    pub fn particle_count(&self) -> usize {
+        (0..self.rows()).map(|m| self.row_len(m)).sum()
+    }
+
+    /// Refuses constants whose forces, weights or stresses leave the range of f64: every
+    /// scale a run computes with must be a normal number well inside it, or a force
+    /// overflows to inf (or underflows to zero) and the run ends in NaN far from its cause.
+    fn check_scales(&self, bad: &dyn Fn(&str, String) -> Error) -> Result<()> {
+        let m = &self.material;
+        let n = self.particle_count() as f64;
+        let k = m.k_over_m * m.mass;
+        // The inputs themselves first, so the message names the key that is extreme, then
+        // each derived scale with the key a user changes to move it.
+        let scales = [
+            ("material.k_over_m", "k/m", m.k_over_m),
+            ("protocol.g", "g", self.protocol.g),
+            ("material.d0", "d0", m.d0),
+            ("material.mass", "the mass m0", m.mass),
+            ("material.mass", "the spring constant k = (k/m) m0", k),
+            ("material.mass", "the full-overlap force k d0", k * m.d0),
+            (
+                "material.mass",
+                "the weight of the pile N m0 g",
+                n * m.mass * self.protocol.g,
+            ),
+            (
+                "material.mass",
+                "the largest spring force N k d0",
+                n * k * m.d0,
+            ),
+            (
+                "protocol.g",
+                "the weight of a particle m0 g",
+                m.mass * self.protocol.g,
+            ),
+        ];
+        const LO: f64 = 1e-200;
+        const HI: f64 = 1e200;
+        for (key, what, v) in scales {
+            if !(v.is_finite() && (LO..=HI).contains(&v.abs())) {
+                return Err(bad(
+                    key,
+                    format!("{what} would be {v:e}, outside [{LO:e}, {HI:e}]: forces and stresses would overflow or underflow f64"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Refuses a pile that cannot fit in memory, before anything is allocated.
+    fn check_memory(&self, bad: &dyn Fn(&str, String) -> Error) -> Result<()> {
+        let n = self.particle_count();
+        let need = memory_estimate(n, self.rows(), self.protocol.method);
+        if let Some(avail) = available_memory() {
+            if need > avail {
+                return Err(bad(
+                    "pile.l0",
+                    format!(
+                        "{} gives {n} particles, which need at least {:.1} GiB ({:?} method); this machine has {:.1} GiB available",
+                        self.pile.l0,
+                        need / 1073741824.0,
+                        self.protocol.method,
+                        avail / 1073741824.0
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     fn validate(&self, origin: &str) -> Result<()> {
         let bad = |key: &str, message: String| Error::SceneKey {
             path: origin.to_string(),
             key: key.to_string(),
             message,
         };
+        check_name(&bad, &self.scene.name)?;
         let p = &self.pile;
         if !SLOPES.contains(&p.slope) {
             return Err(bad(
@@ -470,6 +542,24 @@ impl Scene {
         }
         if let Some(poly) = &p.polydispersity {
             finite_in(&bad, "pile.polydispersity.r", poly.r, 0.0, 0.5)?;
+            // A size spread that rounds away (d0 (1 ± r/2) == d0 in f64) or a growth of
+            // zero steps would leave the pile monodisperse while the scene says otherwise.
+            let d = self.material.d0;
+            if d * (1.0 + 0.5 * poly.r) == d {
+                return Err(bad(
+                    "pile.polydispersity.r",
+                    format!(
+                        "{} changes no diameter (d0 (1 + r/2) rounds to d0): the pile would stay monodisperse; remove [pile.polydispersity] or give r > 0",
+                        poly.r
+                    ),
+                ));
+            }
+            if poly.ramp_steps == 0 {
+                return Err(bad(
+                    "pile.polydispersity.ramp_steps",
+                    "must be at least 1 (the diameters grow over this many steps)".into(),
+                ));
+            }
         }
         let m = &self.material;
         positive(&bad, "material.d0", m.d0)?;
@@ -533,6 +623,29 @@ impl Scene {
         if s.check_every == 0 {
             return Err(bad("static.check_every", "must be at least 1".into()));
         }
+        if s.check_every > pr.max_steps {
+            return Err(bad(
+                "static.check_every",
+                format!(
+                    "{} is beyond protocol.max_steps = {}: the run would end before its first static check",
+                    s.check_every, pr.max_steps
+                ),
+            ));
+        }
+        if !self.compare.tolerance.is_empty()
+            && !crate::compare::tolerance::NAMES.contains(&self.compare.tolerance.as_str())
+        {
+            return Err(bad(
+                "compare.tolerance",
+                format!(
+                    "unknown tolerance set {:?}; known sets: {}",
+                    self.compare.tolerance,
+                    crate::compare::tolerance::NAMES.join(", ")
+                ),
+            ));
+        }
+        self.check_scales(&bad)?;
+        self.check_memory(&bad)?;
         finite_in(&bad, "neighbor.skin", self.neighbor.skin, 1e-3, 2.0)?;
         if !["", "yes", "no"].contains(&self.compare.well_posed.as_str()) {
             return Err(bad(
@@ -545,6 +658,53 @@ impl Scene {
         }
         Ok(())
     }
+}
+
+/// Bytes a run of a pile of `n` particles needs at least: the MD state and neighbour list
+/// take ~300 bytes a particle (measured by `bench`); the quasi-static solver's profile
+/// Cholesky holds 2n rows of a band about 2·(2 rows + 2) wide. A rough lower bound: a scene
+/// above it cannot run, one below may still be slow.
+pub fn memory_estimate(n: usize, rows: usize, method: Method) -> f64 {
+    let md = 400.0 * n as f64;
+    match method {
+        Method::Md => md,
+        Method::Static => md + 8.0 * 2.0 * n as f64 * 2.0 * (2.0 * rows as f64 + 2.0),
+    }
+}
+
+/// Memory available to a new allocation (MemAvailable of /proc/meminfo), if the system says.
+fn available_memory() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024.0)
+}
+
+/// `scene.name` names result folders (`pin`, `export --all`, `figures`): it must not steer a
+/// path out of the folder it is written into, nor hide it (a leading dot).
+fn check_name(bad: &dyn Fn(&str, String) -> Error, name: &str) -> Result<()> {
+    let ok_char = |c: char| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.' | '+');
+    if name.len() > 128 {
+        return Err(bad(
+            "scene.name",
+            format!("is {} characters long; at most 128", name.len()),
+        ));
+    }
+    if let Some(c) = name.chars().find(|&c| !ok_char(c)) {
+        return Err(bad(
+            "scene.name",
+            format!(
+                "{name:?} contains {c:?}: a scene name names a folder, so it may hold only letters, digits and _ - . + (no path separators or spaces)"
+            ),
+        ));
+    }
+    if name.starts_with('.') {
+        return Err(bad(
+            "scene.name",
+            format!("{name:?} starts with a dot (\"..\" or a hidden folder); start it with a letter or digit"),
+        ));
+    }
+    Ok(())
 }
 
 fn positive(bad: &dyn Fn(&str, String) -> Error, key: &str, v: f64) -> Result<()> {

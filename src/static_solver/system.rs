@@ -215,8 +215,8 @@ impl System {
             grad[self.dof_z[i]] += self.p.mass[i] * g;
         }
         let geometric = self.geometric;
-        for pi in 0..self.nl.pi.len() {
-            let (i, j) = (self.nl.pi[pi] as usize, self.nl.pj[pi] as usize);
+        for pi in 0..self.nl.pi().len() {
+            let (i, j) = (self.nl.pi()[pi] as usize, self.nl.pj()[pi] as usize);
             let dx = self.p.x[j] - self.p.x[i];
             let dz = self.p.z[j] - self.p.z[i];
             let reach = self.p.radius[i] + self.p.radius[j];

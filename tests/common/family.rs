@@ -147,9 +147,14 @@ pub fn pinned(engine: &str, name: &str) -> ResultSet {
 /// `pilestress export <engine> --all reference/scenes --out <dir>` writes today.
 pub fn committed_decks_are_current(engine: &dyn Engine, dir: &str, skip: Option<&str>) {
     let tmp = tempfile::tempdir().unwrap();
-    let (done, _) =
-        pilestress::cli::export_all(engine, Path::new("reference/scenes"), tmp.path(), &[])
-            .expect("export");
+    let (done, _) = pilestress::cli::export_all(
+        engine,
+        Path::new("reference/scenes"),
+        tmp.path(),
+        &[],
+        false,
+    )
+    .expect("export");
     assert!(!done.is_empty());
     let stale = || {
         format!(
