@@ -56,7 +56,8 @@ pub enum Command {
         /// Directory of the reference scenes.
         #[arg(long, default_value = "reference/scenes")]
         scenes: PathBuf,
-        /// Peers to time besides native (those not installed are skipped and said so).
+        /// Peers to time besides native (those not installed are skipped and said so; `none`
+        /// for none).
         #[arg(long, value_delimiter = ',', default_value = "lammps,liggghts,yade")]
         engines: Vec<String>,
         /// Write into an existing directory that is not pilestress's own output of this kind:
@@ -90,7 +91,8 @@ pub enum Command {
     },
     /// Every reference scene on every available engine, compared pairwise, in one report.
     Validate {
-        /// Engines to run (those not installed are skipped and said so).
+        /// Engines to run (those not installed are skipped and said so; an unknown name is an
+        /// error).
         #[arg(
             long,
             value_delimiter = ',',
@@ -286,6 +288,14 @@ fn peer_run(
     r
 }
 
+/// `--engines none` (or an empty list) asks for no peers at all.
+fn without_none(engines: Vec<String>) -> Vec<String> {
+    engines
+        .into_iter()
+        .filter(|e| !e.is_empty() && e != "none")
+        .collect()
+}
+
 /// Scene files of a folder, sorted by name (deterministic export order).
 pub fn scene_files(dir: &Path) -> Result<Vec<PathBuf>> {
     let rd = std::fs::read_dir(dir).map_err(|source| Error::Read {
@@ -431,7 +441,7 @@ pub fn run(cli: Cli) -> Result<i32> {
             let opts = crate::bench::BenchOptions {
                 quick,
                 scenes,
-                engines,
+                engines: without_none(engines),
                 force,
             };
             let r = crate::bench::run(&opts, &out)?;
@@ -469,7 +479,7 @@ pub fn run(cli: Cli) -> Result<i32> {
             force,
         } => {
             let opts = crate::report::validate::ValidateOptions {
-                engines,
+                engines: without_none(engines),
                 scenes,
                 pinned,
                 quick,

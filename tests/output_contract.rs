@@ -148,7 +148,7 @@ fn every_writing_command_refuses_a_foreign_directory_before_running() {
     let scenes = format!("{root}/reference/scenes");
     let cases: Vec<Vec<&str>> = vec![
         vec!["figures", "--only", "consts", "--quick", "--out", s(&mine)],
-        vec!["bench", "--quick", "--engines", "", "--out", s(&mine)],
+        vec!["bench", "--quick", "--engines", "none", "--out", s(&mine)],
         vec![
             "validate",
             "--quick",
