@@ -99,6 +99,9 @@ pub enum Command {
         /// claims.csv of `pilestress figures`, to include in the report.
         #[arg(long)]
         claims: Option<PathBuf>,
+        /// Kill a peer run (and a peer's version probe) after this many seconds.
+        #[arg(long, default_value_t = 1800)]
+        timeout: u64,
     },
     /// Compare two result directories of the same scene (exit 0 agree, 2 disagree, 1 error).
     Compare {
@@ -361,6 +364,7 @@ pub fn run(cli: Cli) -> Result<i32> {
             quick,
             report,
             claims,
+            timeout,
         } => {
             let opts = crate::report::validate::ValidateOptions {
                 engines,
@@ -369,6 +373,7 @@ pub fn run(cli: Cli) -> Result<i32> {
                 quick,
                 report: report.clone(),
                 claims,
+                time_limit: Duration::from_secs(timeout),
             };
             let v = crate::report::validate::run(&opts)?;
             for (e, ver) in &v.engines {

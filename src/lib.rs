@@ -20,6 +20,7 @@ pub mod cli;
 pub mod compare;
 pub mod engines;
 pub mod figures;
+pub mod interrupt;
 pub mod io;
 pub mod observe;
 pub mod report;

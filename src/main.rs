@@ -7,5 +7,8 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    // Ctrl-C / SIGTERM / SIGHUP kill the peers pilestress started and remove its
+    // temporary folders before it exits (130 / 143 / 129).
+    pilestress::interrupt::install();
     std::process::exit(pilestress::cli::main_exit());
 }

@@ -95,7 +95,10 @@ fn missing_binary_is_a_clear_error() {
         Path::new("/nonexistent/bin/yade"),
         Duration::from_secs(5),
     ));
-    assert!(msg.contains("cannot start /nonexistent/bin/yade"), "{msg}");
+    assert!(
+        msg.contains("/nonexistent/bin/yade (from --bin) does not exist"),
+        "{msg}"
+    );
 }
 
 #[test]

@@ -27,6 +27,7 @@ use super::lammps_family::{
     self as family, num, Dialect, Identity, ATOMS_DUMP, CHECKS, CONTACTS_DUMP,
 };
 pub use super::lammps_family::{Deck, DATA, INPUT};
+use super::process;
 use super::{PeerOptions, PeerState};
 use crate::error::Result;
 use crate::observe::{self, Contact};
@@ -34,7 +35,8 @@ use crate::scene::build::InitialState;
 use crate::scene::Scene;
 use std::fmt::Write as _;
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Command;
+use std::time::Duration;
 
 /// Environment variable naming the `lmp` binary.
 pub const ENV_VAR: &str = "PILESTRESS_LMP";
@@ -58,8 +60,8 @@ impl Dialect for Lammps {
     fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
         deck(scene, init)
     }
-    fn version_of(binary: &Path) -> Option<String> {
-        version_of(binary)
+    fn version_of(binary: &Path, limit: Duration) -> Result<Option<String>> {
+        version_of(binary, limit)
     }
     fn command(binary: &Path, opts: &PeerOptions) -> Command {
         let mut cmd = match opts.mpi {
@@ -243,17 +245,13 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
 }
 
 /// Version line of the `lmp -h` banner, e.g. "LAMMPS 29 Sep 2021 - Update 2".
-pub fn version_of(binary: &Path) -> Option<String> {
-    let out = Command::new(binary)
-        .arg("-h")
-        .stdin(Stdio::null())
-        .stderr(Stdio::null())
-        .output()
-        .ok()?;
-    let text = String::from_utf8_lossy(&out.stdout);
-    text.lines()
+pub fn version_of(binary: &Path, limit: Duration) -> Result<Option<String>> {
+    let (_, text) = process::probe(binary, &["-h"], limit)
+        .map_err(|f| family::engine_err("lammps", f.to_string(), String::new()))?;
+    Ok(text
+        .lines()
         .find_map(|l| l.split_once("Simulator - ").map(|(_, v)| v.trim()))
-        .map(|v| format!("LAMMPS {v}"))
+        .map(|v| format!("LAMMPS {v}")))
 }
 
 /// LAMMPS's `stress/atom` (pair part) against the same moment computed from the dumped

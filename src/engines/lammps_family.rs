@@ -8,6 +8,7 @@
 //! third peer of the family is still one file.
 
 use super::dump::{self, Frame};
+use super::process::{self, Failure};
 use super::{Engine, ExtraFiles, PeerOptions, PeerState};
 use crate::error::{Error, Result};
 use crate::io::{Criterion, ResultSet};
@@ -17,8 +18,8 @@ use crate::scene::build::{self, InitialState};
 use crate::scene::{IntegratorKind, Scene};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Command;
+use std::time::Duration;
 
 /// Files of the deck and of its output (the same names in every peer of the family).
 pub const INPUT: &str = "in.pile";
@@ -58,8 +59,9 @@ pub(super) trait Dialect {
     const ID: Identity;
     /// The deck for a scene (positions after `build` and `jitter`).
     fn deck(scene: &Scene, init: &InitialState) -> Result<Deck>;
-    /// Version from the binary's banner, or None.
-    fn version_of(binary: &Path) -> Option<String>;
+    /// Version from the binary's banner (Ok(None): no banner), the probe killed after
+    /// `limit` (an error naming the probe and the limit).
+    fn version_of(binary: &Path, limit: Duration) -> Result<Option<String>>;
     /// Refuse run options the peer cannot honour, before anything runs.
     fn check_options(_opts: &PeerOptions) -> Result<()> {
         Ok(())
@@ -466,7 +468,7 @@ pub(super) fn stress_change_and_decision(
     );
 }
 
-/// Run `cmd` with a time limit in its own process group (mpirun's ranks die with it);
+/// Run `cmd` in `dir` through `process::run_with_limit` (own process group, time limit);
 /// screen output goes to `screen.txt`. `prog` names the program in messages and `logs`
 /// are the files whose tail an error carries (the first non-empty one, then the screen).
 pub(super) fn run_with_limit(
@@ -477,69 +479,25 @@ pub(super) fn run_with_limit(
     prog: &str,
     logs: &[&str],
 ) -> Result<(std::process::ExitStatus, f64)> {
-    use std::os::unix::process::CommandExt;
-    let eerr = |message: String, log_tail: String| engine_err(engine, message, log_tail);
-    let screen = std::fs::File::create(dir.join(SCREEN)).map_err(|source| Error::Write {
-        path: dir.join(SCREEN),
-        source,
-    })?;
-    let screen2 = screen.try_clone().map_err(|source| Error::Write {
-        path: dir.join(SCREEN),
-        source,
-    })?;
-    cmd.current_dir(dir)
-        .stdin(Stdio::null())
-        .stdout(screen)
-        .stderr(screen2)
-        .process_group(0);
-    let t0 = Instant::now();
-    let mut child = cmd.spawn().map_err(|e| {
-        eerr(
-            format!("cannot start {:?}: {e}", cmd.get_program()),
+    cmd.current_dir(dir);
+    match process::run_with_limit(&mut cmd, limit, &dir.join(SCREEN), prog) {
+        Ok(o) => Ok((o.status, o.wall_seconds)),
+        Err(Failure::Start { source, .. }) => Err(engine_err(
+            engine,
+            format!("cannot start {:?}: {source}", cmd.get_program()),
             String::new(),
-        )
-    })?;
-    loop {
-        match child.try_wait() {
-            Ok(Some(status)) => return Ok((status, t0.elapsed().as_secs_f64())),
-            Ok(None) => {}
-            Err(e) => {
-                return Err(eerr(
-                    format!("waiting for {prog} failed: {e}"),
-                    String::new(),
-                ))
-            }
+        )),
+        Err(f @ Failure::TimedOut { .. }) => {
+            Err(engine_err(engine, f.to_string(), log_tail_of(dir, logs)))
         }
-        if t0.elapsed() > limit {
-            // Kill the whole group we created (pgid = child pid), then reap the child.
-            let _ = Command::new("kill")
-                .args(["-KILL", "--", &format!("-{}", child.id())])
-                .stderr(Stdio::null())
-                .status();
-            let _ = child.kill();
-            let _ = child.wait();
-            return Err(eerr(
-                format!(
-                    "{prog} ran past the time limit of {:.0} s and was killed (raise --timeout)",
-                    limit.as_secs_f64()
-                ),
-                log_tail_of(dir, logs),
-            ));
-        }
-        std::thread::sleep(Duration::from_millis(20));
+        Err(f) => Err(engine_err(engine, f.to_string(), String::new())),
     }
 }
 
 /// Tail of the first non-empty of `logs`, else of the screen output.
 pub(super) fn log_tail_of(dir: &Path, logs: &[&str]) -> String {
-    for f in logs.iter().copied().chain([SCREEN]) {
-        if let Ok(t) = std::fs::read_to_string(dir.join(f)) {
-            if !t.trim().is_empty() {
-                return super::tail_lines(&t, TAIL);
-            }
-        }
-    }
-    String::new()
+    let files: Vec<&str> = logs.iter().copied().chain([SCREEN]).collect();
+    process::tail_of_files(dir, &files, TAIL)
 }
 
 /// One line of `checks.txt`.
@@ -726,26 +684,19 @@ fn run_with_log<D: Dialect>(
     check_supported(id, scene)?;
     D::check_options(opts)?;
     let init = build::initial_state(scene, origin)?;
-    let binary = super::find_binary(opts.binary.as_deref(), id.env_var, id.binaries).ok_or_else(|| {
-        err(
-            format!(
-                "the {t} binary was not found: pass {} PATH, set ${}, or install {t} (Debian: apt-get install {}) so that `{}` is on PATH",
-                id.bin_flag, id.env_var, id.engine, id.binaries[0], t = id.title
-            ),
-            String::new(),
-        )
-    })?;
-    if !binary.is_file() {
-        return Err(err(
-            format!(
-                "the {} binary {} does not exist",
-                id.title,
-                binary.display()
-            ),
-            String::new(),
-        ));
-    }
+    let binary = super::checked_binary(opts.binary.as_deref(), id.env_var, id.binaries)
+        .map_err(|m| err(format!("the {} binary {m}", id.title), String::new()))?
+        .ok_or_else(|| {
+            err(
+                format!(
+                    "the {t} binary was not found: pass {} PATH, set ${}, or install {t} (Debian: apt-get install {}) so that `{}` is on PATH",
+                    id.bin_flag, id.env_var, id.engine, id.binaries[0], t = id.title
+                ),
+                String::new(),
+            )
+        })?;
     let tmp;
+    let _registered;
     let dir: PathBuf = match &opts.work_dir {
         Some(d) => {
             std::fs::create_dir_all(d).map_err(|source| Error::Write {
@@ -762,43 +713,81 @@ fn run_with_log<D: Dialect>(
                     path: std::env::temp_dir(),
                     source,
                 })?;
+            _registered = crate::interrupt::register_temp(tmp.path());
             tmp.path().to_path_buf()
+        }
+    };
+    // A temporary work folder is gone when the error is read: name only its files, and
+    // say how to keep them.
+    let kept = opts.work_dir.is_some();
+    let place = |what: &str| -> String {
+        if kept {
+            format!("see {what} in {}", dir.display())
+        } else {
+            super::KEEP_HINT.to_string()
+        }
+    };
+    let scrub = |text: String| -> String {
+        if kept {
+            text
+        } else {
+            text.replace(&format!("{}/", dir.display()), "")
+                .replace(&dir.display().to_string(), "the work folder")
         }
     };
     for f in [id.log, CHECKS, ATOMS_DUMP, CONTACTS_DUMP] {
         let _ = std::fs::remove_file(dir.join(f));
     }
-    export_init::<D>(scene, &init, &dir)?;
+    export_init::<D>(scene, &init, &dir).map_err(|e| err(scrub(e.to_string()), String::new()))?;
     let cmd = D::command(&binary, opts);
     let prog = id.binaries[0];
-    let (status, wall) = run_with_limit(cmd, opts.time_limit, &dir, id.engine, prog, &[id.log])?;
+    let (status, wall) = run_with_limit(cmd, opts.time_limit, &dir, id.engine, prog, &[id.log])
+        .map_err(|e| match e {
+            Error::Engine {
+                engine,
+                message,
+                log_tail,
+            } => Error::Engine {
+                engine,
+                message: if kept {
+                    message
+                } else {
+                    format!("{}; {}", scrub(message), super::KEEP_HINT)
+                },
+                log_tail,
+            },
+            e => e,
+        })?;
     let log = std::fs::read(dir.join(id.log)).unwrap_or_default();
     let tail = || log_tail_of(&dir, &[id.log]);
     if !status.success() {
         return Err(err(
-            format!(
-                "{prog} exited with {} (see {} in {})",
-                status,
-                id.log_name,
-                if opts.work_dir.is_some() {
-                    dir.display().to_string()
-                } else {
-                    "the kept work dir: rerun with --keep DIR".into()
-                }
-            ),
+            format!("{prog} exited with {status} ({})", place(id.log_name)),
             tail(),
         ));
     }
     if let Some(message) = D::reported_error(&String::from_utf8_lossy(&log)) {
-        return Err(err(message, tail()));
+        return Err(err(format!("{message} ({})", place(id.log_name)), tail()));
     }
-    let wrap = |e: Error| err(format!("cannot read the {} output: {e}", id.title), tail());
+    let wrap = |e: Error| {
+        let m = scrub(format!("cannot read the {} output: {e}", id.title));
+        err(
+            if kept {
+                m
+            } else {
+                format!("{m}; {}", super::KEEP_HINT)
+            },
+            tail(),
+        )
+    };
     let (mut st, atoms) = parse_state::<D>(scene, &init, &dir).map_err(wrap)?;
     let checks = read_checks(&dir.join(CHECKS)).map_err(wrap)?;
     apply_checks(scene, &checks, &mut st);
     st.wall_seconds = wall;
-    st.engine_version =
-        D::version_of(&binary).unwrap_or_else(|| format!("{} (unknown version)", id.title));
+    st.engine_version = D::version_of(&binary, opts.time_limit)
+        .ok()
+        .flatten()
+        .unwrap_or_else(|| format!("{} (unknown version)", id.title));
     D::finish(&mut st, &atoms, opts).map_err(wrap)?;
     let res = super::assemble(id.engine, scene, &init, st, &opts.scene_file);
     Ok((res, log))
@@ -812,9 +801,17 @@ impl<D: Dialect> Engine for D {
     fn name(&self) -> &'static str {
         D::ID.engine
     }
-    fn version(&self, binary: Option<&Path>) -> Option<String> {
-        let b = super::find_binary(binary, D::ID.env_var, D::ID.binaries)?;
-        D::version_of(&b)
+    fn probe_version(&self, binary: Option<&Path>, limit: Duration) -> Result<Option<String>> {
+        let id = &D::ID;
+        match super::checked_binary(binary, id.env_var, id.binaries) {
+            Ok(Some(b)) => D::version_of(&b, limit),
+            Ok(None) => Ok(None),
+            Err(m) => Err(engine_err(
+                id.engine,
+                format!("the {} binary {m}", id.title),
+                String::new(),
+            )),
+        }
     }
     fn export(&self, scene: &Scene, origin: &str, dir: &Path) -> Result<Vec<PathBuf>> {
         check_supported(&D::ID, scene)?;

@@ -42,6 +42,7 @@ use super::lammps_family::{
     self as family, num, Dialect, Identity, ATOMS_DUMP, CHECKS, CONTACTS_DUMP, SCREEN,
 };
 pub use super::lammps_family::{Deck, DATA, INPUT};
+use super::process;
 use super::{PeerOptions, PeerState};
 use crate::error::{Error, Result};
 use crate::observe::Contact;
@@ -49,7 +50,8 @@ use crate::scene::build::InitialState;
 use crate::scene::Scene;
 use std::fmt::Write as _;
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Command;
+use std::time::Duration;
 
 /// Environment variable naming the `liggghts` binary.
 pub const ENV_VAR: &str = "PILESTRESS_LIGGGHTS";
@@ -76,8 +78,8 @@ impl Dialect for Liggghts {
     fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
         deck(scene, init)
     }
-    fn version_of(binary: &Path) -> Option<String> {
-        version_of(binary)
+    fn version_of(binary: &Path, limit: Duration) -> Result<Option<String>> {
+        version_of(binary, limit)
     }
     fn check_options(opts: &PeerOptions) -> Result<()> {
         if opts.mpi.is_some_and(|n| n > 1) {
@@ -375,15 +377,11 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
 
 /// Version from the `liggghts -h` banner, e.g. "LIGGGHTS-PUBLIC 3.8.0" (with `-log none`:
 /// plain `-h` writes log.liggghts into the current folder).
-pub fn version_of(binary: &Path) -> Option<String> {
-    let out = Command::new(binary)
-        .args(["-log", "none", "-h"])
-        .stdin(Stdio::null())
-        .stderr(Stdio::null())
-        .output()
-        .ok()?;
-    let text = String::from_utf8_lossy(&out.stdout);
-    text.lines()
+pub fn version_of(binary: &Path, limit: Duration) -> Result<Option<String>> {
+    let (_, text) = process::probe(binary, &["-log", "none", "-h"], limit)
+        .map_err(|f| family::engine_err("liggghts", f.to_string(), String::new()))?;
+    Ok(text
+        .lines()
         .find_map(|l| {
             let l = l.trim();
             l.strip_prefix("LIGGGHTS (Version ")
@@ -395,7 +393,7 @@ pub fn version_of(binary: &Path) -> Option<String> {
             } else {
                 format!("LIGGGHTS {v}")
             }
-        })
+        }))
 }
 
 #[cfg(test)]

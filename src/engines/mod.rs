@@ -13,6 +13,7 @@ pub mod lammps;
 mod lammps_family;
 pub mod liggghts;
 pub mod native;
+pub mod process;
 pub mod yade;
 
 use crate::error::{Error, Result};
@@ -23,6 +24,11 @@ use crate::scene::build::InitialState;
 use crate::scene::Scene;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
+
+/// What an error of a peer run in a temporary work folder (removed when the run ends) says
+/// instead of naming that folder.
+pub const KEEP_HINT: &str =
+    "the work folder was temporary and is removed: rerun with --keep DIR to keep the deck, log and dumps";
 
 /// Extra files kept beside a result (name, contents), e.g. a peer's log.
 pub type ExtraFiles = Vec<(String, Vec<u8>)>;
@@ -57,8 +63,17 @@ impl Default for PeerOptions {
 pub trait Engine {
     /// Name used on the command line and in result summaries ("native", "lammps", ...).
     fn name(&self) -> &'static str;
-    /// The engine's version as its binary reports it, or None if it is not installed.
-    fn version(&self, binary: Option<&Path>) -> Option<String>;
+    /// The engine's version as its binary reports it, or None if it is not installed (the
+    /// probe runs with the default time limit of a run).
+    fn version(&self, binary: Option<&Path>) -> Option<String> {
+        self.probe_version(binary, PeerOptions::default().time_limit)
+            .ok()
+            .flatten()
+    }
+    /// The version probe (`lmp -h`, `yade --version`), killed after `limit`: Ok(None) if
+    /// the binary was not found or printed no version, an error naming the probe and the
+    /// limit if it could not run or did not finish.
+    fn probe_version(&self, binary: Option<&Path>, limit: Duration) -> Result<Option<String>>;
     /// Write a self-contained input deck for `scene` into `dir`; returns the files written.
     fn export(&self, scene: &Scene, origin: &str, dir: &Path) -> Result<Vec<PathBuf>>;
     /// Run `scene` and parse the result into the common schema.
@@ -232,30 +247,111 @@ pub fn bottom_wall_contact(
     }
 }
 
-/// Find a peer binary: explicit path, then the environment variable, then PATH.
-pub fn find_binary(explicit: Option<&Path>, env_var: &str, names: &[&str]) -> Option<PathBuf> {
-    if let Some(p) = explicit {
-        return Some(p.to_path_buf());
-    }
-    if let Ok(v) = std::env::var(env_var) {
-        if !v.is_empty() {
-            return Some(PathBuf::from(v));
-        }
-    }
+/// A peer binary as found: the path to run (absolute), the path as the user typed it, and
+/// where it came from ("--bin", "$PILESTRESS_LMP" or "PATH").
+struct Found {
+    path: PathBuf,
+    given: PathBuf,
+    source: String,
+}
+
+/// A binary named on PATH, if one of the folders holds it.
+fn on_path(names: &[&str]) -> Option<PathBuf> {
     let path = std::env::var_os("PATH")?;
     for dir in std::env::split_paths(&path) {
         for n in names {
             let c = dir.join(n);
             if c.is_file() {
-                return Some(c);
+                return Some(if c.is_absolute() { c } else { absolute(&c) });
             }
         }
     }
     None
 }
 
-/// The last `n` lines of a text (for error messages carrying a peer's log).
-pub fn tail_lines(text: &str, n: usize) -> String {
-    let lines: Vec<&str> = text.lines().collect();
-    lines[lines.len().saturating_sub(n)..].join("\n")
+/// `p` against the current folder (the child runs in its work folder and could not find
+/// a relative path). A bare name (no `/`) that is not in the current folder is looked up on
+/// PATH, as a shell would.
+fn absolute(p: &Path) -> PathBuf {
+    if p.is_absolute() {
+        return p.to_path_buf();
+    }
+    let here = std::env::current_dir().unwrap_or_default().join(p);
+    let bare = !p.as_os_str().to_string_lossy().contains('/');
+    if bare && !here.exists() {
+        if let Some(n) = p.to_str() {
+            if let Some(f) = on_path(&[n]) {
+                return f;
+            }
+        }
+    }
+    here
 }
+
+fn lookup(explicit: Option<&Path>, env_var: &str, names: &[&str]) -> Option<Found> {
+    if let Some(p) = explicit {
+        return Some(Found {
+            path: absolute(p),
+            given: p.to_path_buf(),
+            source: "--bin".into(),
+        });
+    }
+    if let Ok(v) = std::env::var(env_var) {
+        if !v.is_empty() {
+            let p = PathBuf::from(v);
+            return Some(Found {
+                path: absolute(&p),
+                given: p,
+                source: format!("${env_var}"),
+            });
+        }
+    }
+    on_path(names).map(|p| Found {
+        given: p.clone(),
+        path: p,
+        source: "PATH".into(),
+    })
+}
+
+/// Find a peer binary: explicit path, then the environment variable, then PATH. The path
+/// returned is absolute: a relative one is resolved against the current folder now.
+pub fn find_binary(explicit: Option<&Path>, env_var: &str, names: &[&str]) -> Option<PathBuf> {
+    lookup(explicit, env_var, names).map(|f| f.path)
+}
+
+/// `find_binary`, checked: Ok(None) if no binary was named or found; an error (a sentence
+/// to follow "the LAMMPS binary ") if the one named is not an executable file, naming the
+/// path as given and where it came from.
+pub fn checked_binary(
+    explicit: Option<&Path>,
+    env_var: &str,
+    names: &[&str],
+) -> std::result::Result<Option<PathBuf>, String> {
+    use std::os::unix::fs::PermissionsExt;
+    let Some(f) = lookup(explicit, env_var, names) else {
+        return Ok(None);
+    };
+    let named = if f.given == f.path {
+        format!("{} (from {})", f.given.display(), f.source)
+    } else {
+        format!(
+            "{} (from {}, resolved to {})",
+            f.given.display(),
+            f.source,
+            f.path.display()
+        )
+    };
+    match std::fs::metadata(&f.path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            Err(format!("{named} does not exist"))
+        }
+        Err(e) => Err(format!("{named} cannot be read: {e}")),
+        Ok(m) if m.is_dir() => Err(format!("{named} is a directory, not an executable")),
+        Ok(m) if m.permissions().mode() & 0o111 == 0 => Err(format!(
+            "{named} is not executable (chmod +x it, or name the program itself)"
+        )),
+        Ok(_) => Ok(Some(f.path)),
+    }
+}
+
+pub use process::tail_lines;

@@ -13,8 +13,12 @@ impl Engine for Native {
     fn name(&self) -> &'static str {
         "native"
     }
-    fn version(&self, _binary: Option<&Path>) -> Option<String> {
-        Some(format!("pilestress {}", env!("CARGO_PKG_VERSION")))
+    fn probe_version(
+        &self,
+        _binary: Option<&Path>,
+        _limit: std::time::Duration,
+    ) -> Result<Option<String>> {
+        Ok(Some(format!("pilestress {}", env!("CARGO_PKG_VERSION"))))
     }
     /// The native "deck" is the scene with every default filled in.
     fn export(&self, scene: &Scene, _origin: &str, dir: &Path) -> Result<Vec<PathBuf>> {

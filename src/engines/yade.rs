@@ -24,8 +24,10 @@
 //! with f on id1 and the floor contacts as id2 = −1), `body_stress.csv` (YADE's
 //! `bodyStressTensors()`, a cross-check) and `status.json` (written last).
 
+use super::process::{self, Failure};
 use super::{
-    assemble, bottom_wall_contact, find_binary, tail_lines, Engine, PeerOptions, PeerState,
+    assemble, bottom_wall_contact, checked_binary, tail_lines, Engine, PeerOptions, PeerState,
+    KEEP_HINT,
 };
 use crate::error::{Error, Result};
 use crate::io::{write_file_atomic, Criterion, ResultSet};
@@ -36,7 +38,7 @@ use crate::scene::{IntegratorKind, Scene};
 use serde::Deserialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 /// Environment variable naming the YADE binary.
@@ -248,62 +250,21 @@ pub fn deck(scene: &Scene, origin: &str) -> Result<Vec<(&'static str, String)>> 
     ])
 }
 
-/// Run a child with a time limit; stdout and stderr go to `log`. The child leads its own
-/// process group so that a kill reaches everything it started.
+/// Run a child with a time limit (`process::run_with_limit`); stdout and stderr go to
+/// `log`. Returns the exit code (None: killed by a signal) and the log.
 fn run_with_limit(mut cmd: Command, log: &Path, limit: Duration) -> Result<(Option<i32>, String)> {
-    use std::os::unix::process::CommandExt;
-    let file = std::fs::File::create(log).map_err(|source| Error::Write {
-        path: log.to_path_buf(),
-        source,
-    })?;
-    let err = file.try_clone().map_err(|source| Error::Write {
-        path: log.to_path_buf(),
-        source,
-    })?;
-    cmd.stdin(Stdio::null())
-        .stdout(Stdio::from(file))
-        .stderr(Stdio::from(err))
-        .process_group(0);
     let program = cmd.get_program().to_string_lossy().into_owned();
-    let mut child = cmd
-        .spawn()
-        .map_err(|e| engine_err(format!("cannot start {program}: {e}"), ""))?;
-    let t0 = Instant::now();
-    let status = loop {
-        match child.try_wait() {
-            Ok(Some(s)) => break s,
-            Ok(None) => {}
-            Err(e) => return Err(engine_err(format!("waiting for {program}: {e}"), "")),
-        }
-        if t0.elapsed() > limit {
-            kill_group(child.id());
-            let _ = child.kill();
-            let _ = child.wait();
-            let text = std::fs::read_to_string(log).unwrap_or_default();
-            return Err(engine_err(
-                format!(
-                    "{program} did not finish within the time limit of {:.0} s and was killed \
-                     (raise it with --timeout)",
-                    limit.as_secs_f64()
-                ),
-                &text,
-            ));
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    let text = std::fs::read_to_string(log).unwrap_or_default();
-    Ok((status.code(), text))
-}
-
-/// SIGKILL the process group led by `pid` (the child and anything it started).
-fn kill_group(pid: u32) {
-    let _ = Command::new("kill")
-        .arg("-KILL")
-        .arg("--")
-        .arg(format!("-{pid}"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status();
+    match process::run_with_limit(&mut cmd, limit, log, &program) {
+        Ok(o) => Ok((
+            o.status.code(),
+            std::fs::read_to_string(log).unwrap_or_default(),
+        )),
+        Err(f @ Failure::TimedOut { .. }) => Err(engine_err(
+            f.to_string(),
+            &std::fs::read_to_string(log).unwrap_or_default(),
+        )),
+        Err(f) => Err(engine_err(f.to_string(), "")),
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -618,9 +579,16 @@ fn body_stress_deviation(
     Ok(dev / scale.max(f64::MIN_POSITIVE))
 }
 
+/// The yade binary named or found (None: none), an error if the one named is not an
+/// executable file.
+fn find_binary_checked(opts_binary: Option<&Path>) -> Result<Option<PathBuf>> {
+    checked_binary(opts_binary, ENV_VAR, &["yade"])
+        .map_err(|m| engine_err(format!("the yade binary {m}"), ""))
+}
+
 impl Yade {
     fn binary(opts_binary: Option<&Path>) -> Result<PathBuf> {
-        find_binary(opts_binary, ENV_VAR, &["yade"]).ok_or_else(|| {
+        find_binary_checked(opts_binary)?.ok_or_else(|| {
             engine_err(
                 format!(
                     "the yade binary was not found: pass --yade PATH, set ${ENV_VAR}, or install \
@@ -646,25 +614,23 @@ impl Engine for Yade {
         "yade"
     }
 
-    fn version(&self, binary: Option<&Path>) -> Option<String> {
-        let bin = Yade::binary(binary).ok()?;
-        let dir = tempfile::tempdir().ok()?;
-        let mut cmd = Command::new(&bin);
-        cmd.arg("--version").current_dir(dir.path());
-        let (code, text) = run_with_limit(
-            cmd,
-            &dir.path().join("version.log"),
-            Duration::from_secs(20),
-        )
-        .ok()?;
-        if code != Some(0) {
-            return None;
+    fn probe_version(&self, binary: Option<&Path>, limit: Duration) -> Result<Option<String>> {
+        let Some(bin) = find_binary_checked(binary)? else {
+            return Ok(None);
+        };
+        let (status, text) = process::probe(&bin, &["--version"], limit)
+            .map_err(|f| engine_err(f.to_string(), ""))?;
+        if !status.success() {
+            return Ok(None);
         }
-        let line = text.lines().find(|l| !l.trim().is_empty())?.trim();
-        Some(match line.strip_prefix("Yade version:") {
+        let Some(line) = text.lines().find(|l| !l.trim().is_empty()) else {
+            return Ok(None);
+        };
+        let line = line.trim();
+        Ok(Some(match line.strip_prefix("Yade version:") {
             Some(v) => format!("yade {}", v.trim()),
             None => line.to_string(),
-        })
+        }))
     }
 
     fn export(&self, scene: &Scene, origin: &str, dir: &Path) -> Result<Vec<PathBuf>> {
@@ -684,6 +650,7 @@ impl Engine for Yade {
         let t0 = Instant::now();
         let init = build::initial_state(scene, origin)?;
         let _tmp;
+        let _registered;
         let work: PathBuf = match &opts.work_dir {
             Some(d) => {
                 std::fs::create_dir_all(d).map_err(|source| Error::Write {
@@ -701,6 +668,7 @@ impl Engine for Yade {
                         source,
                     })?;
                 let p = t.path().to_path_buf();
+                _registered = crate::interrupt::register_temp(&p);
                 _tmp = t;
                 p
             }
@@ -715,32 +683,52 @@ impl Engine for Yade {
         }
         let mut cmd = Command::new(&bin);
         cmd.args(["-n", "-x", "pile.py", "out"]).current_dir(&work);
-        let (code, log) = run_with_limit(cmd, &work.join("yade.log"), opts.time_limit)?;
+        // A temporary work folder is gone when the error is read: name no path in it,
+        // and say how to keep it.
+        let kept = opts.work_dir.is_some();
+        let script = if kept {
+            work.join("pile.py").display().to_string()
+        } else {
+            format!("pile.py ({KEEP_HINT})")
+        };
+        let (code, log) =
+            run_with_limit(cmd, &work.join("yade.log"), opts.time_limit).map_err(|e| match e {
+                Error::Engine {
+                    engine,
+                    message,
+                    log_tail,
+                } if !kept => Error::Engine {
+                    engine,
+                    message: format!("{message}; {KEEP_HINT}"),
+                    log_tail,
+                },
+                e => e,
+            })?;
         match code {
             Some(0) => {}
             Some(c) => {
                 return Err(engine_err(
-                    format!(
-                        "{} exited with status {c} running {}",
-                        bin.display(),
-                        work.join("pile.py").display()
-                    ),
+                    format!("{} exited with status {c} running {script}", bin.display()),
                     &log,
                 ))
             }
             None => {
                 return Err(engine_err(
-                    format!(
-                        "{} was killed by a signal running {}",
-                        bin.display(),
-                        work.join("pile.py").display()
-                    ),
+                    format!("{} was killed by a signal running {script}", bin.display()),
                     &log,
                 ))
             }
         }
-        let mut parsed = parse_outputs(scene, &init, &out)
-            .map_err(|e| engine_err(format!("malformed output in {}: {e}", out.display()), &log))?;
+        let mut parsed = parse_outputs(scene, &init, &out).map_err(|e| {
+            engine_err(
+                if kept {
+                    format!("malformed output in {}: {e}", out.display())
+                } else {
+                    format!("malformed output in out/: {e}; {KEEP_HINT}")
+                },
+                &log,
+            )
+        })?;
         if opts.mpi.is_some() {
             // One thread was much faster than -j2 on 2 shared cores (peers.md).
             parsed

@@ -41,6 +41,8 @@ pub struct ValidateOptions {
     pub report: PathBuf,
     /// A `claims.csv` written by `pilestress figures`, to include.
     pub claims: Option<PathBuf>,
+    /// Kill a peer run, and a peer's version probe, after this long (`--timeout`).
+    pub time_limit: std::time::Duration,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -252,12 +254,13 @@ pub fn run(opts: &ValidateOptions) -> Result<Validation> {
             continue;
         }
         match engines::by_name(name) {
-            Ok(e) => match e.version(None) {
-                Some(v) => {
+            Ok(e) => match e.probe_version(None, opts.time_limit) {
+                Ok(Some(v)) => {
                     versions.push((name.clone(), v));
                     peers.push(e);
                 }
-                None => skipped.push(format!("{name}: not installed (its binary was not found); compared through its pinned results only")),
+                Ok(None) => skipped.push(format!("{name}: not installed (its binary was not found); compared through its pinned results only")),
+                Err(err) => skipped.push(format!("{name}: {}; compared through its pinned results only", engine_message(&err))),
             },
             Err(_) => skipped.push(format!("{name}: no adapter in this version of pilestress; compared through its pinned results only, if any")),
         }
@@ -467,6 +470,7 @@ fn validate_scene(
             origin,
             &PeerOptions {
                 scene_file: origin.into(),
+                time_limit: opts.time_limit,
                 ..Default::default()
             },
         ) {
@@ -900,15 +904,36 @@ fn html(v: &Validation, sections: &[String], claims: Option<&str>) -> String {
     h
 }
 
+/// The message of an engine error without the engine prefix.
+fn engine_message(e: &crate::error::Error) -> String {
+    match e {
+        crate::error::Error::Engine { message, .. } => message.clone(),
+        e => e.to_string(),
+    }
+}
+
 fn git_commit() -> String {
-    std::process::Command::new("git")
-        .args(["rev-parse", "--short=12", "HEAD"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into())
+    let mut cmd = std::process::Command::new("git");
+    cmd.args(["rev-parse", "--short=12", "HEAD"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"));
+    let log = match tempfile::NamedTempFile::new() {
+        Ok(f) => f,
+        Err(_) => return "unknown".into(),
+    };
+    let _guard = crate::interrupt::register_temp(log.path());
+    match engines::process::run_with_limit(
+        &mut cmd,
+        std::time::Duration::from_secs(30),
+        log.path(),
+        "git",
+    ) {
+        Ok(o) if o.status.success() => std::fs::read_to_string(log.path())
+            .ok()
+            .and_then(|t| t.lines().next().map(|l| l.trim().to_string()))
+            .filter(|l| !l.is_empty())
+            .unwrap_or_else(|| "unknown".into()),
+        _ => "unknown".into(),
+    }
 }
 
 fn machine() -> String {
