@@ -310,6 +310,35 @@ fn sigterm_during_peer_yade_kills_the_tree_and_cleans_up() {
 }
 
 #[test]
+fn sighup_during_peer_liggghts_kills_the_tree_and_cleans_up() {
+    let s = Setup::new();
+    // The run is `[stdbuf -o0 -e0] liggghts -in in.pile -log none`, the probe `-log none -h`.
+    let lig = s.fake(
+        "liggghts",
+        "-log",
+        "echo 'LIGGGHTS (Version LIGGGHTS-PUBLIC 3.8.0, fake)'",
+        HANG,
+    );
+    let lig = lig.to_str().unwrap();
+    interrupt_and_check(
+        &s,
+        &[
+            "peer",
+            "liggghts",
+            "tiny.toml",
+            "--out",
+            "res",
+            "--bin",
+            lig,
+        ],
+        &[],
+        "res",
+        libc::SIGHUP,
+        129,
+    );
+}
+
+#[test]
 fn sigint_during_validate_kills_the_peer_and_cleans_up() {
     let s = Setup::new();
     let lmp = s.fake_lmp();
