@@ -113,3 +113,17 @@ fn a_bin_that_is_no_executable_is_named_with_its_origin() {
         );
     }
 }
+
+/// A bare name (no `/`) is looked up on PATH, as a shell would (and as before).
+#[test]
+fn a_bare_bin_name_is_looked_up_on_path() {
+    let (_t, cwd) = setup();
+    let path = format!(
+        "{}:{}",
+        cwd.join("bin").display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let (code, err) = peer(&cwd, "lammps", &["--bin", "fake"], &[("PATH", &path)]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("fake peer ran"), "{err}");
+}

@@ -270,22 +270,17 @@ fn on_path(names: &[&str]) -> Option<PathBuf> {
 }
 
 /// `p` against the current folder (the child runs in its work folder and could not find
-/// a relative path). A bare name (no `/`) that is not in the current folder is looked up on
-/// PATH, as a shell would.
+/// a relative path). A bare name (no `/`) is looked up on PATH first, as a shell would.
 fn absolute(p: &Path) -> PathBuf {
     if p.is_absolute() {
         return p.to_path_buf();
     }
-    let here = std::env::current_dir().unwrap_or_default().join(p);
-    let bare = !p.as_os_str().to_string_lossy().contains('/');
-    if bare && !here.exists() {
-        if let Some(n) = p.to_str() {
-            if let Some(f) = on_path(&[n]) {
-                return f;
-            }
+    if !p.as_os_str().to_string_lossy().contains('/') {
+        if let Some(f) = p.to_str().and_then(|n| on_path(&[n])) {
+            return f;
         }
     }
-    here
+    std::env::current_dir().unwrap_or_default().join(p)
 }
 
 fn lookup(explicit: Option<&Path>, env_var: &str, names: &[&str]) -> Option<Found> {
