@@ -695,8 +695,9 @@ fn run_with_log<D: Dialect>(
                 String::new(),
             )
         })?;
-    let tmp;
+    // Declared first, dropped last: the folder is removed before it is unregistered.
     let _registered;
+    let tmp;
     let dir: PathBuf = match &opts.work_dir {
         Some(d) => {
             std::fs::create_dir_all(d).map_err(|source| Error::Write {

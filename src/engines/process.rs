@@ -146,6 +146,8 @@ pub fn probe(
         program.display(),
         args.join(" ")
     );
+    // Declared first, dropped last: the folder is removed before it is unregistered.
+    let _guard;
     let dir = tempfile::Builder::new()
         .prefix("pilestress-probe-")
         .tempdir()
@@ -153,7 +155,7 @@ pub fn probe(
             path: std::env::temp_dir(),
             source,
         })?;
-    let _guard = crate::interrupt::register_temp(dir.path());
+    _guard = crate::interrupt::register_temp(dir.path());
     let log = dir.path().join("probe.log");
     let mut cmd = Command::new(program);
     cmd.args(args).current_dir(dir.path());

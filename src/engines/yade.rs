@@ -649,8 +649,9 @@ impl Engine for Yade {
         let bin = Yade::binary(opts.binary.as_deref())?;
         let t0 = Instant::now();
         let init = build::initial_state(scene, origin)?;
-        let _tmp;
+        // Declared first, dropped last: the folder is removed before it is unregistered.
         let _registered;
+        let _tmp;
         let work: PathBuf = match &opts.work_dir {
             Some(d) => {
                 std::fs::create_dir_all(d).map_err(|source| Error::Write {

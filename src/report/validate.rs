@@ -916,11 +916,13 @@ fn git_commit() -> String {
     let mut cmd = std::process::Command::new("git");
     cmd.args(["rev-parse", "--short=12", "HEAD"])
         .current_dir(env!("CARGO_MANIFEST_DIR"));
+    // Declared first, dropped last: the file is removed before it is unregistered.
+    let _guard;
     let log = match tempfile::NamedTempFile::new() {
         Ok(f) => f,
         Err(_) => return "unknown".into(),
     };
-    let _guard = crate::interrupt::register_temp(log.path());
+    _guard = crate::interrupt::register_temp(log.path());
     match engines::process::run_with_limit(
         &mut cmd,
         std::time::Duration::from_secs(30),
