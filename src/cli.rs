@@ -118,6 +118,9 @@ pub enum Command {
         /// pilestress's files are written one by one and nothing else in it is touched.
         #[arg(long)]
         force: bool,
+        /// Kill a peer run (and a peer's version probe) after this many seconds.
+        #[arg(long, default_value_t = 1800)]
+        timeout: u64,
     },
     /// Compare two result directories of the same scene (exit 0 agree, 2 disagree, 1 error).
     Compare {
@@ -477,6 +480,7 @@ pub fn run(cli: Cli) -> Result<i32> {
             report,
             claims,
             force,
+            timeout,
         } => {
             let opts = crate::report::validate::ValidateOptions {
                 engines: without_none(engines),
@@ -486,6 +490,7 @@ pub fn run(cli: Cli) -> Result<i32> {
                 report: report.clone(),
                 claims,
                 force,
+                time_limit: Duration::from_secs(timeout),
             };
             let v = crate::report::validate::run(&opts)?;
             for (e, ver) in &v.engines {
