@@ -370,10 +370,10 @@ fn cli_exit_codes_and_compare_json() {
     c.contacts[k].fn_ *= 1.01;
     c.write(&dc).unwrap();
 
-    // Agreement: exit 0, compare.json in the current directory by default.
+    // Agreement: exit 0; the JSON only where --json says.
     let out = Command::new(bin)
         .current_dir(tmp.path())
-        .args(["compare", "a", "b"])
+        .args(["compare", "a", "b", "--json", "compare.json"])
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);

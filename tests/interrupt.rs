@@ -79,11 +79,16 @@ impl Setup {
         self.fake("yade", "--version", "echo 'Yade version: fake'", HANG)
     }
 
-    /// A previous result directory at `work/name`, returned with its files' contents.
-    fn previous(&self, name: &str) -> (PathBuf, Vec<(String, Vec<u8>)>) {
+    /// A previous output directory of `kind` (result, report, figures) at `work/name`,
+    /// marked as pilestress's, returned with its files' contents.
+    fn previous(&self, name: &str, kind: &str) -> (PathBuf, Vec<(String, Vec<u8>)>) {
         let d = self.work.join(name);
         std::fs::create_dir_all(&d).unwrap();
         let files = vec![
+            (
+                ".pilestress".to_string(),
+                format!("pilestress output: {kind}\nparticles.csv\nsummary.json\n").into_bytes(),
+            ),
             (
                 "summary.json".to_string(),
                 b"{\"previous\": true}\n".to_vec(),
@@ -223,7 +228,12 @@ fn interrupt_and_check(
     sig: libc::c_int,
     code: i32,
 ) {
-    let (prev_dir, prev_files) = s.previous(previous);
+    let kind = match args[0] {
+        "validate" => "report",
+        "figures" => "figures",
+        _ => "result",
+    };
+    let (prev_dir, prev_files) = s.previous(previous, kind);
     let mut child = s.start(args, env);
     s.wait_ready(&mut child);
     let pids = s.recorded();

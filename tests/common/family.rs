@@ -194,6 +194,8 @@ base = "bumpy"
 [protocol]
 ramp_steps = 10
 max_steps = 100
+[static]
+check_every = 50
 "#;
 
 /// Columns of the final atoms dump of both peers' decks.
