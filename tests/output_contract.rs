@@ -163,7 +163,6 @@ fn every_writing_command_refuses_a_foreign_directory_before_running() {
         vec!["peer", "lammps", s(&scene), "--out", s(&mine)],
     ];
     for args in cases {
-        let t0 = std::time::Instant::now();
         let o = pilestress(&args, t.path());
         assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
         assert!(
@@ -176,28 +175,33 @@ fn every_writing_command_refuses_a_foreign_directory_before_running() {
             1,
             "{args:?} wrote into the folder"
         );
-        // Refused up front, not after the work (bench --quick and validate take minutes).
-        assert!(t0.elapsed().as_secs() < 20, "{args:?} ran before refusing");
+        // Refused up front: nothing of the run was printed.
+        assert!(o.stdout.is_empty(), "{args:?} ran before refusing");
     }
 }
 
 #[test]
 fn an_unwritable_location_is_refused_before_the_run() {
     let t = tempfile::tempdir().unwrap();
+    // A run that would fail by itself (an unstable dt, allowed): if the location were
+    // checked only after the run, the error would be the blow-up, not the location.
     let scene = tiny_scene(t.path(), "tiny");
     // /proc does not take new directories, even for root.
     let o = pilestress(
-        &["run", s(&scene), "--out", "/proc/pilestress-test/res"],
+        &[
+            "run",
+            s(&scene),
+            "--out",
+            "/proc/pilestress-test/res",
+            "--set",
+            "protocol.dt=1e-3",
+            "--allow-unstable",
+        ],
         t.path(),
     );
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("cannot write"), "{}", stderr(&o));
-    // The run never started: its progress line and summary are absent.
-    assert!(
-        !String::from_utf8_lossy(&o.stdout).contains("static"),
-        "{}",
-        String::from_utf8_lossy(&o.stdout)
-    );
+    assert!(!stderr(&o).contains("blew up"), "{}", stderr(&o));
 }
 
 #[test]
