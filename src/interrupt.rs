@@ -101,6 +101,21 @@ pub fn spawn(cmd: &mut Command) -> std::io::Result<(Child, ChildGuard)> {
     Ok((child, ChildGuard { id, pid }))
 }
 
+/// Run `f` with interrupts held off: the signal thread waits for it to finish before it
+/// cleans up. For the few renames that swap a finished result into place, so that an
+/// interrupt sees either the old directory or the new one, never the old one moved aside.
+/// `f` must be short and must not register anything (the registry is locked meanwhile).
+pub fn critical<R>(f: impl FnOnce() -> R) -> R {
+    let r = registry();
+    if INTERRUPTED.load(Ordering::SeqCst) {
+        drop(r);
+        park_forever();
+    }
+    let out = f();
+    drop(r);
+    out
+}
+
 /// Whether a signal is being handled (pilestress is about to exit).
 pub fn interrupted() -> bool {
     INTERRUPTED.load(Ordering::SeqCst)

@@ -545,42 +545,43 @@ fn write_into(tmp: &Path, dir: &Path, name: &str, bytes: &[u8]) -> Result<()> {
 /// Move a finished temporary directory to `dir`, replacing what was there (the caller has
 /// checked that it is pilestress's own).
 fn replace_dir(tmp: tempfile::TempDir, dir: &Path) -> Result<()> {
+    let kept = tmp.keep();
+    let fail = |source| Error::Write {
+        path: dir.to_path_buf(),
+        source,
+    };
     if dir.exists() {
         let old = tempfile::Builder::new()
             .prefix(".pilestress-old-")
             .tempdir_in(parent_of(dir))
-            .map_err(|source| Error::Write {
-                path: dir.to_path_buf(),
-                source,
-            })?;
-        let _g = crate::interrupt::register_temp(old.path());
-        let aside = old.path().join("old");
-        std::fs::rename(dir, &aside).map_err(|source| Error::Write {
-            path: dir.to_path_buf(),
-            source,
-        })?;
-        let kept = tmp.keep();
-        if let Err(source) = std::fs::rename(&kept, dir) {
-            // Put the old content back: the contract is old or new, never neither.
-            let _ = std::fs::rename(&aside, dir);
+            .map_err(fail)?
+            .keep();
+        let aside = old.join("old");
+        // The swap is one critical section: an interrupt waits for it, so it finds the old
+        // result in place or the new one, never the old one moved aside.
+        let swapped = crate::interrupt::critical(|| {
+            std::fs::rename(dir, &aside)?;
+            if let Err(e) = std::fs::rename(&kept, dir) {
+                // Put the old content back: the contract is old or new, never neither.
+                let _ = std::fs::rename(&aside, dir);
+                return Err(e);
+            }
+            Ok(())
+        });
+        // What is left is pilestress's own garbage: removed, also if interrupted now.
+        let _g = crate::interrupt::register_temp(&old);
+        let _k = crate::interrupt::register_temp(&kept);
+        let _ = std::fs::remove_dir_all(&old);
+        if swapped.is_err() {
             let _ = std::fs::remove_dir_all(&kept);
-            return Err(Error::Write {
-                path: dir.to_path_buf(),
-                source,
-            });
         }
-        drop(old);
+        swapped.map_err(fail)
     } else {
-        let kept = tmp.keep();
         std::fs::rename(&kept, dir).map_err(|source| {
             let _ = std::fs::remove_dir_all(&kept);
-            Error::Write {
-                path: dir.to_path_buf(),
-                source,
-            }
-        })?;
+            fail(source)
+        })
     }
-    Ok(())
 }
 
 /// Write one file atomically (temporary file in the same directory, then rename).
