@@ -215,6 +215,7 @@ impl Out {
             ))),
             None if names.is_empty() => Ok(State::Free),
             None if self.kind == Kind::Result && is_legacy_result(&names) => Ok(State::Ours),
+            None if is_legacy_collection(self.kind, &names) => Ok(State::Ours),
             None if self.kind == Kind::Deck
                 && names.iter().all(|n| DECK_FILES.contains(&n.as_str())) =>
             {
@@ -499,6 +500,24 @@ fn is_legacy_result(names: &[String]) -> bool {
         && names
             .iter()
             .all(|n| RESULT_FILES.contains(&n.as_str()) || LEGACY_EXTRAS.contains(&n.as_str()))
+}
+
+/// A report, bench or figures directory from before markers: its signature file, and only
+/// the kinds of files those commands write (figures also its `ensembles/` folder).
+fn is_legacy_collection(kind: Kind, names: &[String]) -> bool {
+    let signature = match kind {
+        Kind::Report => "validation.json",
+        Kind::Bench => "bench.json",
+        Kind::Figures => "claims.md",
+        _ => return false,
+    };
+    let written = |n: &String| {
+        (kind == Kind::Figures && n == "ensembles")
+            || [".svg", ".csv", ".md", ".html", ".json", ".png"]
+                .iter()
+                .any(|e| n.ends_with(e))
+    };
+    names.iter().any(|n| n == signature) && names.iter().all(written)
 }
 
 fn top_level(name: &str) -> String {
