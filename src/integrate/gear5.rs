@@ -90,3 +90,111 @@ impl Integrator for Gear5 {
         }
     }
 }
+
+/// The linear map of one Gear step on the oscillator a = −x − 2ζ v (ω0 = 1) at ω0·dt = h,
+/// on the scaled derivatives (r0 … r5): the Pascal predictor P, then the corrector
+/// r += c Δ with Δ = h²/2 a(r0ᵖ, r1ᵖ/h) − r2ᵖ = eᵀ P r, so M = (I + c eᵀ) P — exactly what
+/// `Gear5::step` does to one coordinate (the force sees the predicted position and velocity).
+pub fn amplification_matrix(h: f64, zeta: f64) -> nalgebra::SMatrix<f64, 6, 6> {
+    let mut p = nalgebra::SMatrix::<f64, 6, 6>::zeros();
+    for k in 0..6 {
+        let mut binom = 1.0; // C(j, k) for j = k, k + 1, …
+        for j in k..6 {
+            p[(k, j)] = binom;
+            binom = binom * (j + 1) as f64 / (j + 1 - k) as f64;
+        }
+    }
+    let e = nalgebra::SVector::<f64, 6>::from([-0.5 * h * h, -zeta * h, -1.0, 0.0, 0.0, 0.0]);
+    let c = nalgebra::SVector::<f64, 6>::from(C);
+    (nalgebra::SMatrix::<f64, 6, 6>::identity() + c * e.transpose()) * p
+}
+
+/// Spectral radius of `amplification_matrix(h, zeta)`: the factor by which the amplitude of
+/// the slowest-decaying mode changes per step (> 1: it grows without bound).
+pub fn spectral_radius(h: f64, zeta: f64) -> f64 {
+    amplification_matrix(h, zeta)
+        .complex_eigenvalues()
+        .iter()
+        .map(|l| l.norm())
+        .fold(0.0, f64::max)
+}
+
+/// Largest ω0·dt with spectral radius ≤ 1 on all of (0, h]: the first crossing found by a
+/// scan in steps of 0.01 from 0.01, refined by bisection to 1e-12. For ζ = 0 this is
+/// 0.312972 (the radius is 1 − 1e-14 at h = 0.01, 1 − 1.5e-7 at 0.31, 1 + 4.2e-7 at 0.32).
+pub fn stable_limit_theory(zeta: f64) -> f64 {
+    let stable = |h: f64| spectral_radius(h, zeta) <= 1.0;
+    let mut lo = 0.0;
+    let mut hi = f64::NAN;
+    for k in 1..=400 {
+        let h = 0.01 * k as f64;
+        if stable(h) {
+            lo = h;
+        } else {
+            hi = h;
+            break;
+        }
+    }
+    if hi.is_nan() {
+        return lo;
+    }
+    while hi - lo > 1e-12 {
+        let mid = 0.5 * (lo + hi);
+        if stable(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::integrate::oscillator;
+
+    #[test]
+    fn theory_limit_is_finite_and_the_radius_crosses_one_there() {
+        let h = stable_limit_theory(0.0);
+        assert!(h.is_finite() && (h - 0.312_972).abs() < 1e-6, "{h}");
+        assert!(spectral_radius(h - 1e-3, 0.0) < 1.0);
+        assert!(spectral_radius(h + 1e-3, 0.0) > 1.0);
+        // Unstable everywhere above, up to 4 (no second stable window).
+        for k in 1..400 {
+            let x = h + 0.01 * k as f64;
+            assert!(spectral_radius(x, 0.0) > 1.0, "stable again at {x}");
+        }
+    }
+
+    #[test]
+    fn measured_limit_over_a_million_steps_matches_theory() {
+        let theory = stable_limit_theory(0.0);
+        let measured = oscillator::stable_limit_long(IntegratorKind::Gear5, 0.0, 1_000_000);
+        assert!(
+            (measured - theory).abs() < 1e-5,
+            "measured {measured} theory {theory}"
+        );
+        // Just above the limit (+1 %) the amplitude grows: ρ = 1 + 6e-7 per step, visible
+        // over 10⁶ steps, though far below what a 20 000-step run would notice.
+        let above = 1.01 * theory;
+        assert!(oscillator::grows(
+            IntegratorKind::Gear5,
+            above,
+            0.0,
+            1_000_000
+        ));
+        assert!(oscillator::is_stable(
+            IntegratorKind::Gear5,
+            above,
+            0.0,
+            20_000
+        ));
+        assert!(!oscillator::grows(
+            IntegratorKind::Gear5,
+            0.99 * theory,
+            0.0,
+            1_000_000
+        ));
+    }
+}

@@ -53,13 +53,15 @@ pub fn make(kind: IntegratorKind, n: usize) -> Box<dyn Integrator> {
     }
 }
 
-/// Theoretical largest stable ω0·dt on the undamped oscillator, where one is known:
-/// 2 for velocity Verlet and leapfrog (both are Störmer's scheme in the positions).
-/// The Gear scheme has no closed form; `oscillator::stable_limit` measures it.
+/// Theoretical largest stable ω0·dt on the undamped oscillator: 2 for velocity Verlet and
+/// leapfrog (both are Störmer's scheme in the positions, x_{n+1} − 2x_n + x_{n−1} = −h² x_n,
+/// whose roots stay on the unit circle while |2 − h²| ≤ 2). The Gear scheme has no closed
+/// form: the largest h with spectral radius ≤ 1 of its 6×6 step map, by bisection
+/// (`gear5::stable_limit_theory`, 0.312972).
 pub fn theoretical_limit(kind: IntegratorKind) -> Option<f64> {
     match kind {
         IntegratorKind::Verlet | IntegratorKind::Leapfrog => Some(2.0),
-        IntegratorKind::Gear5 => None,
+        IntegratorKind::Gear5 => Some(gear5::stable_limit_theory(0.0)),
     }
 }
 
@@ -80,4 +82,22 @@ pub fn dt_limit(kind: IntegratorKind, k: f64, mu: f64, m_min: f64) -> (f64, f64)
 /// zone-boundary M point has eigenvalue 6 k/m, the largest of any mode (coordination 6).
 pub fn omega_max(k: f64, m_min: f64) -> f64 {
     (6.0 * k / m_min).sqrt()
+}
+
+/// Spectral radius of one step of the scheme on the undamped oscillator at ω0·dt = h.
+/// Störmer (Verlet, leapfrog): x_{n+1} = (2 − h²) x_n − x_{n−1}, roots of
+/// λ² − (2 − h²) λ + 1 = 0, on the unit circle while |2 − h²| ≤ 2, else
+/// |b| + √(b² − 1) with b = (2 − h²)/2. Gear: the 6×6 map of `gear5::amplification_matrix`.
+pub fn spectral_radius(kind: IntegratorKind, h: f64) -> f64 {
+    match kind {
+        IntegratorKind::Verlet | IntegratorKind::Leapfrog => {
+            let b = 0.5 * (2.0 - h * h);
+            if b.abs() <= 1.0 {
+                1.0
+            } else {
+                b.abs() + (b * b - 1.0).sqrt()
+            }
+        }
+        IntegratorKind::Gear5 => gear5::spectral_radius(h, 0.0),
+    }
 }

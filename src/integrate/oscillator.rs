@@ -79,3 +79,58 @@ pub fn stable_limit(kind: IntegratorKind, zeta: f64) -> f64 {
     }
     lo
 }
+
+/// Does the amplitude grow over `steps` steps at ω0·dt = `w_dt`? The envelope of the energy
+/// x² + v² (its largest value over a window of `steps`/20 steps) at the end is compared with
+/// the one after the first tenth of the run (past the start-up transient of the scheme's
+/// spurious modes): growth beyond 1e-6 of it, or a blow-up, counts. Over 10⁶ steps that
+/// resolves a spectral radius 1 + 6e-13 per step, where `is_stable`'s 1e8 over 20 000
+/// steps needs 1 + 4.6e-4.
+pub fn grows(kind: IntegratorKind, w_dt: f64, zeta: f64, steps: usize) -> bool {
+    let dt = w_dt;
+    let mut field = Oscillator {
+        omega0: 1.0,
+        gamma: zeta,
+    };
+    let mut p = one_particle(1.0);
+    field.compute_forces(&mut p);
+    let mut integ: Box<dyn Integrator> = make(kind, 1);
+    integ.init(&p, dt);
+    let window = (steps / 20).max(1);
+    let (first_from, last_from) = (steps / 10, steps - window);
+    let (mut first, mut last) = (0.0f64, 0.0f64);
+    for n in 0..steps {
+        integ.step(&mut p, &mut field, dt);
+        let e = p.x[0] * p.x[0] + p.vx[0] * p.vx[0];
+        if !e.is_finite() || e >= 1e100 {
+            return true;
+        }
+        if (first_from..first_from + window).contains(&n) {
+            first = first.max(e);
+        }
+        if n >= last_from {
+            last = last.max(e);
+        }
+    }
+    last > first * (1.0 + 1e-6)
+}
+
+/// Largest ω0·dt at which the amplitude does not grow over `steps` steps (`grows`), by
+/// bisection between 0 and 4 to 1e-7. With 10⁶ steps this is the spectral-radius limit to
+/// ~1e-7 in ω0·dt for a scheme whose radius leaves 1 linearly (Gear), and 2 − O(1e-4) for
+/// Störmer's schemes (at 2 − ε the amplitude is modulated with a period of ~1/√ε steps).
+pub fn stable_limit_long(kind: IntegratorKind, zeta: f64, steps: usize) -> f64 {
+    let (mut lo, mut hi) = (1e-3, 4.0);
+    if grows(kind, lo, zeta, steps) {
+        return 0.0;
+    }
+    while hi - lo > 1e-7 {
+        let mid = 0.5 * (lo + hi);
+        if grows(kind, mid, zeta, steps) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    lo
+}
