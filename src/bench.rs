@@ -10,7 +10,7 @@ use crate::error::{Error, Result};
 use crate::integrate::{self, oscillator};
 use crate::io::{write_dir_atomic, Kind, Out};
 use crate::model::ContactLaw;
-use crate::report::plot::{Chart, Series};
+use crate::report::plot::{BarChart, Chart, Series};
 use crate::scene::{IntegratorKind, Scene};
 use crate::solver::{self, RunOptions};
 use serde::Serialize;
@@ -73,10 +73,20 @@ pub struct PileAccuracyRow {
 #[derive(Debug, Clone, Serialize)]
 pub struct StabilityRow {
     pub integrator: String,
-    /// Measured largest stable ω0·dt, undamped oscillator.
+    /// Measured largest ω0·dt at which the undamped oscillator does not grow over 10⁶ steps
+    /// (`oscillator::stable_limit_long`): the limit for a pile relaxed for ~10⁶ steps.
     pub undamped: f64,
-    /// Theory where a closed form exists (NaN otherwise).
+    /// Theory: largest ω0·dt with spectral radius ≤ 1 of the scheme's step map (2 for
+    /// Störmer's schemes; Gear's 6×6 map by bisection).
     pub undamped_theory: f64,
+    /// Spectral radius of the step map at `undamped` (1 at or below the theory limit).
+    pub radius_at_undamped: f64,
+    /// The short measurement (energy below 1e8 × its start for 20 000 steps): blind to
+    /// growth slower than 4.6e-4 per step.
+    pub undamped_20k: f64,
+    /// Spectral radius at `undamped_20k`: 1e4^(1/20 000) = 1 + 4.6e-4 where the growth is
+    /// what stops the short run.
+    pub radius_at_undamped_20k: f64,
     /// Measured on the damped oscillator of the pile's stiffest mode (damping ratio zeta).
     pub damped: f64,
     pub zeta: f64,
@@ -84,6 +94,30 @@ pub struct StabilityRow {
     pub pile: f64,
     /// The limit `pilestress run` enforces, in units of 1/ω_max.
     pub enforced: f64,
+}
+
+/// One point of the speed–accuracy study: a method (integrator and dt, or the quasi-static
+/// solver) run to the static state at one tolerance (`static.residual`, `.ke_over_pe` and
+/// `.stress_change` all set to it), its static stresses against a tight reference.
+#[derive(Debug, Clone, Serialize)]
+pub struct ParetoRow {
+    pub scene: String,
+    /// "verlet", "leapfrog", "gear5" (MD) or "static" (quasi-static solver).
+    pub method: String,
+    /// Time step (s); NaN for the static solver.
+    pub dt: f64,
+    /// dt over the limit `run` enforces for this integrator (NaN for static).
+    pub dt_over_limit: f64,
+    pub tolerance: f64,
+    pub converged: bool,
+    /// Largest per-particle |Δσ| (any component) over max |σ| of the reference.
+    pub stress_error: f64,
+    pub wall_seconds: f64,
+    pub cpu_seconds: f64,
+    pub steps: u64,
+    /// No other point is both faster (wall) and at least as accurate.
+    pub pareto: bool,
+    pub note: String,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -145,6 +179,10 @@ pub struct BenchReport {
     pub collisions: Vec<CollisionRow>,
     pub orders: Vec<OrderRow>,
     pub pile_accuracy: Vec<PileAccuracyRow>,
+    /// Error of the static stresses against wall time over dt and static tolerance.
+    pub pareto: Vec<ParetoRow>,
+    /// The cheapest point with error ≤ 1e-6 (method, dt/limit, tolerance, wall seconds).
+    pub cheapest_1e6: Option<String>,
     pub stability: Vec<StabilityRow>,
     pub peers: Vec<PeerRow>,
     pub scaling: Vec<ScalingRow>,
@@ -331,7 +369,8 @@ pub fn stability(scene: &Scene, quick: bool) -> Vec<StabilityRow> {
     KINDS
         .iter()
         .map(|&kind| {
-            let undamped = oscillator::stable_limit(kind, 0.0);
+            let undamped = oscillator::stable_limit_long(kind, 0.0, 1_000_000);
+            let undamped_20k = oscillator::stable_limit(kind, 0.0);
             let damped = oscillator::stable_limit(kind, zeta);
             let (enforced, _) = integrate::dt_limit(kind, mat.k(), mat.mu(), mat.mass);
             let pile = pile_limit(scene, kind, if quick { 2000 } else { 20_000 }) * w;
@@ -339,6 +378,9 @@ pub fn stability(scene: &Scene, quick: bool) -> Vec<StabilityRow> {
                 integrator: kind.name().into(),
                 undamped,
                 undamped_theory: integrate::theoretical_limit(kind).unwrap_or(f64::NAN),
+                radius_at_undamped: integrate::spectral_radius(kind, undamped),
+                undamped_20k,
+                radius_at_undamped_20k: integrate::spectral_radius(kind, undamped_20k),
                 damped,
                 zeta,
                 pile,
@@ -470,6 +512,191 @@ pub fn pile_accuracy(scene: &Scene, quick: bool) -> Vec<PileAccuracyRow> {
         }
     }
     rows
+}
+
+/// Largest per-particle stress difference (any component) over `scale`.
+fn stress_error(a: &crate::io::ResultSet, b: &crate::io::ResultSet, scale: f64) -> f64 {
+    if a.stress.len() != b.stress.len() {
+        return f64::NAN;
+    }
+    a.stress
+        .iter()
+        .zip(&b.stress)
+        .map(|(a, b)| {
+            (a.sxx - b.sxx)
+                .abs()
+                .max((a.szz - b.szz).abs())
+                .max((a.sxz - b.sxz).abs())
+        })
+        .fold(0.0, f64::max)
+        / scale
+}
+
+/// The trade a user makes: error of the static stresses against wall time, over dt (as a
+/// fraction of the limit `run` enforces, toward it) and the static tolerance (the three
+/// criteria `static.residual`, `.ke_over_pe`, `.stress_change` set together, loose to
+/// tight), for each integrator and for the quasi-static solver. The reference is the
+/// quasi-static solver at residual and stress change 1e-12 (it stops at the rounding floor
+/// of the f64 positions, ~1e-11 of the stresses). The gravity ramp keeps its duration in
+/// seconds; the criteria are checked every 10 ms of simulated time.
+pub fn pareto(name: &str, scene: &Scene, quick: bool) -> Vec<ParetoRow> {
+    let mat = &scene.material;
+    let ramp_time = scene.protocol.ramp_steps as f64 * scene.protocol.dt;
+    let tols: &[f64] = if quick {
+        &[1e-3, 1e-6, 1e-9]
+    } else {
+        &[1e-3, 1e-5, 1e-7, 1e-9]
+    };
+    let fracs: &[f64] = if quick {
+        &[0.9, 0.3]
+    } else {
+        &[0.9, 0.6, 0.3, 0.1]
+    };
+    let tight = |s: &mut Scene, tol: f64| {
+        s.stop.residual = tol;
+        s.stop.ke_over_pe = tol;
+        s.stop.stress_change = tol;
+    };
+    // Best of up to three runs while they take under 0.3 s together: the cheap points are
+    // the ones other jobs on a shared machine distort most.
+    let timed = |s: &Scene| {
+        let (mut best, mut best_cpu, mut spent) = (f64::INFINITY, f64::INFINITY, 0.0);
+        let mut out = None;
+        for _ in 0..3 {
+            let (t0, c0) = (Instant::now(), cpu_clocks().0);
+            let r = solver::run(s, "bench", &RunOptions::default());
+            let (w, c) = (t0.elapsed().as_secs_f64(), cpu_clocks().0 - c0);
+            best = best.min(w);
+            best_cpu = best_cpu.min(c);
+            spent += w;
+            let failed = r.is_err();
+            out = Some(r);
+            if failed || spent > 0.3 {
+                break;
+            }
+        }
+        let r = out.unwrap_or_else(|| solver::run(s, "bench", &RunOptions::default()));
+        (r, best, best_cpu)
+    };
+    let reference = with(scene, |s| {
+        s.protocol.method = crate::scene::Method::Static;
+        tight(s, 1e-12);
+    });
+    let Ok(reference) = timed(&reference).0 else {
+        return Vec::new();
+    };
+    let scale = reference
+        .stress
+        .iter()
+        .map(|s| s.sxx.abs().max(s.szz.abs()).max(s.sxz.abs()))
+        .fold(0.0, f64::max);
+    let mut rows = Vec::new();
+    let mut push = |method: &str,
+                    dt: f64,
+                    frac: f64,
+                    tol: f64,
+                    (r, wall, cpu): (Result<crate::io::ResultSet>, f64, f64)| {
+        let (converged, err, steps, note) = match r {
+            Ok(r) => (
+                r.summary.converged,
+                stress_error(&r, &reference, scale),
+                r.summary.steps,
+                if r.summary.converged {
+                    String::new()
+                } else {
+                    r.summary.converged_by.clone()
+                },
+            ),
+            Err(e) => (
+                false,
+                f64::NAN,
+                0,
+                e.to_string().lines().next().unwrap_or_default().to_string(),
+            ),
+        };
+        rows.push(ParetoRow {
+            scene: name.into(),
+            method: method.into(),
+            dt,
+            dt_over_limit: frac,
+            tolerance: tol,
+            converged,
+            stress_error: err,
+            wall_seconds: wall,
+            cpu_seconds: cpu,
+            steps,
+            pareto: false,
+            note,
+        });
+    };
+    for kind in [
+        IntegratorKind::Verlet,
+        IntegratorKind::Leapfrog,
+        IntegratorKind::Gear5,
+    ] {
+        let (limit, _) = integrate::dt_limit(kind, mat.k(), mat.mu(), mat.mass);
+        for &frac in fracs {
+            for &tol in tols {
+                let dt = frac * limit;
+                let s = with(scene, |s| {
+                    s.protocol.integrator = kind;
+                    s.protocol.dt = dt;
+                    s.protocol.ramp_steps = ((ramp_time / dt).round() as u64).max(1);
+                    s.protocol.max_steps =
+                        (s.protocol.max_steps as f64 * (1e-5 / dt).max(1.0)) as u64;
+                    s.stop.check_every = ((1e-2 / dt).round() as u64).max(1);
+                    tight(s, tol);
+                });
+                push(kind.name(), dt, frac, tol, timed(&s));
+            }
+        }
+    }
+    for &tol in tols {
+        let s = with(scene, |s| {
+            s.protocol.method = crate::scene::Method::Static;
+            tight(s, tol);
+        });
+        push("static", f64::NAN, f64::NAN, tol, timed(&s));
+    }
+    mark_pareto(&mut rows);
+    rows
+}
+
+/// Mark the converged points that no other converged point beats on both wall time and
+/// error (the Pareto front).
+fn mark_pareto(rows: &mut [ParetoRow]) {
+    let pts: Vec<Option<(f64, f64)>> = rows
+        .iter()
+        .map(|r| {
+            (r.converged && r.stress_error.is_finite()).then_some((r.wall_seconds, r.stress_error))
+        })
+        .collect();
+    for (k, r) in rows.iter_mut().enumerate() {
+        r.pareto = match pts[k] {
+            None => false,
+            Some((w, e)) => !pts.iter().enumerate().any(|(j, p)| {
+                j != k && p.is_some_and(|(wj, ej)| wj <= w && ej <= e && (wj < w || ej < e))
+            }),
+        };
+    }
+}
+
+/// The cheapest converged point with error ≤ `target`, in words.
+pub fn cheapest_for(rows: &[ParetoRow], target: f64) -> Option<String> {
+    rows.iter()
+        .filter(|r| r.converged && r.stress_error <= target)
+        .min_by(|a, b| a.wall_seconds.total_cmp(&b.wall_seconds))
+        .map(|r| {
+            let how = if r.method == "static" {
+                "quasi-static solver".to_string()
+            } else {
+                format!("{} at dt = {:.2} × its limit", r.method, r.dt_over_limit)
+            };
+            format!(
+                "{how}, tolerance {:.0e}: error {:.1e} in {:.3} s wall",
+                r.tolerance, r.stress_error, r.wall_seconds
+            )
+        })
 }
 
 /// Wall and CPU time per atom-step of native and the installed peers on identical scenes,
@@ -646,7 +873,12 @@ pub fn charts(r: &BenchReport) -> Vec<(String, String)> {
                     .filter(|c| c.integrator == kind.name() && c.partner == "mobile")
                     .map(|c| (xpick(c), pick(c)))
                     .collect();
-                ch = ch.with(Series::new(kind.name(), pts));
+                // Wall times are noisy: joining them in dt order draws a zigzag.
+                ch = ch.with(if xname == "wall" {
+                    Series::scatter(kind.name(), pts)
+                } else {
+                    Series::new(kind.name(), pts)
+                });
             }
             out.push((
                 format!("accuracy_collision_{measure}_vs_{xname}.svg"),
@@ -654,45 +886,87 @@ pub fn charts(r: &BenchReport) -> Vec<(String, String)> {
             ));
         }
     }
-    let mut ch = Chart::new(
-        "Static stresses of a pile against a converged reference",
-        "wall time to static (s)",
-        "max |Δσ| / max |σ|",
-    )
-    .log(true, true);
-    for kind in KINDS {
-        let pts = r
-            .pile_accuracy
+    if !r.pareto.is_empty() {
+        let scene = &r.pareto[0].scene;
+        let mut ch = Chart::new(
+            &format!("Static stresses of {scene}: error against cost"),
+            "wall time to static (s)",
+            "max |Δσ| / max |σ| against a tight reference",
+        )
+        .log(true, true);
+        ch.size = (700, 460);
+        for m in ["verlet", "leapfrog", "gear5", "static"] {
+            let pts = r
+                .pareto
+                .iter()
+                .filter(|p| p.method == m && p.converged)
+                .map(|p| (p.wall_seconds, p.stress_error.max(1e-16)))
+                .collect();
+            let label = if m == "static" {
+                "quasi-static solver".to_string()
+            } else {
+                format!("{m} (MD)")
+            };
+            ch = ch.with(Series::scatter(label, pts));
+        }
+        let mut front: Vec<(f64, f64)> = r
+            .pareto
             .iter()
-            .filter(|p| p.integrator == kind.name() && p.converged)
-            .map(|p| (p.wall_seconds, p.stress_error.max(1e-17)))
+            .filter(|p| p.pareto)
+            .map(|p| (p.wall_seconds, p.stress_error.max(1e-16)))
             .collect();
-        ch = ch.with(Series::new(kind.name(), pts));
+        front.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // A staircase: each front point holds until the next, cheaper-to-better one.
+        let mut stairs = Vec::new();
+        for (k, p) in front.iter().enumerate() {
+            if k > 0 {
+                stairs.push((p.0, front[k - 1].1));
+            }
+            stairs.push(*p);
+        }
+        // Carried to the right edge: everything to the right of the front is dominated.
+        if let (Some(last), Some(w)) = (
+            front.last(),
+            r.pareto
+                .iter()
+                .filter(|p| p.converged)
+                .map(|p| p.wall_seconds)
+                .reduce(f64::max),
+        ) {
+            if w > last.0 {
+                stairs.push((w, last.1));
+            }
+        }
+        ch = ch.with(Series {
+            markers: false,
+            color: Some((0, 0, 0)),
+            ..Series::new("Pareto front", stairs)
+        });
+        out.push(("accuracy_pile_pareto.svg".into(), ch.svg()));
     }
-    out.push(("accuracy_pile_vs_wall.svg".into(), ch.svg()));
-    let mut ch = Chart::new(
-        "Largest stable step (units of 1/ω)",
-        "integrator (0 gear5, 1 verlet, 2 leapfrog)",
-        "ω·dt",
-    )
-    .log(false, false);
-    for (name, pick) in [
-        (
-            "undamped oscillator",
-            (|s: &StabilityRow| s.undamped) as fn(&StabilityRow) -> f64,
-        ),
-        ("damped (stiffest pile mode)", |s: &StabilityRow| s.damped),
-        ("pile", |s: &StabilityRow| s.pile),
-        ("theory (undamped)", |s: &StabilityRow| s.undamped_theory),
-    ] {
-        let pts = r
-            .stability
-            .iter()
-            .enumerate()
-            .map(|(k, s)| (k as f64, pick(s)))
-            .collect();
-        ch = ch.with(Series::new(name, pts));
-    }
+    let integrators: Vec<String> = r.stability.iter().map(|s| s.integrator.clone()).collect();
+    let col = |pick: fn(&StabilityRow) -> f64| r.stability.iter().map(pick).collect::<Vec<_>>();
+    let ch = BarChart {
+        title: "Largest stable step ω·dt (ω: the undamped or the stiffest pile mode)".into(),
+        x_label: "integrator".into(),
+        y_label: "ω·dt".into(),
+        log_y: false,
+        categories: integrators,
+        groups: vec![
+            (
+                "theory, undamped (spectral radius ≤ 1)".into(),
+                col(|s| s.undamped_theory),
+            ),
+            ("measured, undamped (10⁶ steps)".into(), col(|s| s.undamped)),
+            (
+                "measured, damped (ζ of the stiffest mode)".into(),
+                col(|s| s.damped),
+            ),
+            ("measured, pile".into(), col(|s| s.pile)),
+        ],
+        size: (640, 420),
+        value_labels: true,
+    };
     out.push(("stability.svg".into(), ch.svg()));
     if !r.peers.is_empty() {
         // x: the scene's particle count, so the two piles (231 and 1717) sit where they are.
@@ -752,6 +1026,26 @@ pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
     let (collisions, orders) = collisions(opts.quick);
     let stability = stability(&small, opts.quick);
     let pile_accuracy = pile_accuracy(&small, opts.quick);
+    // The speed–accuracy study: the well-posed 60° pile at small g (quick: L1 = 8).
+    let pareto_name = "bumpy60_L1_20_smallg";
+    let pareto_scene = Scene::load(
+        &opts.scenes.join(format!("{pareto_name}.toml")),
+        &if opts.quick {
+            vec!["pile.l0=9".to_string()]
+        } else {
+            vec![]
+        },
+    )?;
+    let pareto = pareto(
+        if opts.quick {
+            "bumpy60_L1_8_smallg"
+        } else {
+            pareto_name
+        },
+        &pareto_scene,
+        opts.quick,
+    );
+    let cheapest_1e6 = cheapest_for(&pareto, 1e-6);
     let mut skipped = Vec::new();
     let mut peer_scenes = vec![(
         "fig1a_bumpy60_L1_20".to_string(),
@@ -781,6 +1075,8 @@ pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
         collisions,
         orders,
         pile_accuracy,
+        pareto,
+        cheapest_1e6,
         stability,
         peers,
         scaling,
@@ -791,6 +1087,7 @@ pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
         ("accuracy_collision.csv".into(), csv_of(&report.collisions)),
         ("observed_order.csv".into(), csv_of(&report.orders)),
         ("accuracy_pile.csv".into(), csv_of(&report.pile_accuracy)),
+        ("accuracy_pareto.csv".into(), csv_of(&report.pareto)),
         ("stability.csv".into(), csv_of(&report.stability)),
         ("peers.csv".into(), csv_of(&report.peers)),
         ("scaling.csv".into(), csv_of(&report.scaling)),
@@ -814,24 +1111,38 @@ pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
 /// A terminal summary of a bench report.
 pub fn summary_text(r: &BenchReport) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "stability (largest stable ω·dt):");
+    let _ = writeln!(s, "stability (largest stable ω·dt; undamped measured over 10⁶ steps, ρ = spectral radius of the step map there; the 20 000-step measurement beside it):");
     let _ = writeln!(
         s,
-        "  {:<9} {:>9} {:>8} {:>14} {:>8} {:>9}",
-        "scheme", "undamped", "theory", "damped(ζ)", "pile", "enforced"
+        "  {:<9} {:>9} {:>9} {:>12} {:>9} {:>12} {:>14} {:>8} {:>9}",
+        "scheme",
+        "undamped",
+        "theory",
+        "ρ − 1",
+        "20k steps",
+        "ρ − 1",
+        "damped(ζ)",
+        "pile",
+        "enforced"
     );
     for st in &r.stability {
         let _ = writeln!(
             s,
-            "  {:<9} {:>9.4} {:>8.4} {:>8.4}({:.2}) {:>8.4} {:>9.4}",
+            "  {:<9} {:>9.6} {:>9.6} {:>12.2e} {:>9.4} {:>12.2e} {:>8.4}({:.2}) {:>8.4} {:>9.4}",
             st.integrator,
             st.undamped,
             st.undamped_theory,
+            st.radius_at_undamped - 1.0,
+            st.undamped_20k,
+            st.radius_at_undamped_20k - 1.0,
             st.damped,
             st.zeta,
             st.pile,
             st.enforced
         );
+    }
+    if let Some(c) = &r.cheapest_1e6 {
+        let _ = writeln!(s, "cheapest to static stresses within 1e-6: {c}");
     }
     let _ = writeln!(s, "observed order (slope of error against dt):");
     for o in &r.orders {

@@ -17,7 +17,7 @@ fn quick_bench_measures_stability_limits_as_theory_says() {
             "--out",
             out.to_str().unwrap(),
             "--engines",
-            "none",
+            "native",
         ])
         .output()
         .unwrap();
@@ -27,6 +27,8 @@ fn quick_bench_measures_stability_limits_as_theory_says() {
         "accuracy_collision.csv",
         "observed_order.csv",
         "accuracy_pile.csv",
+        "accuracy_pareto.csv",
+        "accuracy_pile_pareto.svg",
         "scaling.csv",
         "stability.svg",
         "accuracy_collision_eps_vs_evals.svg",
@@ -64,9 +66,79 @@ fn quick_bench_measures_stability_limits_as_theory_says() {
             "{name}: pile limit below the enforced one"
         );
     }
-    // Gear5 (six values) is much less stable than Verlet.
+    // Gear5 (six values) is much less stable than Verlet. Its theory limit (spectral radius
+    // of the 6×6 step map ≤ 1) is 0.312972; the 10⁶-step measurement lands within 1e-5 of
+    // it, and the spectral radius there is 1 to 1e-9. The 20 000-step measurement stops
+    // where the radius is 1 + 4.6e-4 (0.5555), far above.
     let gear = get("gear5", "undamped");
-    assert!(gear > 0.3 && gear < 1.0, "gear5 limit {gear}");
+    let theory = get("gear5", "undamped_theory");
+    assert!((theory - 0.312_972).abs() < 1e-5, "gear5 theory {theory}");
+    assert!(
+        (gear - theory).abs() < 1e-5,
+        "gear5 measured {gear} theory {theory}"
+    );
+    assert!((get("gear5", "radius_at_undamped") - 1.0).abs() < 1e-9);
+    let short = get("gear5", "undamped_20k");
+    assert!(
+        short > 0.5 && short < 0.6,
+        "gear5 20 000-step limit {short}"
+    );
+    assert!((get("gear5", "radius_at_undamped_20k") - 1.0 - 4.6e-4).abs() < 0.2e-4);
+
+    // Speed against accuracy: a row per integrator and for the quasi-static solver, and the
+    // error of the static stresses falls as the tolerance tightens (at every dt).
+    let pareto: Vec<std::collections::HashMap<String, String>> =
+        csv::Reader::from_path(out.join("accuracy_pareto.csv"))
+            .unwrap()
+            .deserialize()
+            .map(|r| r.unwrap())
+            .collect();
+    let num =
+        |r: &std::collections::HashMap<String, String>, k: &str| -> f64 { r[k].parse().unwrap() };
+    for m in ["verlet", "leapfrog", "gear5", "static"] {
+        let rows: Vec<_> = pareto.iter().filter(|r| r["method"] == m).collect();
+        assert!(!rows.is_empty(), "no {m} row in accuracy_pareto.csv");
+        assert!(
+            rows.iter().all(|r| r["converged"] == "true"),
+            "{m}: not converged"
+        );
+        let tight = rows.iter().map(|r| num(r, "tolerance")).fold(1.0, f64::min);
+        let worst_tight = rows
+            .iter()
+            .filter(|r| num(r, "tolerance") == tight)
+            .map(|r| num(r, "stress_error"))
+            .fold(0.0, f64::max);
+        assert!(
+            worst_tight < 1e-8,
+            "{m}: error {worst_tight} at tolerance {tight}"
+        );
+    }
+    let mut dts: Vec<String> = pareto
+        .iter()
+        .filter(|r| r["method"] != "static")
+        .map(|r| format!("{} {}", r["method"], r["dt"]))
+        .collect();
+    dts.dedup();
+    for key in dts {
+        let mut rows: Vec<(f64, f64)> = pareto
+            .iter()
+            .filter(|r| format!("{} {}", r["method"], r["dt"]) == key)
+            .map(|r| (num(r, "tolerance"), num(r, "stress_error")))
+            .collect();
+        rows.sort_by(|a, b| b.0.total_cmp(&a.0)); // loose first
+        assert!(rows.len() >= 3, "{key}: {rows:?}");
+        for w in rows.windows(2) {
+            // Each tightening by 10³ buys at least a factor 30 (loose 1e-3 errors are ~1e-3).
+            assert!(
+                w[1].1 < w[0].1 / 30.0,
+                "{key}: error does not fall with the tolerance: {rows:?}"
+            );
+        }
+    }
+    assert!(
+        pareto.iter().any(|r| r["pareto"] == "true"),
+        "no point marked on the Pareto front"
+    );
     let orders: Vec<std::collections::HashMap<String, String>> =
         csv::Reader::from_path(out.join("observed_order.csv"))
             .unwrap()
