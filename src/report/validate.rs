@@ -604,7 +604,7 @@ fn scene_html(
     let mut h = String::new();
     let _ = write!(
         h,
-        "<section><h2 id=\"{0}\">{0}</h2><p>{1}</p>",
+        "<section class=\"scene\" id=\"{0}\"><h2>{0}</h2><p>{1}</p>",
         escape(&s.scene),
         escape(&s.description)
     );
@@ -649,6 +649,7 @@ fn scene_html(
             }
             h.push_str(&ch.svg());
         }
+        h.push_str(&differences_svg(s, results));
     }
     if let Some((i, j, c)) = cmp {
         let mut style = NetworkStyle {
@@ -696,6 +697,58 @@ fn scene_html(
     }
     h.push_str("</table></section>");
     h
+}
+
+/// |Δσ| per particle (largest component, over max |σ| of the first of the pair) for every
+/// compared engine pair, on a log axis: agreement at 1e-9 shows as a band at 1e-9 instead
+/// of curves drawn over each other. Exact zeros are drawn at 1e-17.
+fn differences_svg(s: &SceneResult, results: &[Labeled]) -> String {
+    let by_label = |l: &str| results.iter().find(|r| r.label == l);
+    let mut ch = Chart::new(
+        &format!(
+            "{}: per-particle stress difference between engines",
+            s.scene
+        ),
+        "particle id",
+        "max |Δσ| / max |σ|",
+    )
+    .log(false, true);
+    ch.size = (520, 320);
+    for p in &s.pairs {
+        let (Some(a), Some(b)) = (by_label(&p.a), by_label(&p.b)) else {
+            continue;
+        };
+        let scale = a
+            .result
+            .stress
+            .iter()
+            .map(|t| t.sxx.abs().max(t.szz.abs()).max(t.sxz.abs()))
+            .fold(0.0, f64::max)
+            .max(f64::MIN_POSITIVE);
+        let other: BTreeMap<usize, &crate::observe::StressRecord> =
+            b.result.stress.iter().map(|t| (t.id, t)).collect();
+        let pts: Vec<(f64, f64)> = a
+            .result
+            .stress
+            .iter()
+            .filter_map(|t| {
+                let u = other.get(&t.id)?;
+                let d = (t.sxx - u.sxx)
+                    .abs()
+                    .max((t.szz - u.szz).abs())
+                    .max((t.sxz - u.sxz).abs());
+                Some((t.id as f64, (d / scale).max(1e-17)))
+            })
+            .collect();
+        ch = ch.with(super::plot::Series {
+            line: false,
+            ..Series::new(format!("{} vs {}", p.a, p.b), pts)
+        });
+    }
+    if ch.series.is_empty() {
+        return String::new();
+    }
+    ch.svg()
 }
 
 /// The `observe::contact_key` of a contact named in a comparison.
@@ -797,12 +850,21 @@ fn markdown(v: &Validation, claims: Option<&str>) -> String {
             );
         }
     }
-    let _ = writeln!(m, "\n## Stability limits (largest stable ω·dt)\n\n| integrator | undamped | theory | damped (ζ) | pile | enforced by `run` |\n|---|---|---|---|---|---|");
+    let _ = writeln!(m, "\n## Stability limits (largest stable ω·dt)\n\nUndamped: measured as the largest ω·dt at which the oscillator's amplitude does not grow over 10⁶ steps; theory: spectral radius ρ ≤ 1 of the scheme's step map; the 20 000-step measurement (energy below 1e8 × its start) misses growth slower than ρ = 1 + 4.6e-4.\n\n| integrator | undamped (10⁶ steps) | theory | ρ − 1 there | 20 000 steps | ρ − 1 there | damped (ζ) | pile | enforced by `run` |\n|---|---|---|---|---|---|---|---|---|");
     for s in &v.stability {
         let _ = writeln!(
             m,
-            "| {} | {:.4} | {:.4} | {:.4} ({:.2}) | {:.4} | {:.4} |",
-            s.integrator, s.undamped, s.undamped_theory, s.damped, s.zeta, s.pile, s.enforced
+            "| {} | {:.6} | {:.6} | {:.1e} | {:.4} | {:.1e} | {:.4} ({:.2}) | {:.4} | {:.4} |",
+            s.integrator,
+            s.undamped,
+            s.undamped_theory,
+            s.radius_at_undamped - 1.0,
+            s.undamped_20k,
+            s.radius_at_undamped_20k - 1.0,
+            s.damped,
+            s.zeta,
+            s.pile,
+            s.enforced
         );
     }
     let _ = writeln!(m, "\n## Speed against accuracy (head-on collision, two mobile discs)\n\n| integrator | dt/t_c | force evaluations | abs(Δε/ε) | abs(Δt_c/t_c) |\n|---|---|---|---|---|");
@@ -829,13 +891,56 @@ fn markdown(v: &Validation, claims: Option<&str>) -> String {
     m
 }
 
+/// An HTML table: header cells, then rows of cells (already escaped HTML).
+fn html_table(head: &[&str], rows: &[Vec<String>]) -> String {
+    let mut h = String::from("<table><tr>");
+    for c in head {
+        let _ = write!(h, "<th>{}</th>", escape(c));
+    }
+    h.push_str("</tr>");
+    for r in rows {
+        h.push_str("<tr>");
+        for c in r {
+            let _ = write!(h, "<td>{c}</td>");
+        }
+        h.push_str("</tr>");
+    }
+    h.push_str("</table>");
+    h
+}
+
+/// Class of a matrix cell by the pair's verdict and largest per-particle deviation.
+fn deviation_class(p: &PairResult) -> &'static str {
+    if p.verdict == Verdict::Disagree.label() {
+        "dev-bad"
+    } else if p.verdict == Verdict::AgreeOnInvariantsOnly.label() {
+        "dev-inv"
+    } else if p.max_stress_rel <= 1e-8 {
+        "dev-1"
+    } else if p.max_stress_rel <= 1e-5 {
+        "dev-2"
+    } else {
+        "dev-3"
+    }
+}
+
 fn html(v: &Validation, sections: &[String], claims: Option<&str>) -> String {
-    let md = markdown(v, claims);
     let mut h = String::new();
-    h.push_str("<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>pilestress validation</title><style>body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em}table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 6px;font-size:13px;vertical-align:top}th{background:#eee}.pass{color:#070}.fail{color:#b00;font-weight:bold}svg{margin:4px}pre{background:#f6f6f6;padding:1em;overflow:auto}</style></head><body>");
+    h.push_str("<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>pilestress validation</title><style>\
+body{font-family:sans-serif;max-width:1180px;margin:2em auto;padding:0 1em;color:#222;line-height:1.4}\
+h1{margin-bottom:.2em}h2{border-bottom:2px solid #ddd;padding-bottom:.2em;margin-top:1.8em}\
+table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 7px;font-size:13px;vertical-align:top;text-align:left}\
+th{background:#eee}td.num{text-align:right;font-variant-numeric:tabular-nums}\
+.pass{color:#070}.fail{color:#b00;font-weight:bold}.banner{font-size:1.15em;padding:.5em .8em;border-radius:4px;display:inline-block}\
+.banner.pass{background:#e3f4e3}.banner.fail{background:#fbe3e3}\
+nav ul{columns:2;margin:.3em 0}nav li{margin:.1em 0}\
+.dev-1{background:#b9e4c0}.dev-2{background:#f3ecb0}.dev-3{background:#f6c89a}.dev-bad{background:#ef9a9a;font-weight:bold}.dev-inv{background:#e0e0e0;color:#444}\
+.legend span{display:inline-block;padding:1px 8px;margin-right:6px;border:1px solid #bbb;font-size:12px}\
+svg{margin:4px;vertical-align:top}section.scene{border-top:1px solid #ccc;margin-top:2em}\
+</style></head><body>");
     let _ = write!(
         h,
-        "<h1>pilestress validation report</h1><p class=\"{}\">{}</p>",
+        "<h1>pilestress validation report</h1><p class=\"banner {}\">{}</p>",
         if v.passed { "pass" } else { "fail" },
         if v.passed {
             "PASSED — every well-posed comparison agrees"
@@ -843,50 +948,225 @@ fn html(v: &Validation, sections: &[String], claims: Option<&str>) -> String {
             "FAILED — see the disagreements below"
         }
     );
-    h.push_str("<h2>Summary matrix</h2><table><tr><th>scene</th><th>particles</th><th>well-posed</th><th>comparisons</th></tr>");
+    let _ = write!(
+        h,
+        "<p>{} (UTC), pilestress {} (commit {}), {}.</p>",
+        escape(&v.date),
+        escape(&v.version),
+        escape(&v.commit),
+        escape(&v.machine)
+    );
+    // Navigation.
+    h.push_str("<nav><h2>Contents</h2><ul><li><a href=\"#engines\">Engines</a></li><li><a href=\"#matrix\">Engine-pair matrix</a></li><li><a href=\"#summary\">Summary</a></li><li><a href=\"#analytic\">Analytic checks</a></li><li><a href=\"#runs\">Engine runs</a></li><li><a href=\"#stability\">Stability limits</a></li><li><a href=\"#accuracy\">Speed against accuracy</a></li><li><a href=\"#claims\">Paper claims</a></li><li><a href=\"#environment\">Environment</a></li></ul><p>Scenes:</p><ul>");
     for s in &v.scenes {
-        let mut cells = String::new();
-        for p in &s.pairs {
-            let cls = if p.verdict == Verdict::Disagree.label() {
-                "fail"
-            } else {
-                "pass"
-            };
-            let _ = write!(
-                cells,
-                "<div class=\"{cls}\">{} vs {}: {}</div>",
-                escape(&p.a),
-                escape(&p.b),
-                escape(&verdict_cell(p))
-            );
-        }
-        if let Some(e) = &s.error {
-            let _ = write!(
-                cells,
-                "<div class=\"fail\">ERROR: {}</div>",
-                escape(e.lines().next().unwrap_or_default())
-            );
-        }
         let _ = write!(
             h,
-            "<tr><td><a href=\"#{0}\">{0}</a></td><td>{1}</td><td>{2}</td><td>{3}</td></tr>",
+            "<li><a href=\"#{0}\">{0}</a> ({1} particles)</li>",
             escape(&s.scene),
-            s.particles,
-            match s.well_posed {
-                Some(true) => "yes",
-                Some(false) => "no",
-                None => "?",
-            },
-            if cells.is_empty() {
-                "native only".into()
-            } else {
-                cells
-            }
+            s.particles
         );
     }
-    h.push_str("</table>");
+    h.push_str("</ul></nav>");
+    // Engines.
+    h.push_str("<section id=\"engines\"><h2>Engines</h2>");
+    let rows: Vec<Vec<String>> = v
+        .engines
+        .iter()
+        .map(|(e, ver)| vec![escape(e), escape(ver)])
+        .collect();
+    h.push_str(&html_table(&["engine", "version"], &rows));
+    if !v.skipped.is_empty() {
+        h.push_str("<ul>");
+        for s in &v.skipped {
+            let _ = write!(h, "<li>skipped {}</li>", escape(s));
+        }
+        h.push_str("</ul>");
+    }
+    h.push_str("</section>");
+    // Engine-pair matrix: scenes × pairs, coloured by the largest per-particle deviation.
+    let mut pair_names: Vec<String> = Vec::new();
+    for s in &v.scenes {
+        for p in &s.pairs {
+            let n = format!("{} vs {}", p.a, p.b);
+            if !pair_names.contains(&n) {
+                pair_names.push(n);
+            }
+        }
+    }
+    h.push_str("<section id=\"matrix\"><h2>Engine-pair matrix: largest per-particle stress deviation</h2><p>Largest |Δσ| of a particle relative to its row's scale, per scene and engine pair.</p><p class=\"legend\"><span class=\"dev-1\">≤ 1e-8</span><span class=\"dev-2\">≤ 1e-5</span><span class=\"dev-3\">&gt; 1e-5, agrees</span><span class=\"dev-inv\">state not unique: invariants compared</span><span class=\"dev-bad\">disagrees</span></p><table><tr><th>scene</th>");
+    for n in &pair_names {
+        let _ = write!(h, "<th>{}</th>", escape(n));
+    }
+    h.push_str("</tr>");
+    for s in &v.scenes {
+        let _ = write!(h, "<tr><td><a href=\"#{0}\">{0}</a></td>", escape(&s.scene));
+        for n in &pair_names {
+            match s.pairs.iter().find(|p| &format!("{} vs {}", p.a, p.b) == n) {
+                Some(p) => {
+                    let text = if p.verdict == Verdict::Disagree.label() {
+                        format!("{:.1e} DISAGREE: {}", p.max_stress_rel, p.failed.join(", "))
+                    } else if p.verdict == Verdict::AgreeOnInvariantsOnly.label() {
+                        format!("invariants agree ({:.1e})", p.max_stress_rel)
+                    } else {
+                        format!("{:.1e}", p.max_stress_rel)
+                    };
+                    let _ = write!(
+                        h,
+                        "<td class=\"num {}\" title=\"{}\">{}</td>",
+                        deviation_class(p),
+                        escape(&p.reason),
+                        escape(&text)
+                    );
+                }
+                None => h.push_str("<td></td>"),
+            }
+        }
+        h.push_str("</tr>");
+    }
+    h.push_str("</table></section>");
+    // Summary per scene.
+    h.push_str("<section id=\"summary\"><h2>Summary</h2>");
+    let rows: Vec<Vec<String>> = v
+        .scenes
+        .iter()
+        .map(|s| {
+            let mut cells = String::new();
+            for p in &s.pairs {
+                let cls = if p.verdict == Verdict::Disagree.label() {
+                    "fail"
+                } else {
+                    "pass"
+                };
+                let _ = write!(
+                    cells,
+                    "<div class=\"{cls}\">{} vs {}: {}</div>",
+                    escape(&p.a),
+                    escape(&p.b),
+                    escape(&verdict_cell(p))
+                );
+            }
+            if let Some(e) = &s.error {
+                let _ = write!(
+                    cells,
+                    "<div class=\"fail\">ERROR: {}</div>",
+                    escape(e.lines().next().unwrap_or_default())
+                );
+            }
+            vec![
+                format!("<a href=\"#{0}\">{0}</a>", escape(&s.scene)),
+                s.particles.to_string(),
+                match s.well_posed {
+                    Some(true) => "yes",
+                    Some(false) => "no",
+                    None => "?",
+                }
+                .into(),
+                if cells.is_empty() {
+                    "native only".into()
+                } else {
+                    cells
+                },
+            ]
+        })
+        .collect();
+    h.push_str(&html_table(
+        &["scene", "particles", "well-posed", "comparisons"],
+        &rows,
+    ));
+    h.push_str("</section>");
+    // Analytic checks.
+    h.push_str("<section id=\"analytic\"><h2>Analytic checks of the native solver</h2>");
+    let rows: Vec<Vec<String>> = v
+        .analytic
+        .iter()
+        .map(|a| {
+            vec![
+                escape(&a.name),
+                format!("{:.6e}", a.value),
+                format!("{:.6e}", a.expected),
+                format!("{:.1e}", a.tolerance),
+                if a.passed {
+                    "<span class=\"pass\">pass</span>".into()
+                } else {
+                    "<span class=\"fail\">FAIL</span>".into()
+                },
+            ]
+        })
+        .collect();
+    h.push_str(&html_table(
+        &["check", "value", "expected", "tolerance", "result"],
+        &rows,
+    ));
+    h.push_str("</section>");
+    // Engine runs.
+    h.push_str("<section id=\"runs\"><h2>Engine runs</h2>");
+    let rows: Vec<Vec<String>> = v
+        .scenes
+        .iter()
+        .flat_map(|s| {
+            s.runs.iter().map(move |r| {
+                vec![
+                    escape(&s.scene),
+                    escape(&r.engine),
+                    escape(&r.source),
+                    escape(&r.integrator),
+                    escape(&r.status),
+                    r.steps.to_string(),
+                    format!("{:.2}", r.wall_seconds),
+                ]
+            })
+        })
+        .collect();
+    h.push_str(&html_table(
+        &[
+            "scene",
+            "engine",
+            "source",
+            "integrator",
+            "status",
+            "steps",
+            "wall s",
+        ],
+        &rows,
+    ));
+    h.push_str("</section>");
+    // Stability.
+    h.push_str("<section id=\"stability\"><h2>Stability limits (largest stable ω·dt)</h2><p>Undamped: measured as the largest ω·dt at which the oscillator's amplitude does not grow over 10⁶ steps; theory: spectral radius ρ ≤ 1 of the scheme's step map. The 20 000-step measurement (energy below 1e8 × its start) misses growth slower than ρ = 1 + 4.6e-4 per step, which a pile relaxed for 10⁶ steps does not.</p>");
+    let rows: Vec<Vec<String>> = v
+        .stability
+        .iter()
+        .map(|s| {
+            vec![
+                escape(&s.integrator),
+                format!("{:.6}", s.undamped),
+                format!("{:.6}", s.undamped_theory),
+                format!("{:.1e}", s.radius_at_undamped - 1.0),
+                format!("{:.4}", s.undamped_20k),
+                format!("{:.1e}", s.radius_at_undamped_20k - 1.0),
+                format!("{:.4} (ζ = {:.2})", s.damped, s.zeta),
+                format!("{:.4}", s.pile),
+                format!("{:.4}", s.enforced),
+            ]
+        })
+        .collect();
+    h.push_str(&html_table(
+        &[
+            "integrator",
+            "undamped (10⁶ steps)",
+            "theory",
+            "ρ − 1 there",
+            "20 000 steps",
+            "ρ − 1 there",
+            "damped",
+            "pile",
+            "enforced by run",
+        ],
+        &rows,
+    ));
+    h.push_str("</section>");
+    // Speed against accuracy.
     let mut ch = Chart::new(
-        "Speed against accuracy: head-on collision, two mobile discs",
+        "Head-on collision, two mobile discs: error of ε against cost",
         "force evaluations per contact",
         "|Δε/ε|",
     )
@@ -900,8 +1180,65 @@ fn html(v: &Validation, sections: &[String], claims: Option<&str>) -> String {
             .collect();
         ch = ch.with(Series::new(kind, pts));
     }
-    let _ = write!(h, "<h2>Speed against accuracy</h2>{}", ch.svg());
-    let _ = write!(h, "<h2>Full text</h2><pre>{}</pre>", escape(&md));
+    let rows: Vec<Vec<String>> = v
+        .accuracy
+        .iter()
+        .filter(|c| c.partner == "mobile")
+        .map(|c| {
+            vec![
+                escape(&c.integrator),
+                format!("{:.2e}", c.dt_over_tc),
+                format!("{:.0}", c.force_evaluations),
+                format!("{:.2e}", c.eps_rel_error),
+                format!("{:.2e}", c.tc_rel_error),
+            ]
+        })
+        .collect();
+    let _ = write!(
+        h,
+        "<section id=\"accuracy\"><h2>Speed against accuracy</h2>{}{}<p>The full sweep, the pile accuracy and the peers: <code>pilestress bench --out DIR</code>.</p></section>",
+        ch.svg(),
+        html_table(
+            &[
+                "integrator",
+                "dt/t_c",
+                "force evaluations",
+                "|Δε/ε|",
+                "|Δt_c/t_c|"
+            ],
+            &rows
+        )
+    );
+    // Claims.
+    h.push_str("<section id=\"claims\"><h2>Paper claims</h2>");
+    match claims {
+        Some(c) => {
+            let mut rd = csv::ReaderBuilder::new()
+                .flexible(true)
+                .from_reader(c.as_bytes());
+            let head: Vec<String> = rd
+                .headers()
+                .map(|hd| hd.iter().map(String::from).collect())
+                .unwrap_or_default();
+            let rows: Vec<Vec<String>> = rd
+                .records()
+                .filter_map(|r| r.ok())
+                .map(|r| r.iter().map(escape).collect())
+                .collect();
+            let head: Vec<&str> = head.iter().map(String::as_str).collect();
+            h.push_str(&html_table(&head, &rows));
+        }
+        None => h.push_str("<p>Not included: run <code>pilestress figures --out DIR</code> and pass <code>--claims DIR/claims.csv</code>.</p>"),
+    }
+    h.push_str("</section>");
+    let _ = write!(
+        h,
+        "<section id=\"environment\"><h2>Environment</h2><ul><li>date (UTC): {}</li><li>pilestress {} (commit {})</li><li>machine: {}</li><li>scene parameters: every scene file of <code>reference/scenes/</code> with its defaults is in each result's <code>scene.toml</code>; the scenes run here are listed above.</li></ul></section>",
+        escape(&v.date),
+        escape(&v.version),
+        escape(&v.commit),
+        escape(&v.machine)
+    );
     for s in sections {
         h.push_str(s);
     }
