@@ -536,8 +536,8 @@ fn stress_error(a: &crate::io::ResultSet, b: &crate::io::ResultSet, scale: f64) 
 /// fraction of the limit `run` enforces, toward it) and the static tolerance (the three
 /// criteria `static.residual`, `.ke_over_pe`, `.stress_change` set together, loose to
 /// tight), for each integrator and for the quasi-static solver. The reference is the
-/// quasi-static solver at residual and stress change 1e-12 (it stops at the rounding floor
-/// of the f64 positions, ~1e-11 of the stresses). The gravity ramp keeps its duration in
+/// quasi-static solver at residual 1e-12 (it stops at the rounding floor of the f64
+/// positions) and stress change 1e-10. The gravity ramp keeps its duration in
 /// seconds; the criteria are checked every 10 ms of simulated time.
 pub fn pareto(name: &str, scene: &Scene, quick: bool) -> Vec<ParetoRow> {
     let mat = &scene.material;
@@ -578,9 +578,13 @@ pub fn pareto(name: &str, scene: &Scene, quick: bool) -> Vec<ParetoRow> {
         let r = out.unwrap_or_else(|| solver::run(s, "bench", &RunOptions::default()));
         (r, best, best_cpu)
     };
+    // Residual 1e-12 ends at the rounding floor of the positions (accepted, ~5e-9 m g at
+    // small g); the last Newton steps still move the stresses by ~1e-10, so the stress
+    // change is asked to 1e-10: errors below ~1e-10 are the reference's own.
     let reference = with(scene, |s| {
         s.protocol.method = crate::scene::Method::Static;
         tight(s, 1e-12);
+        s.stop.stress_change = 1e-10;
     });
     let Ok(reference) = timed(&reference).0 else {
         return Vec::new();

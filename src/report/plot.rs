@@ -621,7 +621,13 @@ impl Chart {
                     .bold_line_style(BLACK.mix(0.14))
                     .light_line_style(BLACK.mix(0.05))
                     .draw()?;
-                for (k, s) in self.series.iter().enumerate() {
+                // Solid lines first, then the dashed ones (every other series) over them:
+                // a dashed curve over an identical solid one shows both.
+                let order = (0..self.series.len())
+                    .filter(|k| k % 2 == 0)
+                    .chain((0..self.series.len()).filter(|k| k % 2 == 1));
+                for k in order {
+                    let s = &self.series[k];
                     let color = self.color(k);
                     let pts: Vec<(f64, f64)> = s
                         .points
@@ -630,8 +636,6 @@ impl Chart {
                         .filter(|p| self.usable(*p))
                         .collect();
                     if s.line && pts.len() > 1 {
-                        // Every other series dashed: a curve drawn over an identical one
-                        // still shows the one below through its gaps.
                         if k % 2 == 1 {
                             chart.draw_series(DashedLineSeries::new(
                                 pts.clone(),
