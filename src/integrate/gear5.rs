@@ -175,8 +175,8 @@ mod tests {
             (measured - theory).abs() < 1e-5,
             "measured {measured} theory {theory}"
         );
-        // Just above the limit (+1 %) the amplitude grows: ρ = 1 + 6e-7 per step, visible
-        // over 10⁶ steps, though far below what a 20 000-step run would notice.
+        // Just above the limit (+1 %) the amplitude grows: ρ = 1 + 1.7e-7 per step, ×1.19
+        // over 10⁶ steps, far below what a 20 000-step run notices (×1.003).
         let above = 1.01 * theory;
         assert!(oscillator::grows(
             IntegratorKind::Gear5,

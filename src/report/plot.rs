@@ -221,6 +221,33 @@ pub fn log_ticks(lo: f64, hi: f64) -> Ticks {
     let d1 = (b + 1e-9).floor() as i32;
     let inside = |v: f64| v >= lo * (1.0 - 1e-9) && v <= hi * (1.0 + 1e-9);
     let ndec = d1 - d0 + 1;
+    if ndec >= 2 && b - a < 2.5 {
+        // Two or three decades: 1-2-5 in each, so that the axis has more than two labels.
+        let mut major = Vec::new();
+        for d in (d0 - 1)..=d1 {
+            for m in [1.0, 2.0, 5.0] {
+                let v = m * 10f64.powi(d);
+                if inside(v) {
+                    major.push(v);
+                }
+            }
+        }
+        let mut minor = Vec::new();
+        for d in (d0 - 1)..=d1 {
+            for m in [3.0, 4.0, 6.0, 7.0, 8.0, 9.0] {
+                let v = m * 10f64.powi(d);
+                if inside(v) {
+                    minor.push(v);
+                }
+            }
+        }
+        let labels = major.iter().map(|&v| log_label(v)).collect();
+        return Ticks {
+            major,
+            minor,
+            labels,
+        };
+    }
     if ndec >= 2 {
         let every = ((ndec as f64) / 7.0).ceil() as i32;
         let major: Vec<f64> = (d0..=d1)
@@ -896,9 +923,16 @@ mod tests {
 
     #[test]
     fn log_labels_are_powers_of_ten() {
-        let t = log_ticks(1e-12, 1e-3);
+        let t = log_ticks(1e-12, 1e-6);
         assert!(t.labels.contains(&"10⁻⁹".to_string()), "{:?}", t.labels);
-        assert!(t.major.len() <= 8);
+        // Many decades: every other one labelled, at most eight labels.
+        let t = log_ticks(1e-17, 1e-1);
+        assert!(t.major.len() <= 8, "{:?}", t.labels);
+        assert!(t.labels.contains(&"10⁻¹⁰".to_string()), "{:?}", t.labels);
+        // Two to three decades: 1-2-5 labels.
+        let t = log_ticks(0.3, 40.0);
+        assert!(t.labels.contains(&"2".to_string()), "{:?}", t.labels);
+        assert!(t.labels.contains(&"0.5".to_string()), "{:?}", t.labels);
         // Short axis: 1-2-5 mantissas or equal steps, distinct labels.
         let t = log_ticks(90.0, 700.0);
         assert!(t.major.len() >= 3, "{:?}", t.labels);
