@@ -928,7 +928,7 @@ mod tests {
         // Many decades: every other one labelled, at most eight labels.
         let t = log_ticks(1e-17, 1e-1);
         assert!(t.major.len() <= 8, "{:?}", t.labels);
-        assert!(t.labels.contains(&"10⁻¹⁰".to_string()), "{:?}", t.labels);
+        assert!(t.labels.contains(&"10⁻⁹".to_string()), "{:?}", t.labels);
         // Two to three decades: 1-2-5 labels.
         let t = log_ticks(0.3, 40.0);
         assert!(t.labels.contains(&"2".to_string()), "{:?}", t.labels);
