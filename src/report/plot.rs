@@ -380,10 +380,11 @@ enum Swatch {
     Box,
 }
 
-/// Legend strip width for these names (13 px sans-serif, ~7 px per character).
+/// Legend strip width for these names (13 px sans-serif: ~5.5 px per character, and some
+/// room for a wider fallback font).
 fn legend_width(names: &[&str]) -> u32 {
     let n = names.iter().map(|s| s.chars().count()).max().unwrap_or(0);
-    (n as u32 * 13 / 2 + 48).clamp(90, 320)
+    (n as u32 * 6 + 46).clamp(90, 300)
 }
 
 /// A marker of shape `k % 4` (circle, triangle, square, diamond) at pixel `c`.
@@ -450,6 +451,13 @@ fn draw_legend<DB: DrawingBackend>(
         ))?;
     }
     Ok(())
+}
+
+/// Font size of a title that fits the plot's width (17 px, smaller for a long one; ~0.5 em
+/// per character in sans-serif).
+fn title_size(title: &str, width: u32) -> f64 {
+    let n = title.chars().count().max(1) as f64;
+    (f64::from(width.saturating_sub(24)) / (0.5 * n)).clamp(10.0, 17.0)
 }
 
 /// Width of the y label area for these labels (13 px font), plus room for the axis title.
@@ -629,11 +637,14 @@ impl Chart {
         let xf = |v: &f64| xt.label(*v);
         let yf = |v: &f64| yt.label(*v);
         let mut b = ChartBuilder::on(root);
-        b.caption(&self.title, ("sans-serif", 17))
-            .margin(10)
-            .margin_right(18)
-            .x_label_area_size(44)
-            .y_label_area_size(y_area(&yt.labels));
+        b.caption(
+            &self.title,
+            ("sans-serif", title_size(&self.title, self.size.0)),
+        )
+        .margin(10)
+        .margin_right(18)
+        .x_label_area_size(44)
+        .y_label_area_size(y_area(&yt.labels));
         macro_rules! body {
             ($chart:expr) => {{
                 let mut chart = $chart;
@@ -835,11 +846,14 @@ impl BarChart {
             cats.get(i).cloned().unwrap_or_default()
         };
         let mut b = ChartBuilder::on(root);
-        b.caption(&self.title, ("sans-serif", 17))
-            .margin(10)
-            .margin_right(18)
-            .x_label_area_size(if self.x_label.is_empty() { 30 } else { 48 })
-            .y_label_area_size(y_area(&yt.labels));
+        b.caption(
+            &self.title,
+            ("sans-serif", title_size(&self.title, self.size.0)),
+        )
+        .margin(10)
+        .margin_right(18)
+        .x_label_area_size(if self.x_label.is_empty() { 30 } else { 48 })
+        .y_label_area_size(y_area(&yt.labels));
         let ng = self.groups.len().max(1) as f64;
         let w = 0.8 / ng;
         let base = y0;

@@ -705,12 +705,9 @@ fn scene_html(
 fn differences_svg(s: &SceneResult, results: &[Labeled]) -> String {
     let by_label = |l: &str| results.iter().find(|r| r.label == l);
     let mut ch = Chart::new(
-        &format!(
-            "{}: per-particle stress difference between engines",
-            s.scene
-        ),
+        &format!("{}: |Δσ| between engines, per particle", s.scene),
         "particle id",
-        "max |Δσ| / max |σ|",
+        "max |Δσ| / max |σ| (zero drawn at 10⁻¹⁷)",
     )
     .log(false, true);
     ch.size = (520, 320);
