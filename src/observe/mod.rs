@@ -13,6 +13,7 @@
 //!   V(1) = L1/(L1+1) = 1 − 1/(L1+1): the paper's "V = 1" counts only the force from below
 //!   (f_z = d0 σ_zz), while the contact average sees (load below + load above)/2.
 
+pub mod fields;
 pub mod profile;
 
 use crate::model::Walls;
