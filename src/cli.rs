@@ -144,6 +144,29 @@ pub enum Command {
         #[arg(long)]
         json: Option<PathBuf>,
     },
+    /// Coarse-grained density and stress fields of a result directory (any engine) on a grid:
+    /// fields.csv, sigma_zz.svg (colour map, principal axes), v_row.svg (V(X) of the lowest
+    /// mobile row).
+    Fields {
+        /// Result directory (native or peer).
+        result: PathBuf,
+        /// Output directory (replaced atomically).
+        #[arg(long)]
+        out: PathBuf,
+        /// Kernel width W in d0: Lucy's cut-off radius, or the Gaussian's standard deviation.
+        #[arg(long, default_value_t = 1.0)]
+        width: f64,
+        /// Grid spacing H in d0.
+        #[arg(long, default_value_t = 0.25)]
+        spacing: f64,
+        /// Kernel: lucy (default, as MercuryCG) or gauss (cut off at 3 W, renormalised).
+        #[arg(long, value_enum, default_value = "lucy")]
+        kernel: crate::observe::fields::Kernel,
+        /// Write into an existing directory that is not pilestress's own output of this kind:
+        /// pilestress's files are written one by one and nothing else in it is touched.
+        #[arg(long)]
+        force: bool,
+    },
     /// Write an engine's input deck for a scene (or for every scene of a folder).
     Export {
         /// Engine name (lammps, native, ...).
@@ -582,6 +605,40 @@ pub fn run(cli: Cli) -> Result<i32> {
             out,
             peer,
         } => run_peer(&engine, &scene, &out, &peer),
+        Command::Fields {
+            result,
+            out,
+            width,
+            spacing,
+            kernel,
+            force,
+        } => {
+            let o = crate::observe::fields::FieldOptions {
+                kernel,
+                width,
+                spacing,
+            };
+            let f = crate::report::fields::run(&result, &out, &o, force)?;
+            let g = &f.map.grid;
+            println!(
+                "fields of {}: {} kernel, W = {} d0 (cut-off {:.4e} m), H = {} d0, grid {} x {} from x = {:.6e} m, z = {:.6e} m",
+                result.display(),
+                kernel.name(),
+                width,
+                f.map.cutoff,
+                spacing,
+                g.nx,
+                g.nz,
+                g.x0,
+                g.z0
+            );
+            println!(
+                "  integral of sigma over the grid vs sum of sigma_i V_i: relative difference {:.2e}",
+                f.integral_error
+            );
+            println!("  {} in {}", f.files.join(", "), out.display());
+            Ok(0)
+        }
         Command::Pin {
             engine,
             scenes,

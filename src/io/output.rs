@@ -58,6 +58,8 @@ pub enum Kind {
     Deck,
     /// A peer's working directory (`--keep`).
     Work,
+    /// Coarse-grained fields (`fields --out`).
+    Fields,
 }
 
 impl Kind {
@@ -69,6 +71,7 @@ impl Kind {
             Kind::Bench => "bench",
             Kind::Deck => "deck",
             Kind::Work => "work",
+            Kind::Fields => "fields",
         }
     }
 
@@ -80,6 +83,7 @@ impl Kind {
             Kind::Bench,
             Kind::Deck,
             Kind::Work,
+            Kind::Fields,
         ]
         .into_iter()
         .find(|k| k.name() == s)

@@ -1,5 +1,6 @@
 //! Reports: charts and the validation report.
 
+pub mod fields;
 pub mod network;
 pub mod plot;
 pub mod validate;
