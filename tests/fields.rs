@@ -344,3 +344,28 @@ fn fields_of_a_pinned_lammps_result() {
     let g = Grid::covering(&[native(), &l], o.spacing * l.summary.d0, map.cutoff);
     assert_eq!((g.nx, g.nz), (map.grid.nx, map.grid.nz));
 }
+
+/// `compare` reports the field-level difference in its text and JSON, in both modes.
+#[test]
+fn compare_reports_the_field_difference_in_every_mode() {
+    use pilestress::compare::{self, tolerance, Mode};
+    let l = pinned_lammps();
+    for mode in [
+        Mode::Full,
+        Mode::InvariantsOnly {
+            reason: "test".into(),
+        },
+    ] {
+        let c = compare::compare(native(), &l, &tolerance::identical_protocol(), mode).unwrap();
+        let f = c.fields.as_ref().expect("field difference");
+        println!(
+            "compare native vs LAMMPS pinned: field max|dsigma| / max|sigma| = {:.2e} ({} x {} grid)",
+            f.max_rel, f.nx, f.nz
+        );
+        assert!(f.max_rel < 1e-6, "{f:?}");
+        let text = compare::report::render(&c);
+        assert!(text.contains("Coarse-grained stress fields"), "{text}");
+        let json = serde_json::to_value(&c).unwrap();
+        assert!(json["fields"]["max_rel"].as_f64().unwrap() < 1e-6);
+    }
+}

@@ -12,6 +12,7 @@
 //! `sensitivity`) still computes and reports them, but the verdict rests on the invariants
 //! (base force = weight, virial, row-1 mean load) and the row statistics, and says why.
 
+pub mod fields;
 pub mod report;
 pub mod sensitivity;
 pub mod tolerance;
@@ -229,6 +230,9 @@ pub struct Comparison {
     pub rows: Vec<RowComparison>,
     pub network: NetworkComparison,
     pub forces: ForceComparison,
+    /// Field-level difference (coarse-grained σ on a common grid), reported in every mode.
+    #[serde(default)]
+    pub fields: Option<fields::FieldDifference>,
     pub checks: Vec<Check>,
     pub failed: Vec<String>,
     pub verdict: Verdict,
@@ -800,6 +804,7 @@ pub fn compare_labeled(
         rows,
         network,
         forces,
+        fields: fields::field_difference(a, b),
         checks,
         failed,
         verdict,

@@ -162,6 +162,8 @@ pub fn render(c: &Comparison) -> String {
         );
     }
 
+    o.push_str(&super::fields::render(&c.fields, c.d0));
+
     let _ = writeln!(
         o,
         "\nRows: profile deviations (max over the row) and statistics of V"
