@@ -369,3 +369,70 @@ fn compare_reports_the_field_difference_in_every_mode() {
         assert!(json["fields"]["max_rel"].as_f64().unwrap() < 1e-6);
     }
 }
+
+/// `pilestress fields` under the output contract: writes fields.csv and the two SVGs with a
+/// marker, replaces its own output, refuses a foreign directory and an --out inside the
+/// result directory; fields.csv has empty principal cells where σ = 0 and never NaN.
+#[test]
+fn fields_command_writes_under_the_output_contract() {
+    let t = tempfile::tempdir().unwrap();
+    let res = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("reference/lammps")
+        .join(SCENE);
+    let out = t.path().join("f");
+    let run = |args: &[&str]| {
+        std::process::Command::new(common::bin())
+            .arg("fields")
+            .arg(&res)
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    for _ in 0..2 {
+        let o = run(&["--out", out.to_str().unwrap()]);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    let marker = std::fs::read_to_string(out.join(".pilestress")).unwrap();
+    assert!(marker.starts_with("pilestress output: fields"), "{marker}");
+    let csv = std::fs::read_to_string(out.join("fields.csv")).unwrap();
+    assert!(csv.starts_with("x,z,rho,sxx,szz,sxz,smax,smin,phi\n"));
+    assert!(!csv.to_lowercase().contains("nan"));
+    assert!(csv.lines().any(|l| l.ends_with(",,,")));
+    for f in ["sigma_zz.svg", "v_row.svg"] {
+        let svg = std::fs::read_to_string(out.join(f)).unwrap();
+        assert!(svg.contains("<svg") && !svg.contains("NaN"), "{f}");
+    }
+    // Gauss kernel and other W, H are accepted; nonsense is a usage error (exit 1).
+    let o = run(&[
+        "--out",
+        out.to_str().unwrap(),
+        "--kernel",
+        "gauss",
+        "--width",
+        "0.5",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = run(&["--out", out.to_str().unwrap(), "--spacing", "0"]);
+    assert_eq!(o.status.code(), Some(1));
+    // A foreign directory is refused and left as it was.
+    let mine = t.path().join("mine");
+    std::fs::create_dir(&mine).unwrap();
+    std::fs::write(mine.join("notes.txt"), "mine").unwrap();
+    let o = run(&["--out", mine.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(std::fs::read_dir(&mine).unwrap().count(), 1);
+    // Never into the result directory itself.
+    let o = run(&["--out", res.join("fields").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(!res.join("fields").exists());
+}

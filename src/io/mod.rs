@@ -10,6 +10,7 @@ use crate::observe::{Contact, Invariants, ParticleRecord, StressRecord};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+pub mod formats;
 pub mod output;
 pub use output::{write_file_atomic, Kind, Out};
 
@@ -306,6 +307,9 @@ impl ResultSet {
             ("stress.csv", csv_bytes(&self.stress)),
             ("summary.json", summary),
             ("scene.toml", self.scene_toml.clone().into_bytes()),
+            ("particles.xyz", formats::xyz(self)),
+            ("particles.vtp", formats::particles_vtp(self)),
+            ("contacts.vtp", formats::contacts_vtp(self)),
         ]
     }
 

@@ -15,7 +15,8 @@
 //!   replace.
 //!
 //! Result directories written before markers existed are recognised by their contents (the
-//! five result files and at most a peer log), so they can be replaced as before.
+//! five result files, the files for other tools (`RESULT_VIEWER_FILES`) and at most a peer
+//! log), so they can be replaced as before.
 
 use crate::error::{Error, Result};
 use std::collections::BTreeSet;
@@ -33,6 +34,9 @@ pub const RESULT_FILES: [&str; 5] = [
     "summary.json",
     "scene.toml",
 ];
+/// The files for other tools (`io::formats`) every result directory also holds; a result
+/// whose marker was lost is still recognised with them.
+pub const RESULT_VIEWER_FILES: [&str; 3] = ["particles.xyz", "particles.vtp", "contacts.vtp"];
 const LEGACY_EXTRAS: [&str; 4] = ["lammps.log", "liggghts.log", "yade.log", "log.lammps"];
 /// The files of the input decks `export` writes (LAMMPS-family and YADE).
 const DECK_FILES: [&str; 5] = [
@@ -500,9 +504,11 @@ pub fn nested(a: &Path, b: &Path) -> bool {
 /// A result directory from before markers: the result files and at most peer logs.
 fn is_legacy_result(names: &[String]) -> bool {
     names.iter().any(|n| n == "summary.json")
-        && names
-            .iter()
-            .all(|n| RESULT_FILES.contains(&n.as_str()) || LEGACY_EXTRAS.contains(&n.as_str()))
+        && names.iter().all(|n| {
+            RESULT_FILES.contains(&n.as_str())
+                || RESULT_VIEWER_FILES.contains(&n.as_str())
+                || LEGACY_EXTRAS.contains(&n.as_str())
+        })
 }
 
 fn top_level(name: &str) -> String {
