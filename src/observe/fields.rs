@@ -31,7 +31,7 @@ use super::{principal, Contact};
 use crate::io::ResultSet;
 use std::fmt::Write;
 
-/// Gauss–Legendre points per piece of a branch (at most three pieces per branch and point).
+/// Gauss–Legendre points per piece of a branch (at most two pieces per branch and point).
 pub const GL_POINTS: usize = 16;
 
 /// The smoothing function.
