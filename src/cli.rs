@@ -288,7 +288,7 @@ pub fn run_peer(engine: &str, scene: &Path, out: &Path, args: &PeerArgs) -> Resu
     let eng = engines::by_name(engine)?;
     let sc = Scene::load(scene, &args.set)?;
     let (res, extra) = eng.run_keep(&sc, &scene.display().to_string(), &args.options(scene))?;
-    let mut files = res.files();
+    let mut files = res.files_for(out)?;
     let mut refs: Vec<(&str, &[u8])> = files.iter_mut().map(|(n, b)| (*n, b.as_slice())).collect();
     for (n, b) in &extra {
         refs.push((n.as_str(), b.as_slice()));

@@ -170,7 +170,7 @@ fn static_solver_is_deterministic() {
     let files = |r: &ResultSet| {
         let mut r = r.clone();
         r.summary.wall_seconds = 0.0;
-        r.files()
+        r.files().unwrap()
     };
     let a = run_static("fig1a_bumpy60_L1_20");
     let b = run_static("fig1a_bumpy60_L1_20");

@@ -301,9 +301,83 @@ fn rel_close(x: f64, y: f64, eps: f64) -> bool {
     (x - y).abs() <= eps * x.abs().max(y.abs())
 }
 
-/// The two results must describe the same pile: same scene, particles, rows, masses.
+/// The physical parameters of a scene, (key, value) in the scene file's words: two
+/// results differing in any of them are of different piles. Time step, integrator,
+/// gravity ramp, method, stopping rule, neighbour list, jitter and the growth ramp of a
+/// polydisperse pile are how a pile is computed, not which pile: comparing across them is
+/// the point of `compare`.
+pub fn physical_parameters(s: &Scene) -> Vec<(&'static str, String)> {
+    let (p, m) = (&s.pile, &s.material);
+    let f = |v: f64| format!("{v:?}");
+    let poly = p.polydispersity.as_ref();
+    vec![
+        ("pile.slope", p.slope.to_string()),
+        ("pile.l0", p.l0.to_string()),
+        ("pile.base", format!("{:?}", p.base).to_lowercase()),
+        ("pile.spacing_c", f(p.spacing_c)),
+        ("pile.boundary_c", f(p.boundary_c)),
+        (
+            "pile.vacancies",
+            format!(
+                "[{}]",
+                p.vacancies
+                    .iter()
+                    .map(|v| format!("row {} from_right {}", v.row, v.from_right))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        ),
+        (
+            "pile.polydispersity.r",
+            poly.map(|q| f(q.r)).unwrap_or_else(|| "none".into()),
+        ),
+        (
+            "pile.polydispersity.seed",
+            poly.map(|q| q.seed.to_string())
+                .unwrap_or_else(|| "none".into()),
+        ),
+        ("material.d0", f(m.d0)),
+        ("material.k_over_m", f(m.k_over_m)),
+        ("material.gamma", f(m.gamma)),
+        ("material.mass", f(m.mass)),
+        ("material.clip_attractive", m.clip_attractive.to_string()),
+        ("protocol.g", f(s.protocol.g)),
+    ]
+}
+
+/// The physical parameters (`physical_parameters`) in which the scene.toml files of two
+/// results differ, each with both values; empty when either file does not parse (the
+/// summary's fields are checked anyway).
+fn physical_differences(a: &ResultSet, la: &str, b: &ResultSet, lb: &str) -> Vec<String> {
+    let (Ok(sa), Ok(sb)) = (
+        Scene::from_toml_str(&a.scene_toml, "scene.toml", &[]),
+        Scene::from_toml_str(&b.scene_toml, "scene.toml", &[]),
+    ) else {
+        return Vec::new();
+    };
+    physical_parameters(&sa)
+        .into_iter()
+        .zip(physical_parameters(&sb))
+        .filter(|(x, y)| x.1 != y.1)
+        .map(|((key, x), (_, y))| format!("{key} = {x} in {la}, {y} in {lb}"))
+        .collect()
+}
+
+/// The two results must describe the same pile: same scene, same physical parameters,
+/// particles, rows, masses.
 fn check_same_pile(a: &ResultSet, la: &str, b: &ResultSet, lb: &str) -> Result<()> {
     let (sa, sb) = (&a.summary, &b.summary);
+    let diffs = physical_differences(a, la, b, lb);
+    if !diffs.is_empty() {
+        return Err(mismatch(
+            la,
+            lb,
+            format!(
+                "the results are of different piles (physical parameters differ in scene.toml): {}",
+                diffs.join("; ")
+            ),
+        ));
+    }
     if sa.scene != sb.scene {
         return Err(mismatch(
             la,

@@ -35,9 +35,21 @@ pub struct Frame {
     pub timestep: u64,
     pub columns: Vec<String>,
     pub rows: Vec<Vec<f64>>,
+    /// Line (from 1) of the frame's `ITEM: TIMESTEP` and of each row, for messages.
+    pub start_line: usize,
+    pub row_lines: Vec<usize>,
 }
 
 impl Frame {
+    /// An error at row `r` of the frame, naming the file and its line.
+    pub fn row_error(&self, r: usize, message: String) -> Error {
+        Error::Parse {
+            path: self.path.clone(),
+            line: self.row_lines.get(r).copied().unwrap_or(self.start_line),
+            message,
+        }
+    }
+
     /// Index of each named column; an error lists what the dump has instead.
     pub fn columns_of(&self, names: &[&str]) -> Result<Vec<usize>> {
         names
@@ -46,8 +58,10 @@ impl Frame {
                 self.columns
                     .iter()
                     .position(|c| c == n)
-                    .ok_or_else(|| Error::Data {
+                    .ok_or_else(|| Error::Parse {
                         path: self.path.clone(),
+                        // The header line: 8 lines after `ITEM: TIMESTEP`.
+                        line: self.start_line + 8,
                         message: format!(
                             "column `{n}` missing from the {} dump (it has: {})",
                             self.kind.word(),
@@ -70,8 +84,9 @@ pub fn read_frames(path: &Path, kind: DumpKind) -> Result<Vec<Frame>> {
 
 /// Read the last frame of a dump file (the final state).
 pub fn read_last_frame(path: &Path, kind: DumpKind) -> Result<Frame> {
-    read_frames(path, kind)?.pop().ok_or_else(|| Error::Data {
+    read_frames(path, kind)?.pop().ok_or_else(|| Error::Parse {
         path: path.to_path_buf(),
+        line: 1,
         message: "the dump is empty (the run ended before writing it)".into(),
     })
 }
@@ -103,6 +118,7 @@ pub fn parse_frames(text: &str, path: &Path, kind: DumpKind) -> Result<Vec<Frame
             continue;
         }
         let (ln, l) = next(&mut k, "ITEM: TIMESTEP")?;
+        let start_line = ln;
         if l != "ITEM: TIMESTEP" {
             return Err(err(ln, format!("expected `ITEM: TIMESTEP`, found {l:?}")));
         }
@@ -127,7 +143,19 @@ pub fn parse_frames(text: &str, path: &Path, kind: DumpKind) -> Result<Vec<Frame
             return Err(err(ln, format!("expected `ITEM: BOX BOUNDS`, found {l:?}")));
         }
         for _ in 0..3 {
-            next(&mut k, "a box bound")?;
+            let (ln, l) = next(&mut k, "a box bound")?;
+            // `lo hi` or `lo hi tilt`: finite numbers (a blown-up box is `nan` or `inf`).
+            let toks: Vec<&str> = l.split_whitespace().collect();
+            if !(2..=3).contains(&toks.len())
+                || toks
+                    .iter()
+                    .any(|t| t.parse::<f64>().map_or(true, |v| !v.is_finite()))
+            {
+                return Err(err(
+                    ln,
+                    format!("box bound {l:?} is not two or three finite numbers"),
+                ));
+            }
         }
         let header = format!("ITEM: {}", kind.word());
         let (ln, l) = next(&mut k, &header)?;
@@ -138,7 +166,10 @@ pub fn parse_frames(text: &str, path: &Path, kind: DumpKind) -> Result<Vec<Frame
         if columns.is_empty() {
             return Err(err(ln, "the dump names no columns".into()));
         }
-        let mut rows = Vec::with_capacity(count);
+        // Never trust the count for an allocation: a corrupted count must fail as
+        // "truncated", not abort.
+        let mut rows = Vec::with_capacity(count.min(lines.len()));
+        let mut row_lines = Vec::with_capacity(count.min(lines.len()));
         for r in 0..count {
             let (ln, l) = next(
                 &mut k,
@@ -180,6 +211,7 @@ pub fn parse_frames(text: &str, path: &Path, kind: DumpKind) -> Result<Vec<Frame
                 ));
             }
             rows.push(row);
+            row_lines.push(ln);
         }
         frames.push(Frame {
             path: path.to_path_buf(),
@@ -187,20 +219,19 @@ pub fn parse_frames(text: &str, path: &Path, kind: DumpKind) -> Result<Vec<Frame
             timestep,
             columns,
             rows,
+            start_line,
+            row_lines,
         });
     }
     Ok(frames)
 }
 
-/// A value that must be a non-negative whole number (ids, types).
-pub fn as_index(v: f64, frame: &Frame, what: &str) -> Result<usize> {
+/// A value of row `r` that must be a non-negative whole number (ids, types).
+pub fn as_index(v: f64, frame: &Frame, r: usize, what: &str) -> Result<usize> {
     if v >= 0.0 && v.fract() == 0.0 && v < 1e15 {
         Ok(v as usize)
     } else {
-        Err(Error::Data {
-            path: frame.path.clone(),
-            message: format!("{what} {v} is not a non-negative whole number"),
-        })
+        Err(frame.row_error(r, format!("{what} {v} is not a non-negative whole number")))
     }
 }
 
@@ -214,13 +245,85 @@ pub struct AtomArrays {
     pub mass: Vec<f64>,
 }
 
+/// Fraction of the smaller radius below which two centres are "coincident".
+///
+/// Why one half: a static pile's overlaps are δ/d0 ≲ 1e-2 (the stiffest reference
+/// scenes reach a few 1e-3), i.e. centres at least d − δ ≈ 2 r apart. Even a violently
+/// compressed pair of the soft law (δ as large as one radius) keeps its centres a radius
+/// apart; centres closer than half the smaller radius need an overlap of 1.5 radii, which
+/// no force balance of the model produces (the spring would carry hundreds of particle
+/// weights). Such a state is a corrupted dump or a peer that lost track of its atoms.
+pub const COINCIDENT_FRACTION: f64 = 0.5;
+
+/// Physical sanity of a final state: every mass and radius finite and positive, no two
+/// centres closer than `COINCIDENT_FRACTION` × the smaller radius. `at(i)` makes the
+/// error of particle i (naming the file and line).
+pub fn check_physical(
+    x: &[f64],
+    z: &[f64],
+    radius: &[f64],
+    mass: &[f64],
+    at: impl Fn(usize, String) -> Error,
+) -> Result<()> {
+    for i in 0..x.len() {
+        if !(x[i].is_finite() && z[i].is_finite()) {
+            return Err(at(
+                i,
+                format!("position ({}, {}) is not finite", x[i], z[i]),
+            ));
+        }
+        if !(radius[i].is_finite() && radius[i] > 0.0) {
+            return Err(at(
+                i,
+                format!(
+                    "radius {} is not a finite positive number (impossible state)",
+                    radius[i]
+                ),
+            ));
+        }
+        if !(mass[i].is_finite() && mass[i] > 0.0) {
+            return Err(at(
+                i,
+                format!(
+                    "mass {} is not a finite positive number (impossible state)",
+                    mass[i]
+                ),
+            ));
+        }
+    }
+    // Sort by x so that only neighbours within the largest radius are compared.
+    let rmax = radius.iter().cloned().fold(0.0, f64::max);
+    let mut order: Vec<usize> = (0..x.len()).collect();
+    order.sort_by(|&a, &b| x[a].total_cmp(&x[b]));
+    for (k, &i) in order.iter().enumerate() {
+        for &j in &order[k + 1..] {
+            if x[j] - x[i] > COINCIDENT_FRACTION * rmax {
+                break;
+            }
+            let dist = (x[j] - x[i]).hypot(z[j] - z[i]);
+            if dist < COINCIDENT_FRACTION * radius[i].min(radius[j]) {
+                let (a, b) = (i.min(j), i.max(j));
+                return Err(at(
+                    b,
+                    format!(
+                        "particles {a} and {b} (pilestress ids) are coincident: centres {dist:e} m apart, less than {COINCIDENT_FRACTION} of the smaller radius (impossible state)"
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// The final per-atom state from an `ATOMS` dump with columns `id x y vy radius mass` (y
-/// is pilestress's z): exactly `n` atoms, ids 1..=n, each once.
+/// is pilestress's z): exactly `n` atoms, ids 1..=n, each once, physically possible
+/// (`check_physical`).
 pub fn atom_arrays(atoms: &Frame, n: usize) -> Result<AtomArrays> {
     let cols = atoms.columns_of(&["id", "x", "y", "vx", "vy", "radius", "mass"])?;
     if atoms.rows.len() != n {
-        return Err(Error::Data {
+        return Err(Error::Parse {
             path: atoms.path.clone(),
+            line: atoms.start_line,
             message: format!("{} atoms where the scene has {n}", atoms.rows.len()),
         });
     }
@@ -231,32 +334,76 @@ pub fn atom_arrays(atoms: &Frame, n: usize) -> Result<AtomArrays> {
         diameter: vec![0.0; n],
         mass: vec![0.0; n],
     };
-    let mut seen = vec![false; n];
-    for r in &atoms.rows {
-        let id = as_index(r[cols[0]], atoms, "atom id")?;
-        if id == 0 || id > n || seen[id - 1] {
-            return Err(Error::Data {
-                path: atoms.path.clone(),
-                message: format!("atom id {id} is out of range 1..{n} or repeated"),
-            });
+    let mut row_of = vec![usize::MAX; n];
+    for (k, r) in atoms.rows.iter().enumerate() {
+        let id = as_index(r[cols[0]], atoms, k, "atom id")?;
+        if id == 0 || id > n || row_of[id - 1] != usize::MAX {
+            return Err(atoms.row_error(
+                k,
+                format!("atom id {id} is out of range 1..{n} or repeated"),
+            ));
         }
         let i = id - 1;
-        seen[i] = true;
+        row_of[i] = k;
         a.x[i] = r[cols[1]];
         a.z[i] = r[cols[2]];
         a.vz[i] = r[cols[4]];
         a.diameter[i] = 2.0 * r[cols[5]];
         a.mass[i] = r[cols[6]];
     }
+    let radius: Vec<f64> = a.diameter.iter().map(|d| 0.5 * d).collect();
+    check_physical(&a.x, &a.z, &radius, &a.mass, |i, m| {
+        atoms.row_error(row_of[i], format!("atom {}: {m}", i + 1))
+    })?;
     Ok(a)
 }
 
-/// A particle pair of a local dump as a pilestress contact: atom ids `a`, `b` (1-based,
-/// either order), the force on `a` from `b` (fx, fy) and the signed normal force; ordered
-/// i < j with the force on i as the native list has it. None when the overlap is not
-/// positive (touching-only pairs carry rounding forces).
+/// No particle pair listed twice in a local dump (either order, equal or different
+/// forces): with `newton on` (LAMMPS) and on one process (LIGGGHTS) every pair is listed
+/// once, so a second listing is a corrupted dump. `ids` are the two id columns.
+pub fn check_unique_pairs(frame: &Frame, ids: (usize, usize)) -> Result<()> {
+    let mut seen = std::collections::HashMap::new();
+    for (k, r) in frame.rows.iter().enumerate() {
+        let a = as_index(r[ids.0], frame, k, "contact atom id")?;
+        let b = as_index(r[ids.1], frame, k, "contact atom id")?;
+        if let Some(first) = seen.insert((a.min(b), a.max(b)), k) {
+            return Err(frame.row_error(
+                k,
+                format!(
+                    "contact ({a}, {b}) is listed twice (first at line {}): duplicate contact",
+                    frame.row_lines.get(first).copied().unwrap_or(0)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The contact dump must be of the atom dump's time step (a stale dump of an earlier
+/// run or step would pair positions with forces of another state).
+pub fn check_same_step(atoms: &Frame, contacts: &Frame) -> Result<()> {
+    if atoms.timestep != contacts.timestep {
+        return Err(Error::Parse {
+            path: contacts.path.clone(),
+            line: contacts.start_line + 1,
+            message: format!(
+                "contact dump of time step {} but the atom dump {} is of step {}",
+                contacts.timestep,
+                atoms.path.display(),
+                atoms.timestep
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// A particle pair of row `r` of a local dump as a pilestress contact: atom ids `a`, `b`
+/// (1-based, either order), the force on `a` from `b` (fx, fy) and the signed normal force;
+/// ordered i < j with the force on i as the native list has it. None when the overlap is
+/// not positive (touching-only pairs carry rounding forces).
 pub fn pair_contact(
     frame: &Frame,
+    r: usize,
     ids: (f64, f64),
     force_on_a: (f64, f64),
     fn_: f64,
@@ -264,13 +411,10 @@ pub fn pair_contact(
     atoms: &AtomArrays,
 ) -> Result<Option<crate::observe::Contact>> {
     let n = atoms.x.len();
-    let a = as_index(ids.0, frame, "contact atom id")?;
-    let b = as_index(ids.1, frame, "contact atom id")?;
+    let a = as_index(ids.0, frame, r, "contact atom id")?;
+    let b = as_index(ids.1, frame, r, "contact atom id")?;
     if a == 0 || b == 0 || a > n || b > n || a == b {
-        return Err(Error::Data {
-            path: frame.path.clone(),
-            message: format!("contact ({a}, {b}) names atoms outside 1..{n}"),
-        });
+        return Err(frame.row_error(r, format!("contact ({a}, {b}) names atoms outside 1..{n}")));
     }
     let (i, j, sign) = if a < b {
         (a - 1, b - 1, 1.0)
@@ -278,11 +422,23 @@ pub fn pair_contact(
         (b - 1, a - 1, -1.0)
     };
     let overlap = overlap_of(i, j);
+    if ![overlap, fn_, force_on_a.0, force_on_a.1]
+        .iter()
+        .all(|v| v.is_finite())
+    {
+        return Err(frame.row_error(
+            r,
+            format!("contact ({a}, {b}): overlap {overlap} or a force is not finite"),
+        ));
+    }
     if overlap <= 0.0 {
         return Ok(None);
     }
     let (dx, dz) = (atoms.x[j] - atoms.x[i], atoms.z[j] - atoms.z[i]);
     let rr = (dx * dx + dz * dz).sqrt();
+    if rr.is_nan() || rr <= 0.0 {
+        return Err(frame.row_error(r, format!("contact ({a}, {b}) joins coincident centres")));
+    }
     Ok(Some(crate::observe::Contact {
         i,
         j: j as i64,

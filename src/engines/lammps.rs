@@ -82,13 +82,15 @@ impl Dialect for Lammps {
         let cc = cont.columns_of(&[
             "c_pp[1]", "c_pp[2]", "c_pl[1]", "c_pl[2]", "c_pl[3]", "c_pl[4]",
         ])?;
+        dump::check_unique_pairs(cont, (cc[0], cc[1]))?;
         let mut contacts = Vec::new();
-        for r in &cont.rows {
+        for (k, r) in cont.rows.iter().enumerate() {
             // LAMMPS gives the distance; the overlap follows from the diameters.
             let dist = r[cc[2]];
             let d = &arr.diameter;
             if let Some(c) = dump::pair_contact(
                 cont,
+                k,
                 (r[cc[0]], r[cc[1]]),
                 (r[cc[4]], r[cc[5]]),
                 r[cc[3]],
@@ -291,8 +293,8 @@ fn stress_atom_discrepancy(atoms: &Frame, st: &PeerState) -> Result<(f64, f64, u
             scale = scale.max(r[cols[c]].abs());
         }
     }
-    for r in &atoms.rows {
-        let i = dump::as_index(r[cols[0]], atoms, "atom id")?.saturating_sub(1);
+    for (k, r) in atoms.rows.iter().enumerate() {
+        let i = dump::as_index(r[cols[0]], atoms, k, "atom id")?.saturating_sub(1);
         if i >= n {
             continue;
         }

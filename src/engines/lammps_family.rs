@@ -66,9 +66,10 @@ pub(super) trait Dialect {
     }
     /// The command that runs the deck in the work folder.
     fn command(binary: &Path, opts: &PeerOptions) -> Command;
-    /// An error the peer reported in its log although it exited 0.
-    fn reported_error(_log: &str) -> Option<String> {
-        None
+    /// An error the peer reported in its log although it exited 0 (`log` names the file
+    /// in the message): LAMMPS and LIGGGHTS print `ERROR: ...` or `ERROR on proc N: ...`.
+    fn reported_error(log: &str, file: &str) -> Option<String> {
+        reported_error(Self::ID.title, log, file)
     }
     /// Checks of the final atoms dump beyond its layout, before the contacts are read.
     fn check_atoms(_init: &InitialState, _atoms: &Frame, _arr: &dump::AtomArrays) -> Result<()> {
@@ -97,6 +98,24 @@ pub(super) fn engine_err(engine: &str, message: String, log_tail: String) -> Err
         message,
         log_tail,
     }
+}
+
+/// The first line of `log` that reports an error (`ERROR...`), as a message naming the
+/// peer, the file and the line.
+pub(crate) fn reported_error(title: &str, log: &str, file: &str) -> Option<String> {
+    log.lines()
+        .enumerate()
+        .find(|(_, l)| {
+            let t = l.trim_start();
+            t.starts_with("ERROR") || t.starts_with("<ERROR>")
+        })
+        .map(|(n, l)| {
+            format!(
+                "{title} reported an error although it exited 0 ({file}: line {}): {}",
+                n + 1,
+                l.trim()
+            )
+        })
 }
 
 /// Refuse what the deck cannot reproduce, before anything runs.
@@ -576,8 +595,9 @@ pub(super) fn read_checks(path: &Path) -> Result<Vec<Check>> {
                 .parse()
                 .map_err(|_| bad("criterion value is not a number"))?;
             // LAMMPS prints NaN as "nan" or "-nan"; a NaN criterion means the run blew up.
-            if values[c].is_nan() {
-                return Err(bad("a criterion is NaN: the run blew up"));
+            // The deck writes 1e300 for "no value yet", so an infinity is an overflow too.
+            if !values[c].is_finite() {
+                return Err(bad("a criterion is NaN or infinite: the run blew up"));
             }
         }
         out.push(Check { step, values });
@@ -663,9 +683,9 @@ fn add_bottom_wall_contacts(
 }
 
 /// Parse the final dumps into a peer state: the dialect's pair contacts, each pair once
-/// (a pair owned by two MPI ranks with newton off would be listed twice), and the bottom
-/// wall contacts rebuilt from the positions.
-fn parse_state<D: Dialect>(
+/// (a pair listed twice is an error: `dump::check_unique_pairs`), the contact dump of the
+/// atom dump's step, and the bottom wall contacts rebuilt from the positions.
+pub(super) fn parse_state<D: Dialect>(
     scene: &Scene,
     init: &InitialState,
     dir: &Path,
@@ -674,10 +694,45 @@ fn parse_state<D: Dialect>(
     let arr = dump::atom_arrays(&atoms, init.len())?;
     D::check_atoms(init, &atoms, &arr)?;
     let cont = dump::read_last_frame(&dir.join(CONTACTS_DUMP), dump::DumpKind::Entries)?;
+    dump::check_same_step(&atoms, &cont)?;
     let mut contacts = D::pair_contacts(init, &arr, &cont)?;
     contacts.sort_by_key(|c| (c.i, c.j));
-    contacts.dedup_by_key(|c| (c.i, c.j));
+    if let Some(w) = contacts
+        .windows(2)
+        .find(|w| (w[0].i, w[0].j) == (w[1].i, w[1].j))
+    {
+        return Err(Error::Data {
+            path: cont.path.clone(),
+            message: format!(
+                "contact ({}, {}) is listed twice: duplicate contact",
+                w[0].i + 1,
+                w[0].j + 1
+            ),
+        });
+    }
+    if let Some(c) = contacts.iter().find(|c| {
+        ![c.nx, c.nz, c.overlap, c.fn_, c.fx, c.fz]
+            .iter()
+            .all(|v| v.is_finite())
+    }) {
+        return Err(Error::Data {
+            path: cont.path.clone(),
+            message: format!("contact ({}, {}) has a non-finite value", c.i + 1, c.j + 1),
+        });
+    }
     add_bottom_wall_contacts(scene, init, &arr, &mut contacts);
+    if let Some(c) = contacts
+        .iter()
+        .find(|c| !(c.fn_.is_finite() && c.overlap.is_finite()))
+    {
+        return Err(atoms.row_error(
+            0,
+            format!(
+                "the bottom wall contact of atom {} is not finite (position or velocity out of range)",
+                c.i + 1
+            ),
+        ));
+    }
     let dump::AtomArrays {
         x,
         z,
@@ -701,6 +756,20 @@ fn parse_state<D: Dialect>(
         notes: Vec::new(),
     };
     Ok((st, atoms))
+}
+
+/// The final state of a run from the files the deck wrote in `dir` (final dumps and
+/// checks), with every check a run makes on them.
+pub(super) fn parse_dir<D: Dialect>(
+    scene: &Scene,
+    init: &InitialState,
+    dir: &Path,
+) -> Result<PeerState> {
+    let (mut st, atoms) = parse_state::<D>(scene, init, dir)?;
+    let checks = read_checks(&dir.join(CHECKS))?;
+    apply_checks(scene, &checks, &mut st);
+    D::finish(&mut st, &atoms, &PeerOptions::default())?;
+    Ok(st)
 }
 
 /// Write the deck of `scene` into `dir`.
@@ -789,8 +858,13 @@ fn run_with_log<D: Dialect>(
             tail(),
         ));
     }
-    if let Some(message) = D::reported_error(&String::from_utf8_lossy(&log)) {
-        return Err(err(message, tail()));
+    for (file, text) in [
+        (id.log, log.clone()),
+        (SCREEN, std::fs::read(dir.join(SCREEN)).unwrap_or_default()),
+    ] {
+        if let Some(message) = D::reported_error(&String::from_utf8_lossy(&text), file) {
+            return Err(err(message, tail()));
+        }
     }
     let wrap = |e: Error| err(format!("cannot read the {} output: {e}", id.title), tail());
     let (mut st, atoms) = parse_state::<D>(scene, &init, &dir).map_err(wrap)?;

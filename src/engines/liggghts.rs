@@ -43,7 +43,7 @@ use super::lammps_family::{
 };
 pub use super::lammps_family::{Deck, DATA, INPUT};
 use super::{PeerOptions, PeerState};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::observe::Contact;
 use crate::scene::build::InitialState;
 use crate::scene::Scene;
@@ -103,20 +103,22 @@ impl Dialect for Liggghts {
         cmd
     }
     /// LIGGGHTS can report an ERROR and still exit 0 on some paths.
-    fn reported_error(log: &str) -> Option<String> {
-        log.lines()
-            .find(|l| l.trim_start().starts_with("ERROR"))
-            .map(|l| format!("liggghts reported an error: {}", l.trim()))
-    }
     /// The masses must be the pilestress masses (a wrong density or `set` would show here).
     fn check_atoms(init: &InitialState, atoms: &Frame, arr: &dump::AtomArrays) -> Result<()> {
         for i in 0..init.len() {
             let (a, b) = (arr.mass[i], init.mass[i]);
             if (a - b).abs() > 1e-12 * b.abs() {
-                return Err(Error::Data {
-                    path: atoms.path.clone(),
-                    message: format!("atom {} has mass {a} where the scene has {b}", i + 1),
-                });
+                // The row of atom i + 1 (atom_arrays found each id once).
+                let id = atoms.columns_of(&["id"])?[0];
+                let row = atoms
+                    .rows
+                    .iter()
+                    .position(|r| r[id] == (i + 1) as f64)
+                    .unwrap_or(0);
+                return Err(atoms.row_error(
+                    row,
+                    format!("atom {} has mass {a} where the scene has {b}", i + 1),
+                ));
             }
         }
         Ok(())
@@ -130,18 +132,18 @@ impl Dialect for Liggghts {
         let names: Vec<String> = (1..=PAIR_COLUMNS).map(|c| format!("c_pg[{c}]")).collect();
         let refs: Vec<&str> = names.iter().map(String::as_str).collect();
         let cc = cont.columns_of(&refs)?;
+        dump::check_unique_pairs(cont, (cc[6], cc[7]))?;
         let mut contacts = Vec::new();
-        for r in &cont.rows {
+        for (k, r) in cont.rows.iter().enumerate() {
             // Columns 7, 8: ids; 10, 11: force on id1 (x, y); 13: overlap delta.
             let (fx, fy) = (r[cc[9]], r[cc[10]]);
             let delta = r[cc[12]];
-            let a = dump::as_index(r[cc[6]], cont, "contact atom id")?;
-            let b = dump::as_index(r[cc[7]], cont, "contact atom id")?;
+            let a = dump::as_index(r[cc[6]], cont, k, "contact atom id")?;
+            let b = dump::as_index(r[cc[7]], cont, k, "contact atom id")?;
             if a == 0 || b == 0 || a > n || b > n {
-                return Err(Error::Data {
-                    path: cont.path.clone(),
-                    message: format!("contact ({a}, {b}) names atoms outside 1..{n}"),
-                });
+                return Err(
+                    cont.row_error(k, format!("contact ({a}, {b}) names atoms outside 1..{n}"))
+                );
             }
             // Signed normal force (> 0 repulsive): the force on id1 along id2 → id1.
             let (dx, dz) = (arr.x[a - 1] - arr.x[b - 1], arr.z[a - 1] - arr.z[b - 1]);
@@ -151,9 +153,15 @@ impl Dialect for Liggghts {
             } else {
                 0.0
             };
-            if let Some(c) =
-                dump::pair_contact(cont, (r[cc[6]], r[cc[7]]), (fx, fy), fn_, |_, _| delta, arr)?
-            {
+            if let Some(c) = dump::pair_contact(
+                cont,
+                k,
+                (r[cc[6]], r[cc[7]]),
+                (fx, fy),
+                fn_,
+                |_, _| delta,
+                arr,
+            )? {
                 contacts.push(c);
             }
         }

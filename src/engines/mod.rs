@@ -130,6 +130,24 @@ pub struct PeerState {
     pub notes: Vec<String>,
 }
 
+/// Parse the output a LAMMPS-family peer (`engine` = "lammps" or "liggghts") left in
+/// `dir` (final_atoms.dump, final_contacts.dump, checks.txt) into its final state, with
+/// every check a run makes: errors name the file and the line.
+pub fn parse_family_output(
+    engine: &str,
+    scene: &Scene,
+    init: &InitialState,
+    dir: &Path,
+) -> Result<PeerState> {
+    match engine {
+        "lammps" => lammps_family::parse_dir::<lammps::Lammps>(scene, init, dir),
+        "liggghts" => lammps_family::parse_dir::<liggghts::Liggghts>(scene, init, dir),
+        _ => Err(Error::Other(format!(
+            "engine {engine:?} is not of the LAMMPS family"
+        ))),
+    }
+}
+
 /// Build the common result from a peer's final state: the same observables code as the
 /// native engine (side-wall reactions, contact-force sums, stress, invariants).
 pub fn assemble(

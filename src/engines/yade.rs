@@ -362,21 +362,28 @@ struct StatusY {
     notes: Vec<String>,
 }
 
-/// Parse a CSV of the script; every value must be finite.
+/// Parse a CSV of the script (`path` names it in errors); every value must be finite.
 fn parse_csv<T: for<'de> Deserialize<'de>>(
-    name: &str,
+    path: &Path,
     text: &str,
     finite: impl Fn(&T) -> bool,
-) -> std::result::Result<Vec<T>, String> {
+) -> Result<Vec<T>> {
     let mut r = csv::Reader::from_reader(text.as_bytes());
     let mut out = Vec::new();
-    for (k, rec) in r.deserialize::<T>().enumerate() {
-        let line = k + 2;
-        let rec = rec.map_err(|e| format!("{name}: line {line}: {e}"))?;
+    for rec in r.deserialize::<T>() {
+        let rec = rec.map_err(|e| Error::Parse {
+            path: path.to_path_buf(),
+            line: e.position().map(|p| p.line() as usize).unwrap_or(0),
+            message: e.to_string(),
+        })?;
+        // Rows are one line each (the script writes no quoted newlines).
+        let line = out.len() + 2;
         if !finite(&rec) {
-            return Err(format!(
-                "{name}: line {line}: a value is not finite (NaN or infinite)"
-            ));
+            return Err(Error::Parse {
+                path: path.to_path_buf(),
+                line,
+                message: "a value is not finite (NaN or infinite)".into(),
+            });
         }
         out.push(rec);
     }
@@ -387,10 +394,28 @@ fn all_finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 
-fn parse_f64(name: &str, s: &str) -> std::result::Result<f64, String> {
-    s.trim()
+/// A number of status.json given as a string (Python writes "inf" and "nan" that way).
+/// Thresholds and times must be finite; a criterion value may be `inf` (the driver's
+/// "no previous stress yet"), never NaN.
+fn parse_f64(path: &Path, text: &str, name: &str, s: &str, inf_ok: bool) -> Result<f64> {
+    let line = text
+        .lines()
+        .position(|l| l.contains(&format!("{s:?}")))
+        .map(|k| k + 1)
+        .unwrap_or(0);
+    let bad = |message: String| Error::Parse {
+        path: path.to_path_buf(),
+        line,
+        message,
+    };
+    let v = s
+        .trim()
         .parse::<f64>()
-        .map_err(|_| format!("status.json: {name}: not a number: {s:?}"))
+        .map_err(|_| bad(format!("{name}: not a number: {s:?}")))?;
+    if v.is_nan() || (v.is_infinite() && !(inf_ok && v > 0.0)) {
+        return Err(bad(format!("{name}: {s:?} is not a finite number")));
+    }
+    Ok(v)
 }
 
 /// Everything the script wrote, parsed and checked against the initial state.
@@ -402,43 +427,77 @@ pub struct Outputs {
 }
 
 /// Read the script's outputs in `out` into a `PeerState` (notes include the cross-checks).
-pub fn parse_outputs(
-    scene: &Scene,
-    init: &InitialState,
-    out: &Path,
-) -> std::result::Result<Outputs, String> {
+pub fn parse_outputs(scene: &Scene, init: &InitialState, out: &Path) -> Result<Outputs> {
     let read = |name: &str| {
-        std::fs::read_to_string(out.join(name)).map_err(|e| format!("cannot read {name}: {e}"))
+        std::fs::read_to_string(out.join(name)).map_err(|source| Error::Read {
+            path: out.join(name),
+            source,
+        })
+    };
+    let at = |name: &str, line: usize, message: String| Error::Parse {
+        path: out.join(name),
+        line,
+        message,
     };
     // status.json is written last: without it the others may be stale or partial.
+    let status_path = out.join("status.json");
     let status_text = read("status.json")?;
-    let status: StatusY =
-        serde_json::from_str(&status_text).map_err(|e| format!("status.json: {e}"))?;
+    let status: StatusY = serde_json::from_str(&status_text)
+        .map_err(|e| at("status.json", e.line(), e.to_string()))?;
     let n = init.len();
-    let parts: Vec<ParticleRow> = parse_csv(
-        "particles.csv",
-        &read("particles.csv")?,
-        |p: &ParticleRow| all_finite(&[p.x, p.y, p.z, p.vx, p.vy, p.vz, p.mass, p.d]),
-    )?;
+    let parts_path = out.join("particles.csv");
+    let parts: Vec<ParticleRow> =
+        parse_csv(&parts_path, &read("particles.csv")?, |p: &ParticleRow| {
+            all_finite(&[p.x, p.y, p.z, p.vx, p.vy, p.vz, p.mass, p.d])
+        })?;
     if parts.len() != n {
-        return Err(format!(
-            "particles.csv: {} particles, the scene has {n}",
-            parts.len()
+        return Err(at(
+            "particles.csv",
+            parts.len() + 1,
+            format!("{} particles, the scene has {n}", parts.len()),
         ));
     }
     for (k, p) in parts.iter().enumerate() {
         if p.id != k {
-            return Err(format!(
-                "particles.csv: line {}: id {} where {k} was expected",
+            return Err(at(
+                "particles.csv",
                 k + 2,
-                p.id
+                format!("id {} where {k} was expected", p.id),
             ));
         }
     }
-    let rows: Vec<ContactRowY> =
-        parse_csv("contacts.csv", &read("contacts.csv")?, |c: &ContactRowY| {
-            all_finite(&[c.nx, c.ny, c.nz, c.pen, c.fx, c.fy, c.fz])
+    {
+        let x: Vec<f64> = parts.iter().map(|p| p.x).collect();
+        let z: Vec<f64> = parts.iter().map(|p| p.z).collect();
+        let r: Vec<f64> = parts.iter().map(|p| 0.5 * p.d).collect();
+        let m: Vec<f64> = parts.iter().map(|p| p.mass).collect();
+        super::dump::check_physical(&x, &z, &r, &m, |i, msg| {
+            at("particles.csv", i + 2, format!("particle {i}: {msg}"))
         })?;
+    }
+    let rows: Vec<ContactRowY> = parse_csv(
+        &out.join("contacts.csv"),
+        &read("contacts.csv")?,
+        |c: &ContactRowY| all_finite(&[c.nx, c.ny, c.nz, c.pen, c.fx, c.fy, c.fz]),
+    )?;
+    let mut seen = std::collections::HashMap::new();
+    for (k, c) in rows.iter().enumerate() {
+        let key = if c.id2 >= 0 {
+            ((c.id1 as i64).min(c.id2), (c.id1 as i64).max(c.id2))
+        } else {
+            (c.id1 as i64, c.id2)
+        };
+        if let Some(first) = seen.insert(key, k + 2) {
+            return Err(at(
+                "contacts.csv",
+                k + 2,
+                format!(
+                    "contact ({}, {}) is listed twice (first at line {first}): duplicate contact",
+                    c.id1, c.id2
+                ),
+            ));
+        }
+    }
     let law = ContactLaw {
         k: scene.material.k(),
         mu: scene.material.mu(),
@@ -449,9 +508,13 @@ pub fn parse_outputs(
     for (k, c) in rows.iter().enumerate() {
         let line = k + 2;
         if c.id1 >= n || c.id2 >= n as i64 || c.id2 < -1 || c.id2 == c.id1 as i64 {
-            return Err(format!(
-                "contacts.csv: line {line}: contact ({}, {}) names a particle that does not exist",
-                c.id1, c.id2
+            return Err(at(
+                "contacts.csv",
+                line,
+                format!(
+                    "contact ({}, {}) names a particle that does not exist",
+                    c.id1, c.id2
+                ),
             ));
         }
         // Immobile neighbours touching within rounding are no contact natively (pen is
@@ -513,19 +576,26 @@ pub fn parse_outputs(
     for c in &status.criteria {
         criteria.push(Criterion {
             name: c.name.clone(),
-            threshold: parse_f64("threshold", &c.threshold)?,
-            value: parse_f64("value", &c.value)?,
+            threshold: parse_f64(&status_path, &status_text, "threshold", &c.threshold, false)?,
+            value: parse_f64(&status_path, &status_text, "value", &c.value, true)?,
             held: c.held,
             held_since: c.held_since,
         });
     }
     if criteria.len() != 3 {
-        return Err(format!(
-            "status.json: {} criteria, expected 3",
-            criteria.len()
+        return Err(at(
+            "status.json",
+            0,
+            format!("{} criteria, expected 3", criteria.len()),
         ));
     }
-    let wall_seconds = parse_f64("wall_seconds", &status.wall_seconds)?;
+    let wall_seconds = parse_f64(
+        &status_path,
+        &status_text,
+        "wall_seconds",
+        &status.wall_seconds,
+        false,
+    )?;
     let mut notes = vec![format!(
         "YADE NewtonIntegrator (leapfrog, damping 0); LudingMat + Law2_ScGeom_LudingPhys_Basic \
          (k1 = k, G0 = mu, kp = k(1+1e-6), kc = 0, frictionAngle = 0){}",
@@ -592,9 +662,11 @@ fn body_stress_deviation(
     contacts: &[Contact],
     text: &str,
 ) -> std::result::Result<f64, String> {
-    let rows: Vec<BodyStressRow> = parse_csv("body_stress.csv", text, |b: &BodyStressRow| {
-        all_finite(&[b.r, b.xx, b.xz, b.zx, b.zz])
-    })?;
+    let rows: Vec<BodyStressRow> =
+        parse_csv(Path::new("body_stress.csv"), text, |b: &BodyStressRow| {
+            all_finite(&[b.r, b.xx, b.xz, b.zx, b.zz])
+        })
+        .map_err(|e| e.to_string())?;
     if rows.len() != init.len() {
         return Err(format!("{} rows for {} particles", rows.len(), init.len()));
     }
@@ -738,6 +810,16 @@ impl Engine for Yade {
                     &log,
                 ))
             }
+        }
+        // YADE's logger writes `ERROR ...` (or `<ERROR> ...`); Python tracebacks of a
+        // script that caught nothing end the process non-zero, but an error logged by
+        // YADE itself does not.
+        if let Some(message) = super::lammps_family::reported_error(
+            "YADE",
+            &log,
+            &work.join("yade.log").display().to_string(),
+        ) {
+            return Err(engine_err(message, &log));
         }
         let mut parsed = parse_outputs(scene, &init, &out)
             .map_err(|e| engine_err(format!("malformed output in {}: {e}", out.display()), &log))?;

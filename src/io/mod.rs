@@ -15,10 +15,43 @@ use std::path::{Path, PathBuf};
 pub struct Criterion {
     pub name: String,
     pub threshold: f64,
+    /// The last value; not finite when undefined (no check yet, or no previous stress at
+    /// the first check: infinite). summary.json omits an undefined value (README "Result
+    /// directory"); it reads back as infinite, i.e. not below its threshold.
+    #[serde(
+        default = "undefined_criterion",
+        skip_serializing_if = "not_finite",
+        deserialize_with = "f64_or_null_criterion"
+    )]
     pub value: f64,
     pub held: bool,
-    /// Step at which it held at every check since (None if it did not hold at the end).
+    /// Step at which it held at every check since (None if it did not hold at the end;
+    /// summary.json omits it then).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub held_since: Option<u64>,
+}
+
+fn not_finite(v: &f64) -> bool {
+    !v.is_finite()
+}
+
+fn undefined_criterion() -> f64 {
+    f64::INFINITY
+}
+
+fn undefined() -> f64 {
+    f64::NAN
+}
+
+/// A number that older pilestress versions wrote as `null` when it was not finite.
+fn f64_or_null<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+fn f64_or_null_criterion<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
 }
 
 /// Each criterion's last value against its threshold, for "not converged" messages.
@@ -78,6 +111,13 @@ pub struct Summary {
     /// Human-readable: which criteria held and when, or why the run stopped.
     pub converged_by: String,
     pub criteria: Vec<Criterion>,
+    /// KE/PE at the end; undefined (not finite, omitted from summary.json, NaN when read
+    /// back) when PE = 0 or no check ran.
+    #[serde(
+        default = "undefined",
+        skip_serializing_if = "not_finite",
+        deserialize_with = "f64_or_null"
+    )]
     pub ke_over_pe: f64,
     pub wall_seconds: f64,
     pub version: String,
@@ -215,7 +255,8 @@ pub struct StaticReport {
     /// The stiffness was not positive definite somewhere on the path (a buckling point
     /// was passed: the state reached depends on the path).
     pub path_indefinite: bool,
-    /// Gravity at which that first happened (m/s²).
+    /// Gravity at which that first happened (m/s²); omitted when it never happened.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub first_indefinite_g: Option<f64>,
     pub negative_curvature_steps: usize,
 }
@@ -290,11 +331,96 @@ fn csv_bytes<T: Serialize>(rows: impl IntoIterator<Item = T>) -> Vec<u8> {
     w.into_inner().expect("in-memory CSV")
 }
 
+/// A CSV cell holding a number that is not finite ("NaN", "inf", "-inf").
+fn non_finite_cell(cell: &str) -> bool {
+    cell.parse::<f64>().is_ok_and(|v| !v.is_finite())
+}
+
+/// No cell of the CSV `bytes` (file `name`) holds a non-finite number: the error names
+/// the file, the row and the column.
+fn check_csv_finite(name: &str, bytes: &[u8]) -> Result<()> {
+    let mut r = csv::Reader::from_reader(bytes);
+    let header: Vec<String> = r
+        .headers()
+        .map(|h| h.iter().map(String::from).collect())
+        .unwrap_or_default();
+    for (row, rec) in r.records().enumerate() {
+        let Ok(rec) = rec else { continue };
+        for (c, cell) in rec.iter().enumerate() {
+            if non_finite_cell(cell) {
+                return Err(Error::Data {
+                    path: PathBuf::from(name),
+                    message: format!(
+                        "row {} (line {}), column `{}` is {cell}: a non-finite number is never written",
+                        row + 1,
+                        row + 2,
+                        header.get(c).map(String::as_str).unwrap_or("?")
+                    ),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The first `null` in a JSON value (undefined values are omitted, so a null can only be
+/// a non-finite number serde_json would write as null), as its key path.
+fn first_null(v: &serde_json::Value, at: &str) -> Option<String> {
+    match v {
+        serde_json::Value::Null => Some(at.to_string()),
+        serde_json::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .find_map(|(k, x)| first_null(x, &format!("{at}[{k}]"))),
+        serde_json::Value::Object(o) => o.iter().find_map(|(k, x)| {
+            first_null(
+                x,
+                &if at.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{at}.{k}")
+                },
+            )
+        }),
+        _ => None,
+    }
+}
+
+/// Undefined stress quantities (s = smin/smax with smax = 0, phi of an isotropic
+/// tensor) are NaN in memory and an empty cell in stress.csv.
+pub mod undefined_cell {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> std::result::Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f64(*v)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+}
+
 impl ResultSet {
-    /// The files of the result directory, name and contents.
-    pub fn files(&self) -> Vec<(&'static str, Vec<u8>)> {
+    /// The files of the result directory, name and contents. A non-finite number in any
+    /// of them is an error naming the file, the row and the column (or the key): it is
+    /// never written. Undefined quantities are written as documented in README.md
+    /// ("Result directory"): an empty CSV cell or an omitted JSON key.
+    pub fn files(&self) -> Result<Vec<(&'static str, Vec<u8>)>> {
         let summary = serde_json::to_vec_pretty(&self.summary).expect("summary is plain data");
-        vec![
+        let value = serde_json::to_value(&self.summary).expect("summary is plain data");
+        if let Some(key) = first_null(&value, "") {
+            return Err(Error::Data {
+                path: PathBuf::from("summary.json"),
+                message: format!(
+                    "key `{key}` is not a finite number: a non-finite number is never written"
+                ),
+            });
+        }
+        let files = vec![
             ("particles.csv", csv_bytes(&self.particles)),
             (
                 "contacts.csv",
@@ -303,48 +429,136 @@ impl ResultSet {
             ("stress.csv", csv_bytes(&self.stress)),
             ("summary.json", summary),
             ("scene.toml", self.scene_toml.clone().into_bytes()),
-        ]
+        ];
+        for (name, bytes) in &files {
+            if name.ends_with(".csv") {
+                check_csv_finite(name, bytes)?;
+            }
+        }
+        Ok(files)
+    }
+
+    /// `files`, with errors naming the file inside `dir`.
+    pub fn files_for(&self, dir: &Path) -> Result<Vec<(&'static str, Vec<u8>)>> {
+        self.files().map_err(|e| match e {
+            Error::Data { path, message } => Error::Data {
+                path: dir.join(path),
+                message,
+            },
+            e => e,
+        })
     }
 
     pub fn write(&self, dir: &Path) -> Result<()> {
-        let files = self.files();
+        let files = self.files_for(dir)?;
         let refs: Vec<(&str, &[u8])> = files.iter().map(|(n, b)| (*n, b.as_slice())).collect();
         write_dir_atomic(dir, &refs)
     }
 
+    /// Read a result directory. Every number must be finite (undefined stress cells are
+    /// empty), ids must count 0, 1, 2, ... in particles.csv and stress.csv alike, and
+    /// contacts must name existing particles; errors name the file and the line.
     pub fn read(dir: &Path) -> Result<ResultSet> {
-        let particles: Vec<ParticleRecord> = read_csv(&dir.join("particles.csv"))?;
-        let rows: Vec<ContactRow> = read_csv(&dir.join("contacts.csv"))?;
-        let stress: Vec<StressRecord> = read_csv(&dir.join("stress.csv"))?;
+        let pp = dir.join("particles.csv");
+        let cp = dir.join("contacts.csv");
+        let spath = dir.join("stress.csv");
+        let particles: Vec<ParticleRecord> = read_csv(&pp)?;
+        let rows: Vec<ContactRow> = read_csv(&cp)?;
+        let stress: Vec<StressRecord> = read_csv(&spath)?;
         let sp = dir.join("summary.json");
-        let text = std::fs::read_to_string(&sp).map_err(|source| Error::Read {
+        let bytes = std::fs::read(&sp).map_err(|source| Error::Read {
             path: sp.clone(),
             source,
         })?;
-        let summary: Summary = serde_json::from_str(&text).map_err(|e| Error::Parse {
+        let summary: Summary = serde_json::from_slice(&bytes).map_err(|e| Error::Parse {
             path: sp.clone(),
             line: e.line(),
             message: e.to_string(),
         })?;
         let scene_toml = std::fs::read_to_string(dir.join("scene.toml")).unwrap_or_default();
+        // Rows are one line each: row n (from 0) is line n + 2.
+        let at = |path: &Path, n: usize, message: String| Error::Parse {
+            path: path.to_path_buf(),
+            line: n + 2,
+            message,
+        };
         for (n, p) in particles.iter().enumerate() {
             if p.id != n {
-                return Err(Error::Data {
-                    path: dir.join("particles.csv"),
-                    message: format!("ids must count 0, 1, 2, ...: row {} has id {}", n + 1, p.id),
-                });
+                return Err(at(
+                    &pp,
+                    n,
+                    format!("ids must count 0, 1, 2, ...: row {} has id {}", n + 1, p.id),
+                ));
+            }
+            if ![p.x, p.z, p.d, p.mass, p.fx, p.fz]
+                .iter()
+                .all(|v| v.is_finite())
+            {
+                return Err(at(&pp, n, format!("particle {n}: a value is not finite")));
             }
         }
         let n = particles.len();
-        for c in &rows {
+        for (k, c) in rows.iter().enumerate() {
             if c.i >= n || c.j >= n as i64 || c.j < -3 {
-                return Err(Error::Data {
-                    path: dir.join("contacts.csv"),
-                    message: format!(
+                return Err(at(
+                    &cp,
+                    k,
+                    format!(
                         "contact ({}, {}) names a particle or wall that does not exist",
                         c.i, c.j
                     ),
-                });
+                ));
+            }
+            if ![c.nx, c.nz, c.overlap, c.fn_, c.fx, c.fz]
+                .iter()
+                .all(|v| v.is_finite())
+            {
+                return Err(at(
+                    &cp,
+                    k,
+                    format!("contact ({}, {}): a value is not finite", c.i, c.j),
+                ));
+            }
+        }
+        if stress.len() != n {
+            return Err(at(
+                &spath,
+                stress.len().saturating_sub(1),
+                format!("{} rows where particles.csv has {n}", stress.len()),
+            ));
+        }
+        for (k, st) in stress.iter().enumerate() {
+            if st.id != k || st.row != particles[k].row {
+                return Err(at(
+                    &spath,
+                    k,
+                    format!(
+                        "row {} is particle {} of row {}, particles.csv has particle {k} of row {}",
+                        k + 1,
+                        st.id,
+                        st.row,
+                        particles[k].row
+                    ),
+                ));
+            }
+            // s and phi may be undefined (empty cells, NaN in memory); the rest may not.
+            let defined = [
+                st.x_scaled,
+                st.sxx,
+                st.szz,
+                st.sxz,
+                st.v,
+                st.h,
+                st.q,
+                st.smax,
+                st.smin,
+            ];
+            if !defined.iter().all(|v| v.is_finite()) {
+                return Err(at(
+                    &spath,
+                    k,
+                    format!("particle {k}: a value is not finite"),
+                ));
             }
         }
         Ok(ResultSet {

@@ -82,9 +82,12 @@ pub struct StressRecord {
     /// Principal values of S (dimensionless), smax ≥ smin.
     pub smax: f64,
     pub smin: f64,
-    /// Angle of the major axis from the horizontal, counter-clockwise, in degrees [0, 180).
+    /// Angle of the major axis from the horizontal, counter-clockwise, in degrees [0, 180)
+    /// (NaN, an empty cell in stress.csv, where S is isotropic: no major axis).
+    #[serde(with = "crate::io::undefined_cell")]
     pub phi: f64,
-    /// smin/smax (NaN for a particle without contacts).
+    /// smin/smax (NaN, an empty cell in stress.csv, where smax = 0: no contacts).
+    #[serde(with = "crate::io::undefined_cell")]
     pub s: f64,
 }
 
@@ -297,7 +300,7 @@ pub fn stress_records(
                 q,
                 smax,
                 smin,
-                phi,
+                phi: if smax != smin { phi } else { f64::NAN },
                 s: if smax != 0.0 { smin / smax } else { f64::NAN },
             }
         })
