@@ -471,8 +471,12 @@ fn different_physical_parameters_cannot_be_compared() {
     let a = result_with(&t.path().join("a"), |s| s.to_string());
     let toml = read("result/scene.toml");
     for (key, from, to) in [
-        ("material.k_over_m", "k_over_m = ", "k_over_m = 123456.0\n#"),
-        ("material.gamma", "gamma = ", "gamma = 77.0\n#"),
+        (
+            "material.k_over_m",
+            "k_over_m = ",
+            "k_over_m = 6000000.0\n#",
+        ),
+        ("material.gamma", "gamma = ", "gamma = 1500.0\n#"),
         (
             "material.clip_attractive",
             "clip_attractive = ",

@@ -347,11 +347,12 @@ pub fn physical_parameters(s: &Scene) -> Vec<(&'static str, String)> {
 
 /// The physical parameters (`physical_parameters`) in which the scene.toml files of two
 /// results differ, each with both values; empty when either file does not parse (the
-/// summary's fields are checked anyway).
+/// summary's fields are checked anyway). The files are read as the schema says, without
+/// the validation a scene gets before a run: a result is compared as it was computed.
 fn physical_differences(a: &ResultSet, la: &str, b: &ResultSet, lb: &str) -> Vec<String> {
     let (Ok(sa), Ok(sb)) = (
-        Scene::from_toml_str(&a.scene_toml, "scene.toml", &[]),
-        Scene::from_toml_str(&b.scene_toml, "scene.toml", &[]),
+        toml::from_str::<Scene>(&a.scene_toml),
+        toml::from_str::<Scene>(&b.scene_toml),
     ) else {
         return Vec::new();
     };

@@ -75,10 +75,7 @@ impl Frame {
 
 /// Read every frame of a dump file.
 pub fn read_frames(path: &Path, kind: DumpKind) -> Result<Vec<Frame>> {
-    let text = std::fs::read_to_string(path).map_err(|source| Error::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = crate::io::read_text(path)?;
     parse_frames(&text, path, kind)
 }
 

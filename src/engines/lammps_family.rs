@@ -569,10 +569,7 @@ pub(super) struct Check {
 }
 
 pub(super) fn read_checks(path: &Path) -> Result<Vec<Check>> {
-    let text = std::fs::read_to_string(path).map_err(|source| Error::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = crate::io::read_text(path)?;
     let mut out = Vec::new();
     for (n, l) in text.lines().enumerate() {
         let l = l.trim();

@@ -428,12 +428,7 @@ pub struct Outputs {
 
 /// Read the script's outputs in `out` into a `PeerState` (notes include the cross-checks).
 pub fn parse_outputs(scene: &Scene, init: &InitialState, out: &Path) -> Result<Outputs> {
-    let read = |name: &str| {
-        std::fs::read_to_string(out.join(name)).map_err(|source| Error::Read {
-            path: out.join(name),
-            source,
-        })
-    };
+    let read = |name: &str| crate::io::read_text(&out.join(name));
     let at = |name: &str, line: usize, message: String| Error::Parse {
         path: out.join(name),
         line,

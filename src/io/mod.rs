@@ -571,6 +571,23 @@ impl ResultSet {
     }
 }
 
+/// Read a text file; text that is not UTF-8 is an error naming the file and the line.
+pub fn read_text(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(|source| Error::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let bytes = e.as_bytes();
+        Error::Parse {
+            path: path.to_path_buf(),
+            line: bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1,
+            message: format!("not UTF-8 text (byte {at} of the file)"),
+        }
+    })
+}
+
 /// Read a CSV file of records; errors name the file and the line.
 pub fn read_csv<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<Vec<T>> {
     let file = std::fs::File::open(path).map_err(|source| Error::Read {
