@@ -422,7 +422,7 @@ pub fn run_peer(engine: &str, scene: &Path, out: &Path, args: &PeerArgs) -> Resu
     let target = Out::new(out, Kind::Result, args.force);
     target.check()?;
     let (res, extra) = peer_run(eng.as_ref(), &sc, scene, args, args.keep.as_deref(), out)?;
-    let mut files = res.files();
+    let mut files = res.files_for(out)?;
     let mut refs: Vec<(&str, &[u8])> = files.iter_mut().map(|(n, b)| (*n, b.as_slice())).collect();
     for (n, b) in &extra {
         refs.push((n.as_str(), b.as_slice()));
