@@ -297,9 +297,21 @@ fn formats_are_deterministic() {
         let back = ResultSet::read(dir).unwrap();
         for f in ["particles.xyz", "particles.vtp", "contacts.vtp"] {
             let on_disk = std::fs::read(dir.join(f)).unwrap();
-            let again = back.files().into_iter().find(|(n, _)| *n == f).unwrap().1;
+            let again = back
+                .files()
+                .unwrap()
+                .into_iter()
+                .find(|(n, _)| *n == f)
+                .unwrap()
+                .1;
             assert!(on_disk == again, "{name}: {f} differs after a read-back");
-            let direct = r.files().into_iter().find(|(n, _)| *n == f).unwrap().1;
+            let direct = r
+                .files()
+                .unwrap()
+                .into_iter()
+                .find(|(n, _)| *n == f)
+                .unwrap()
+                .1;
             assert!(on_disk == direct, "{name}: {f}");
         }
     }
