@@ -231,6 +231,7 @@ fn interrupt_and_check(
     let kind = match args[0] {
         "validate" => "report",
         "figures" => "figures",
+        "bench" => "bench",
         _ => "result",
     };
     let (prev_dir, prev_files) = s.previous(previous, kind);
@@ -388,6 +389,23 @@ fn sigterm_during_figures_in_lammps_kills_the_peers_and_cleans_up() {
         "figs",
         libc::SIGTERM,
         143,
+    );
+}
+
+#[test]
+fn sigint_during_bench_kills_the_peer_and_cleans_up() {
+    let s = Setup::new();
+    let lmp = s.fake_lmp();
+    let scenes = concat!(env!("CARGO_MANIFEST_DIR"), "/reference/scenes");
+    interrupt_and_check(
+        &s,
+        &[
+            "bench", "--quick", "--engines", "lammps", "--scenes", scenes, "--out", "bench",
+        ],
+        &[("PILESTRESS_LMP", &lmp)],
+        "bench",
+        libc::SIGINT,
+        130,
     );
 }
 
