@@ -122,7 +122,11 @@ fn an_instruction_set_the_cpu_lacks_is_refused_by_name() {
         ])
         .output()
         .unwrap();
-    assert_eq!(st.status.code(), Some(1), "usage errors exit 1 (2 means disagree)");
+    assert_eq!(
+        st.status.code(),
+        Some(1),
+        "usage errors exit 1 (2 means disagree)"
+    );
     let err = String::from_utf8_lossy(&st.stderr);
     assert!(
         err.contains("--isa") && err.contains("scalar, avx2 or avx512"),

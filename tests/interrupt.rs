@@ -400,7 +400,14 @@ fn sigint_during_bench_kills_the_peer_and_cleans_up() {
     interrupt_and_check(
         &s,
         &[
-            "bench", "--quick", "--engines", "lammps", "--scenes", scenes, "--out", "bench",
+            "bench",
+            "--quick",
+            "--engines",
+            "lammps",
+            "--scenes",
+            scenes,
+            "--out",
+            "bench",
         ],
         &[("PILESTRESS_LMP", &lmp)],
         "bench",

@@ -37,11 +37,17 @@ pub fn field_difference(a: &ResultSet, b: &ResultSet) -> Option<FieldDifference>
     let s = &a.summary;
     let d0 = s.d0;
     let unit = s.m0 * s.g / d0;
+    if !(unit.is_finite() && unit > 0.0 && d0.is_finite() && d0 > 0.0) {
+        return None;
+    }
     let ca = CoarseGrainer::new(a, o.kernel, o.width * d0);
     let cb = CoarseGrainer::new(b, o.kernel, o.width * d0);
     let grid = Grid::covering(&[a, b], o.spacing * d0, ca.smoothing.cutoff);
     let fa = on_grid(&ca, grid, &o).ok()?;
     let fb = on_grid(&cb, grid, &o).ok()?;
+    if fa.values.is_empty() || fa.values.len() != fb.values.len() {
+        return None;
+    }
     let names = ["sxx", "szz", "sxz"];
     let (mut diff, mut scale, mut at, mut comp) = (0.0f64, 0.0f64, 0usize, 0usize);
     for (k, (x, y)) in fa.values.iter().zip(&fb.values).enumerate() {

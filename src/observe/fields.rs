@@ -388,17 +388,28 @@ impl Grid {
         let j0 = ((lo.1 - margin) / h).floor();
         let i1 = ((hi.0 + margin) / h).ceil();
         let j1 = ((hi.1 + margin) / h).ceil();
+        // A spacing of zero, or a result with absurd coordinates, asks for a grid without
+        // end: its sides are clamped so that `on_grid` refuses it as too large (a NaN or
+        // negative span is one point), never wrapping around to an empty grid.
+        const SIDE: f64 = (1u64 << 24) as f64;
+        let side = |n: f64| {
+            if n.is_finite() {
+                n.clamp(0.0, SIDE) as usize + 1
+            } else {
+                SIDE as usize + 1
+            }
+        };
         Grid {
             x0: i0 * h,
             z0: j0 * h,
             h,
-            nx: (i1 - i0) as usize + 1,
-            nz: (j1 - j0) as usize + 1,
+            nx: side(i1 - i0),
+            nz: side(j1 - j0),
         }
     }
 
     pub fn len(&self) -> usize {
-        self.nx * self.nz
+        self.nx.saturating_mul(self.nz)
     }
 
     pub fn is_empty(&self) -> bool {
