@@ -84,6 +84,10 @@ fn figures_quick() {
         check_csv(&out.join(format!("{p}.csv")));
     }
     check_svg(&out.join("fig1a-g981.svg"));
+    for p in ["fnet-class", "fig2-class"] {
+        check_svg(&out.join(format!("{p}.svg")));
+        check_csv(&out.join(format!("{p}.csv")));
+    }
     assert!(std::fs::read_to_string(out.join("claims.md"))
         .expect("claims.md")
         .contains("| v1_60_ours |"));
@@ -158,6 +162,23 @@ fn figures_quick() {
     // The flat 60-degree L0 = 20 pile has a 2.5 % dip at g = 0.1.
     let (v, h) = get("flat60_no_dip_20");
     assert!(v > 0.01 && h == "no", "flat60 L0 = 20 dip {v}");
+    // Network structure (src/figures/structure.rs): c = 0 mixes z = 4 and z = 6 (0.33 of the
+    // interior each at least), c = -1/150 leans outwards by ~60 degrees (threshold 30).
+    let (v, h) = get("fnet_coord_4_6_c0");
+    assert!(v > 0.1 && h == "yes", "c = 0 coordination mix {v}");
+    let (v, h) = get("fnet_tilted_m1_150");
+    assert!(v > 30.0 && h == "yes", "outward lean {v}");
+    // The vacancy closes contacts farther than its neighbours (3.5 d0 for R = 7).
+    let (v, h) = get("figt_contacts_local_R7");
+    assert!(v > 1.55 && h == "no", "farthest changed contact {v}");
+    assert_eq!(get("fig2d_end_tilted").1, "not measured at this size");
+    // g/k: S unchanged (rounding) when g and k scale together, changed when g alone does.
+    let (v, h) = get("gk_only");
+    assert!(v < 1e-8 && h == "yes", "g/k scaling {v}");
+    assert_eq!(get("gk_control").1, "yes");
+    assert_eq!(get("n_formulas").1, "yes");
+    let (v, _) = get("n30_100");
+    assert_eq!(v, 1717.0);
     // Full-size statistics are not judged on the quick ensembles.
     assert_eq!(get("fdis3_intervals_1_30").1, "not measured at this size");
     assert_eq!(get("fdis_dip").1, "not measured at this size");

@@ -11,6 +11,7 @@
 pub mod claims;
 pub mod ensemble;
 pub mod panels;
+pub mod structure;
 
 use crate::error::{Error, Result};
 use crate::io::{Kind, Out, ResultSet};
@@ -513,7 +514,9 @@ pub fn run(opts: &FigureOptions, out: &Path) -> Result<String> {
             "fdis" => ensemble::fdis(&ctx),
             "fdis2" => ensemble::fdis2(&ctx),
             "fdis3" => ensemble::fdis3(&ctx),
-            _ => claims::constants(&ctx),
+            _ => claims::constants(&ctx)
+                .and_then(|_| structure::particle_counts(&ctx))
+                .and_then(|_| structure::g_over_k(&ctx)),
         };
         // One failing family (e.g. a scene that does not converge) must not lose the others.
         if let Err(e) = r {
@@ -532,6 +535,17 @@ pub fn run(opts: &FigureOptions, out: &Path) -> Result<String> {
     }
     timing.push_str(&format!("total,{total:.3}\n"));
     ctx.write("timings.csv", timing.as_bytes())?;
+    // Every metric measured, claimed or not, with the note naming its scene.
+    let mut mcsv = String::from("metric,value,reduced,note\n");
+    for (k, m) in lock(&ctx.metrics).iter() {
+        mcsv.push_str(&format!(
+            "{k},{},{},\"{}\"\n",
+            f(m.value),
+            m.reduced,
+            m.note.replace('"', "'")
+        ));
+    }
+    ctx.write("metrics.csv", mcsv.as_bytes())?;
     let skipped = lock(&ctx.skipped).clone();
     if opts.engine != "native" {
         let mut csv = String::from("engine,run,reason\n");

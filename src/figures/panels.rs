@@ -401,6 +401,8 @@ pub fn fnet(ctx: &Ctx) -> Result<()> {
         "mean H(1), c = -1/150 over c = 1/15",
     );
     fnet_g_sweep(ctx)?;
+    let refs: Vec<&ResultSet> = rs.iter().map(|r| &**r).collect();
+    super::structure::fnet_structure(ctx, FNET, &refs)?;
     let others = g("fnet_horizontal_contacts_0")
         .min(g("fnet_horizontal_contacts_m1_750"))
         .min(g("fnet_horizontal_contacts_m1_150"));
@@ -654,6 +656,8 @@ pub fn fphi(ctx: &Ctx) -> Result<()> {
     }
     panel(ctx, "fphi-a", &a, &csv)?;
     panel(ctx, "fphi-b", &b, &csv)?;
+    let refs: Vec<&ResultSet> = rs.iter().map(|r| &**r).collect();
+    super::structure::s_regions(ctx, FNET, &refs);
     for ((scene, _, tag), r) in FNET.iter().zip(&rs) {
         let (sd, m) = outer_phi_std(r);
         ctx.metric(
@@ -731,6 +735,9 @@ pub fn figt(ctx: &Ctx) -> Result<()> {
         &b,
         &profile_csv(&[("R = 3", r3)], &[1, 4, 7, 10, 13]),
     )?;
+    for ((scene, rr), r) in FIGT.iter().zip(&rs[1..]) {
+        super::structure::vacancy_contacts(ctx, scene, &format!("R{rr}"), pristine, r);
+    }
     let r7 = &rs[1];
     net(
         ctx,
@@ -1014,6 +1021,7 @@ pub fn fig2(ctx: &Ctx) -> Result<()> {
         quick,
     );
     ctx.metric("fig2b_dip_22", centre_dip(&p22), ctx.size_note(&b22));
+    super::structure::flat_zones(ctx, &b100, &rs[2], l100)?;
     // (c) left half of the bumpy pile, (d) right half of the flat pile, with V over them.
     let half_network = |name: &str, r: &ResultSet, series: &str, label: &str, v: &str, prof, xs| {
         let svg = network::svg(

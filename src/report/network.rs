@@ -4,7 +4,7 @@
 
 use crate::io::ResultSet;
 use crate::observe::contact_key;
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
 
 #[derive(Debug, Clone, Default)]
@@ -18,6 +18,10 @@ pub struct NetworkStyle {
     pub discs: bool,
     pub width_px: f64,
     pub title: String,
+    /// Colour of individual contacts (overrides the default black; red/blue win).
+    pub contact_color: BTreeMap<(i64, i64), String>,
+    /// Fill of individual discs (drawn light, under the contacts) when `discs` is set.
+    pub disc_fill: BTreeMap<usize, String>,
 }
 
 /// SVG of the contact network of `r` (and of `extra` contacts, e.g. those only in B, drawn
@@ -66,10 +70,14 @@ pub fn svg(r: &ResultSet, extra: Option<&ResultSet>, style: &NetworkStyle) -> St
         let _ = write!(s, r#"<text x="6" y="14">{}</text>"#, escape(&style.title));
     }
     if style.discs {
-        for p in ps {
+        for (k, p) in ps.iter().enumerate() {
+            let fill = match style.disc_fill.get(&k) {
+                Some(c) => format!(r#"fill="{c}" fill-opacity="0.25""#),
+                None => r#"fill="none""#.to_string(),
+            };
             let _ = write!(
                 s,
-                r##"<circle cx="{:.2}" cy="{:.2}" r="{:.2}" fill="none" stroke="{}" stroke-width="0.5"/>"##,
+                r##"<circle cx="{:.2}" cy="{:.2}" r="{:.2}" {fill} stroke="{}" stroke-width="0.5"/>"##,
                 tx(p.x),
                 tz(p.z),
                 0.5 * p.d * scale,
@@ -102,12 +110,14 @@ pub fn svg(r: &ResultSet, extra: Option<&ResultSet>, style: &NetworkStyle) -> St
     };
     for c in &r.contacts {
         let key = contact_key(c);
-        let color = if style.red.contains(&key) {
-            "#d62728"
+        let (color, min_w) = if style.red.contains(&key) {
+            ("#d62728", 1.5)
+        } else if let Some(c) = style.contact_color.get(&key) {
+            (c.as_str(), 0.8)
         } else {
-            "#222"
+            ("#222", 0.3)
         };
-        line(&mut s, r, c, color, if color == "#222" { 0.3 } else { 1.5 });
+        line(&mut s, r, c, color, min_w);
     }
     if let Some(b) = extra {
         for c in b
