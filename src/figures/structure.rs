@@ -542,9 +542,25 @@ pub fn vacancy_contacts(ctx: &Ctx, scene: &str, tag: &str, complete: &ResultSet,
         .chain(&opened)
         .filter(|c| dist(c) <= 1.55)
         .count();
+    // Forces of the closed contacts against the mean contact force: real contacts, or
+    // touching at rounding level?
+    let fmean =
+        vac.contacts.iter().map(|c| c.fn_.abs()).sum::<f64>() / vac.contacts.len().max(1) as f64;
+    let fclosed: Vec<f64> = vac
+        .contacts
+        .iter()
+        .filter(|c| c.j >= 0)
+        .filter(|c| {
+            let (x, y) = (map[c.i].unwrap_or(0), map[c.j as usize].unwrap_or(0));
+            closed.contains(&(x.min(y), x.max(y)))
+        })
+        .map(|c| c.fn_ / fmean)
+        .collect();
     let note = format!(
-        "{scene} against bumpy60_L1_20_smallg: {} contacts closed, {} opened (besides the removed particle's), {near} of them within 1.55 d0 (touching a neighbour of the vacancy), farthest midpoint {far:.2} d0 from the vacancy",
+        "{scene} against bumpy60_L1_20_smallg: {} contacts closed (normal force {:.2e}..{:.2e} of the mean contact force), {} opened (besides the removed particle's), {near} of them within 1.55 d0 (touching a neighbour of the vacancy), farthest midpoint {far:.2} d0 from the vacancy",
         closed.len(),
+        fclosed.iter().cloned().fold(f64::INFINITY, f64::min),
+        fclosed.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
         opened.len()
     );
     ctx.metric(&format!("figt_closed_{tag}"), closed.len() as f64, &note);
