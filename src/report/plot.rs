@@ -414,6 +414,36 @@ fn draw_marker_px<DB: DrawingBackend>(
     }
 }
 
+/// An SVG of a plot of `size` with its legend in a strip to the right (none without
+/// entries). Drawing into a string cannot fail for lack of a device, so plotting errors are
+/// ignored rather than abort a report over one chart.
+fn svg_with_legend(
+    size: (u32, u32),
+    entries: &[(String, RGBAColor, Swatch)],
+    draw: impl Fn(&DrawingArea<SVGBackend, Shift>),
+) -> String {
+    let names: Vec<&str> = entries.iter().map(|e| e.0.as_str()).collect();
+    let lw = if entries.is_empty() {
+        0
+    } else {
+        legend_width(&names)
+    };
+    let mut out = String::new();
+    {
+        let root = SVGBackend::with_string(&mut out, (size.0 + lw, size.1)).into_drawing_area();
+        let _ = root.fill(&WHITE);
+        if lw > 0 {
+            let (plot, legend) = root.split_horizontally(size.0);
+            draw(&plot);
+            let _ = draw_legend(&legend, entries);
+        } else {
+            draw(&root);
+        }
+        let _ = root.present();
+    }
+    out
+}
+
 fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     entries: &[(String, RGBAColor, Swatch)],
@@ -544,29 +574,9 @@ impl Chart {
             return self.as_bars(xs[0]).svg();
         }
         let entries = self.legend_entries();
-        let names: Vec<&str> = entries.iter().map(|e| e.0.as_str()).collect();
-        let lw = if entries.is_empty() {
-            0
-        } else {
-            legend_width(&names)
-        };
-        let mut out = String::new();
-        {
-            let root = SVGBackend::with_string(&mut out, (self.size.0 + lw, self.size.1))
-                .into_drawing_area();
-            // Drawing into a string cannot fail for lack of a device; ignore plotting errors
-            // rather than abort a report over one chart.
-            let _ = root.fill(&WHITE);
-            if lw > 0 {
-                let (plot, legend) = root.split_horizontally(self.size.0);
-                let _ = self.draw(&plot);
-                let _ = draw_legend(&legend, &entries);
-            } else {
-                let _ = self.draw(&root);
-            }
-            let _ = root.present();
-        }
-        out
+        svg_with_legend(self.size, &entries, |area| {
+            let _ = self.draw(area);
+        })
     }
 
     /// The same data as bars at the one x value every point has.
@@ -787,27 +797,9 @@ impl BarChart {
         } else {
             Vec::new()
         };
-        let names: Vec<&str> = entries.iter().map(|e| e.0.as_str()).collect();
-        let lw = if entries.is_empty() {
-            0
-        } else {
-            legend_width(&names)
-        };
-        let mut out = String::new();
-        {
-            let root = SVGBackend::with_string(&mut out, (self.size.0 + lw, self.size.1))
-                .into_drawing_area();
-            let _ = root.fill(&WHITE);
-            if lw > 0 {
-                let (plot, legend) = root.split_horizontally(self.size.0);
-                let _ = self.draw(&plot);
-                let _ = draw_legend(&legend, &entries);
-            } else {
-                let _ = self.draw(&root);
-            }
-            let _ = root.present();
-        }
-        out
+        svg_with_legend(self.size, &entries, |area| {
+            let _ = self.draw(area);
+        })
     }
 
     fn draw(
