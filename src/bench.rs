@@ -176,6 +176,9 @@ pub struct ScalingRow {
 
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchReport {
+    /// The machine the numbers were measured on: timings of different CPUs are never one
+    /// series.
+    pub machine: Machine,
     pub collisions: Vec<CollisionRow>,
     pub orders: Vec<OrderRow>,
     pub pile_accuracy: Vec<PileAccuracyRow>,
@@ -188,6 +191,53 @@ pub struct BenchReport {
     pub scaling: Vec<ScalingRow>,
     pub static_speed: Vec<StaticSpeedRow>,
     pub skipped: Vec<String>,
+}
+
+/// What a timing depends on: the CPU model, its cores, the instruction sets it has and
+/// the one the pair kernel uses by default.
+#[derive(Debug, Clone, Serialize)]
+pub struct Machine {
+    pub cpu_model: String,
+    pub cores: usize,
+    /// Instruction sets of the pair kernel this CPU can run, slowest first.
+    pub isa_available: Vec<String>,
+    /// The set `run` uses unless `--isa` says otherwise (the fastest available).
+    pub isa_default: String,
+}
+
+impl Machine {
+    pub fn this() -> Machine {
+        let cpu_model = std::fs::read_to_string("/proc/cpuinfo")
+            .ok()
+            .and_then(|t| {
+                t.lines()
+                    .find(|l| l.starts_with("model name"))
+                    .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+            })
+            .unwrap_or_else(|| "unknown CPU".into());
+        Machine {
+            cpu_model,
+            cores: std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1),
+            isa_available: crate::force::Isa::available()
+                .iter()
+                .map(|i| i.name().to_string())
+                .collect(),
+            isa_default: crate::force::Isa::detect().name().to_string(),
+        }
+    }
+
+    /// One line for the printed table.
+    pub fn describe(&self) -> String {
+        format!(
+            "machine: {}, {} cores; pair-kernel instruction sets {} (default {})",
+            self.cpu_model,
+            self.cores,
+            self.isa_available.join(", "),
+            self.isa_default
+        )
+    }
 }
 
 /// Time to static: native quasi-static, native MD and the installed MD peers, in one run.
@@ -1076,6 +1126,7 @@ pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
         &mut skipped,
     );
     let report = BenchReport {
+        machine: Machine::this(),
         collisions,
         orders,
         pile_accuracy,
@@ -1115,6 +1166,7 @@ pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
 /// A terminal summary of a bench report.
 pub fn summary_text(r: &BenchReport) -> String {
     let mut s = String::new();
+    let _ = writeln!(s, "{}", r.machine.describe());
     let _ = writeln!(s, "stability (largest stable ω·dt; undamped measured over 10⁶ steps, ρ = spectral radius of the step map there; the 20 000-step measurement beside it):");
     let _ = writeln!(
         s,

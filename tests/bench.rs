@@ -22,6 +22,22 @@ fn quick_bench_measures_stability_limits_as_theory_says() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The machine is named in the printed table and in bench.json: CPU model and the
+    // instruction sets, the default among them.
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.starts_with("machine: "), "{stdout}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("bench.json")).unwrap()).unwrap();
+    let m = &json["machine"];
+    assert!(!m["cpu_model"].as_str().unwrap().is_empty(), "{m}");
+    let isas: Vec<&str> = m["isa_available"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert_eq!(isas[0], "scalar", "{m}");
+    assert_eq!(m["isa_default"].as_str(), isas.last().copied(), "{m}");
     for f in [
         "stability.csv",
         "accuracy_collision.csv",
