@@ -522,18 +522,7 @@ pub fn pile_accuracy(scene: &Scene, quick: bool) -> Vec<PileAccuracyRow> {
             let (dt, r, wall) = run(kind, div);
             let row = match r {
                 Ok(r) => {
-                    let err = r
-                        .stress
-                        .iter()
-                        .zip(&reference.stress)
-                        .map(|(a, b)| {
-                            (a.sxx - b.sxx)
-                                .abs()
-                                .max((a.szz - b.szz).abs())
-                                .max((a.sxz - b.sxz).abs())
-                        })
-                        .fold(0.0, f64::max)
-                        / scale;
+                    let err = stress_error(&r, &reference, scale);
                     PileAccuracyRow {
                         integrator: kind.name().into(),
                         dt,

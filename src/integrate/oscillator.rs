@@ -38,13 +38,9 @@ fn one_particle(x0: f64) -> Particles {
     }
 }
 
-/// Does the scheme stay bounded for `steps` steps at ω0·dt = `w_dt` with damping ratio
-/// γ/ω0 = `zeta`? Energy growth beyond 1e8 × the start counts as unstable: a stable scheme
-/// near its limit oscillates with a bounded but large amplitude (1/√(1 − (ω dt/2)²) for
-/// Störmer), while beyond the limit the growth is exponential and passes 1e8 in a few
-/// hundred steps.
-pub fn is_stable(kind: IntegratorKind, w_dt: f64, zeta: f64, steps: usize) -> bool {
-    let dt = w_dt; // ω0 = 1
+/// The unit oscillator (ω0 = 1, damping ratio `zeta`) at x = 1 at rest, with `kind` set up
+/// for steps of `dt`: the start every stability measurement shares.
+fn start(kind: IntegratorKind, dt: f64, zeta: f64) -> (Oscillator, Particles, Box<dyn Integrator>) {
     let mut field = Oscillator {
         omega0: 1.0,
         gamma: zeta,
@@ -53,6 +49,17 @@ pub fn is_stable(kind: IntegratorKind, w_dt: f64, zeta: f64, steps: usize) -> bo
     field.compute_forces(&mut p);
     let mut integ: Box<dyn Integrator> = make(kind, 1);
     integ.init(&p, dt);
+    (field, p, integ)
+}
+
+/// Does the scheme stay bounded for `steps` steps at ω0·dt = `w_dt` with damping ratio
+/// γ/ω0 = `zeta`? Energy growth beyond 1e8 × the start counts as unstable: a stable scheme
+/// near its limit oscillates with a bounded but large amplitude (1/√(1 − (ω dt/2)²) for
+/// Störmer), while beyond the limit the growth is exponential and passes 1e8 in a few
+/// hundred steps.
+pub fn is_stable(kind: IntegratorKind, w_dt: f64, zeta: f64, steps: usize) -> bool {
+    let dt = w_dt; // ω0 = 1
+    let (mut field, mut p, mut integ) = start(kind, dt, zeta);
     for _ in 0..steps {
         integ.step(&mut p, &mut field, dt);
         let e = p.x[0] * p.x[0] + p.vx[0] * p.vx[0];
@@ -88,14 +95,7 @@ pub fn stable_limit(kind: IntegratorKind, zeta: f64) -> f64 {
 /// steps needs 1 + 4.6e-4.
 pub fn grows(kind: IntegratorKind, w_dt: f64, zeta: f64, steps: usize) -> bool {
     let dt = w_dt;
-    let mut field = Oscillator {
-        omega0: 1.0,
-        gamma: zeta,
-    };
-    let mut p = one_particle(1.0);
-    field.compute_forces(&mut p);
-    let mut integ: Box<dyn Integrator> = make(kind, 1);
-    integ.init(&p, dt);
+    let (mut field, mut p, mut integ) = start(kind, dt, zeta);
     let window = (steps / 20).max(1);
     let (first_from, last_from) = (steps / 10, steps - window);
     let (mut first, mut last) = (0.0f64, 0.0f64);
