@@ -12,8 +12,8 @@ fn pile(l0: usize, slope: u32) -> Pile {
         "[pile]\nslope = {slope}\nl0 = {l0}\nbase = \"bumpy\"\n[protocol]\nramp_steps = 2000\n"
     );
     let scene = Scene::from_toml_str(&text, "bench", &[]).expect("bench scene");
-    let state = pilestress::scene::build::initial_state(&scene, "bench").expect("bench pile");
-    let mut p = Pile::new(&scene, "bench", state, false).expect("bench pile");
+    let state = pilestress::scene::build::initial_state(&scene).expect("bench pile");
+    let mut p = Pile::new(&scene, state, false).expect("bench pile");
     // Settle into contact so the loops see a loaded network.
     for s in 1..=3000u64 {
         p.advance(9.81 * (s.min(2000) as f64) / 2000.0);

@@ -254,7 +254,7 @@ pub fn static_speed(
     let mut st = scene.clone();
     st.protocol.method = crate::scene::Method::Static;
     let t0 = Instant::now();
-    let res = solver::run(&st, name, &RunOptions::default());
+    let res = solver::run(&st, &RunOptions::default());
     let t_static = t0.elapsed().as_secs_f64();
     let note = match &res {
         Ok(r) if r.summary.converged => "static".to_string(),
@@ -295,7 +295,7 @@ pub fn static_speed(
         }
         let sc = e.adapt(scene);
         let t = Instant::now();
-        match e.run(&sc, name, &PeerOptions::default()) {
+        match e.run(&sc, &PeerOptions::default()) {
             Ok(r) => {
                 let w = t.elapsed().as_secs_f64();
                 rows.push(StaticSpeedRow {
@@ -454,7 +454,7 @@ fn pile_limit(scene: &Scene, kind: IntegratorKind, steps: u64) -> f64 {
             allow_unstable: true,
             ..Default::default()
         };
-        !matches!(solver::run(&s, "bench", &opts), Err(Error::BlowUp { .. }))
+        !matches!(solver::run(&s, &opts), Err(Error::BlowUp { .. }))
     };
     let (mut lo, mut hi) = (0.05 / w, 4.0 / w);
     if !stable(lo) {
@@ -503,7 +503,7 @@ pub fn pile_accuracy(scene: &Scene, quick: bool) -> Vec<PileAccuracyRow> {
             s.stop.check_every = ((1e-2 / dt).round() as u64).max(1);
         });
         let t0 = Instant::now();
-        let r = solver::run(&s, "bench", &RunOptions::default());
+        let r = solver::run(&s, &RunOptions::default());
         (dt, r, t0.elapsed().as_secs_f64())
     };
     let ref_div = *divs.last().unwrap_or(&300.0) * 2.0;
@@ -603,7 +603,7 @@ pub fn pareto(name: &str, scene: &Scene, quick: bool) -> Vec<ParetoRow> {
         let mut out = None;
         for _ in 0..3 {
             let (t0, c0) = (Instant::now(), cpu_clocks().0);
-            let r = solver::run(s, "bench", &RunOptions::default());
+            let r = solver::run(s, &RunOptions::default());
             let (w, c) = (t0.elapsed().as_secs_f64(), cpu_clocks().0 - c0);
             best = best.min(w);
             best_cpu = best_cpu.min(c);
@@ -614,7 +614,7 @@ pub fn pareto(name: &str, scene: &Scene, quick: bool) -> Vec<ParetoRow> {
                 break;
             }
         }
-        let r = out.unwrap_or_else(|| solver::run(s, "bench", &RunOptions::default()));
+        let r = out.unwrap_or_else(|| solver::run(s, &RunOptions::default()));
         (r, best, best_cpu)
     };
     // Residual 1e-12 ends at the rounding floor of the positions (accepted, ~5e-9 m g at
@@ -791,7 +791,7 @@ pub fn peers(
                 ..Default::default()
             };
             let (t0, c0) = (Instant::now(), cpu_clocks().0);
-            match solver::run(scene, name, &opts) {
+            match solver::run(scene, &opts) {
                 Ok(r) => push(
                     format!("native ({})", isa.name()),
                     &r,
@@ -814,7 +814,7 @@ pub fn peers(
                 sc.protocol.integrator = IntegratorKind::Leapfrog;
             }
             let (t0, c0) = (Instant::now(), cpu_clocks().1);
-            match e.run(&sc, name, &PeerOptions::default()) {
+            match e.run(&sc, &PeerOptions::default()) {
                 Ok(r) => push(
                     e.name().to_string(),
                     &r,
@@ -847,11 +847,11 @@ pub fn scaling(quick: bool) -> Vec<ScalingRow> {
         let Ok(scene) = Scene::from_toml_str(&text, "bench", &[]) else {
             continue;
         };
-        let Ok(state) = crate::scene::build::initial_state(&scene, "bench") else {
+        let Ok(state) = crate::scene::build::initial_state(&scene) else {
             continue;
         };
         let n = state.len();
-        let Ok(mut pile) = solver::Pile::new(&scene, "bench", state, false) else {
+        let Ok(mut pile) = solver::Pile::new(&scene, state, false) else {
             continue;
         };
         let g = scene.protocol.g;

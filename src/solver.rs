@@ -50,12 +50,8 @@ pub struct Pile {
 
 impl Pile {
     /// Set up a pile from its initial state; checks the time step.
-    pub fn new(
-        scene: &Scene,
-        origin: &str,
-        state: InitialState,
-        allow_unstable: bool,
-    ) -> Result<Pile> {
+    pub fn new(scene: &Scene, state: InitialState, allow_unstable: bool) -> Result<Pile> {
+        let origin: &str = &scene.origin;
         let n = state.len();
         let first_mobile = state.n_fixed();
         debug_assert!(state.info[..first_mobile].iter().all(|p| p.fixed));
@@ -404,13 +400,13 @@ impl Detector {
 }
 
 /// Run a scene with the native engine to its static state.
-pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> {
+pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
     if scene.protocol.method == crate::scene::Method::Static {
-        return crate::static_solver::run(scene, origin, opts);
+        return crate::static_solver::run(scene, opts);
     }
     let t0 = Instant::now();
-    let state = build::initial_state(scene, origin)?;
-    let mut pile = Pile::new(scene, origin, state, opts.allow_unstable)?;
+    let state = build::initial_state(scene)?;
+    let mut pile = Pile::new(scene, state, opts.allow_unstable)?;
     if let Some(isa) = opts.isa {
         if !pile.field.pairs.set_isa(isa) {
             return Err(Error::Other(format!(

@@ -121,7 +121,7 @@ fn bad_overrides_name_the_assignment() {
 fn unstable_dt_message_gives_the_limit_and_can_be_overridden() {
     let bad = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad_scenes/dt_unstable.toml");
     let scene = pilestress::scene::Scene::load(&bad, &[]).unwrap();
-    let err = pilestress::solver::run(&scene, "x", &Default::default())
+    let err = pilestress::solver::run(&scene, &Default::default())
         .unwrap_err()
         .to_string();
     // dt = 1e-3 s against omega_max = sqrt(6 k/m) = 6326 1/s: the verlet limit on the
@@ -131,7 +131,7 @@ fn unstable_dt_message_gives_the_limit_and_can_be_overridden() {
         allow_unstable: true,
         ..Default::default()
     };
-    let err = pilestress::solver::run(&scene, "x", &opts)
+    let err = pilestress::solver::run(&scene, &opts)
         .unwrap_err()
         .to_string();
     assert!(

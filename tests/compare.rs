@@ -29,12 +29,7 @@ fn scene(name: &str, overrides: &[&str]) -> Scene {
 }
 
 fn run(name: &str, overrides: &[&str]) -> ResultSet {
-    let r = solver::run(
-        &scene(name, overrides),
-        &scene_path(name).display().to_string(),
-        &RunOptions::default(),
-    )
-    .expect("native run");
+    let r = solver::run(&scene(name, overrides), &RunOptions::default()).expect("native run");
     assert!(r.summary.converged, "{name} {overrides:?} did not converge");
     r
 }
@@ -237,8 +232,7 @@ fn sensitivity_flags_the_buckled_pile_at_g_9_81() {
     let sc = scene(FIG1A, &[]);
     // The cached unjittered run is the baseline (measure_from saves one run; `measure`
     // itself is exercised on the small-g pile below).
-    let s =
-        sensitivity::measure_from(fig1a(), &sc, FIG1A, 1e-12, &sensitivity::DEFAULT_SEEDS).unwrap();
+    let s = sensitivity::measure_from(fig1a(), &sc, 1e-12, &sensitivity::DEFAULT_SEEDS).unwrap();
     assert!(!s.well_posed, "{}", s.reason);
     assert_eq!(s.source, "measured");
     assert_eq!(s.movements.len(), 3);
@@ -262,7 +256,7 @@ fn sensitivity_flags_the_buckled_pile_at_g_9_81() {
 #[test]
 fn sensitivity_accepts_the_pile_at_small_g() {
     let sc = scene(SMALLG, &[]);
-    let s = sensitivity::measure(&sc, SMALLG, 1e-12, &sensitivity::DEFAULT_SEEDS).unwrap();
+    let s = sensitivity::measure(&sc, 1e-12, &sensitivity::DEFAULT_SEEDS).unwrap();
     assert!(s.well_posed, "{}", s.reason);
     for m in &s.movements {
         assert!(m.within && m.stress_abs < 1e-7 && m.jaccard == 1.0, "{m:?}");
@@ -273,7 +267,7 @@ fn sensitivity_accepts_the_pile_at_small_g() {
 #[test]
 fn a_baseline_of_another_protocol_is_refused() {
     let sc = scene(SMALLG, &["protocol.integrator=gear5"]);
-    let e = sensitivity::measure_from(smallg(), &sc, SMALLG, 1e-12, &[1]).unwrap_err();
+    let e = sensitivity::measure_from(smallg(), &sc, 1e-12, &[1]).unwrap_err();
     assert!(e.to_string().contains("baseline"), "{e}");
 }
 
@@ -316,10 +310,10 @@ fn exactly_touching_pairs_are_below_the_threshold() {
 
 #[test]
 fn a_declared_answer_skips_the_reruns() {
-    let s = sensitivity::assess(&scene(FIG1A, &[]), FIG1A, 1e-12, &[1], false).unwrap();
+    let s = sensitivity::assess(&scene(FIG1A, &[]), 1e-12, &[1], false).unwrap();
     assert_eq!((s.source.as_str(), s.well_posed), ("declared", false));
     assert!(s.movements.is_empty());
-    let s = sensitivity::assess(&scene(SMALLG, &[]), SMALLG, 1e-12, &[1], false).unwrap();
+    let s = sensitivity::assess(&scene(SMALLG, &[]), 1e-12, &[1], false).unwrap();
     assert_eq!((s.source.as_str(), s.well_posed), ("declared", true));
 }
 

@@ -161,7 +161,7 @@ fn run_lammps(contacts: String, log: &str) -> Result<ResultSet, Error> {
         lammps::LOG,
         log,
     );
-    lammps::Lammps.run(&tiny(false), "tiny.toml", &opts(bin))
+    lammps::Lammps.run(&tiny(false), &opts(bin))
 }
 
 fn run_liggghts(contacts: String, log: &str) -> Result<ResultSet, Error> {
@@ -177,7 +177,7 @@ fn run_liggghts(contacts: String, log: &str) -> Result<ResultSet, Error> {
         "screen.txt",
         log,
     );
-    liggghts::Liggghts.run(&tiny(false), "tiny.toml", &opts(bin))
+    liggghts::Liggghts.run(&tiny(false), &opts(bin))
 }
 
 #[test]
@@ -257,7 +257,7 @@ fn yade_dir(change: &str, f: impl Fn(&str) -> String) -> tempfile::TempDir {
 /// The YADE output parser's verdict, its error as text.
 fn parse_yade(dir: &Path) -> Result<(), String> {
     let sc = tiny(true);
-    let init = build::initial_state(&sc, "tiny_leapfrog.toml").unwrap();
+    let init = build::initial_state(&sc).unwrap();
     yade::parse_outputs(&sc, &init, dir)
         .map(|_| ())
         .map_err(|e| e.to_string())
@@ -337,9 +337,7 @@ fn yade_error_in_the_log_with_exit_0_is_refused() {
     let bin = t.path().join("yade");
     std::fs::write(&bin, body).unwrap();
     std::fs::set_permissions(&bin, std::fs::Permissions::from_mode(0o755)).unwrap();
-    let e = yade::Yade
-        .run(&tiny(true), "tiny_leapfrog.toml", &opts(bin))
-        .unwrap_err();
+    let e = yade::Yade.run(&tiny(true), &opts(bin)).unwrap_err();
     assert!(e.to_string().contains("something broke"), "{e}");
     assert!(e.to_string().contains("yade.log: line"), "{e}");
 }

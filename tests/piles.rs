@@ -190,7 +190,7 @@ fn paper_particle_counts() {
         ("fig2b_flat30_L0_22", vec![], 8 * (22 - 3 * 7 / 2) - 4),
     ] {
         let scene = common::load(name, &set);
-        let st = pilestress::scene::build::build(&scene, name).unwrap();
+        let st = pilestress::scene::build::build(&scene).unwrap();
         if name == "fig2b_flat30_L0_22" {
             // H = 8 rows: 22 + 19 + 16 + 13 + 10 + 7 + 4 + 1 = 92 = H (L − 3(H−1)/2) = 8·11.5.
             assert_eq!(st.len(), 92);

@@ -273,7 +273,7 @@ fn check_scene(text: &str, overrides: &[String]) {
         Ok(sc) => {
             // A valid scene builds or says why not, naming the scene file.
             if sc.pile.l0 <= 200 {
-                if let Err(e) = build::initial_state(&sc, "mutated.toml") {
+                if let Err(e) = build::initial_state(&sc) {
                     assert!(e.to_string().contains("mutated.toml"), "{e}");
                 }
             }
@@ -348,7 +348,7 @@ const FAMILY_FILES: [&str; 3] = ["final_atoms.dump", "final_contacts.dump", "che
 fn family_property(engine: &'static str) {
     let t0 = std::time::Instant::now();
     let sc = Scene::load(&fixture("tiny.toml"), &[]).unwrap();
-    let init = build::initial_state(&sc, "tiny.toml").unwrap();
+    let init = build::initial_state(&sc).unwrap();
     let originals: Vec<Vec<u8>> = FAMILY_FILES
         .iter()
         .map(|f| read(&fixture(&format!("{engine}/{f}"))))
@@ -418,7 +418,7 @@ const YADE_FILES: [&str; 4] = [
 fn yade_output_parser() {
     let t0 = std::time::Instant::now();
     let sc = Scene::load(&fixture("tiny_leapfrog.toml"), &[]).unwrap();
-    let init = build::initial_state(&sc, "tiny_leapfrog.toml").unwrap();
+    let init = build::initial_state(&sc).unwrap();
     let originals: Vec<Vec<u8>> = YADE_FILES
         .iter()
         .map(|f| read(&fixture(&format!("yade/{f}"))))

@@ -190,7 +190,7 @@ fn fire_state(
     use pilestress::observe;
     use pilestress::static_solver::{fire, system_of};
     let scene = common::load(name, &["protocol.method=static"]);
-    let mut sys = system_of(&scene, name).unwrap();
+    let mut sys = system_of(&scene).unwrap();
     let t = Instant::now();
     let r = fire::relax(&mut sys, scene.protocol.g, 1e-9, 200_000);
     let secs = t.elapsed().as_secs_f64();

@@ -104,8 +104,8 @@ fn scene(name: &str) -> (Scene, String) {
     (sc, format!("reference/scenes/{name}.toml"))
 }
 
-fn native(sc: &Scene, origin: &str) -> ResultSet {
-    solver::run(sc, origin, &RunOptions::default()).unwrap()
+fn native(sc: &Scene) -> ResultSet {
+    solver::run(sc, &RunOptions::default()).unwrap()
 }
 
 /// Largest per-particle |ΔS| (V, H, Q) over the largest |S|, and the same for contact
@@ -170,11 +170,11 @@ fn assert_agree(a: &ResultSet, b: &ResultSet, case: &Case, what: &str) {
 fn native_leapfrog_matches_pinned_yade_results() {
     for case in &PINNED {
         let name = case.name;
-        let (sc, origin) = scene(name);
+        let (sc, _) = scene(name);
         let pinned = ResultSet::read(&Path::new(ROOT).join("reference/yade").join(name)).unwrap();
         assert_eq!(pinned.summary.engine, "yade");
         assert_eq!(pinned.summary.integrator, "leapfrog");
-        let nat = native(&sc, &origin);
+        let nat = native(&sc);
         assert_agree(
             &nat,
             &pinned,
@@ -198,8 +198,8 @@ fn yade_runs_agree_with_native_leapfrog() {
             scene_file: origin.clone(),
             ..PeerOptions::default()
         };
-        let y = yade::Yade.run(&sc, &origin, &opts).unwrap();
-        let nat = native(&sc, &origin);
+        let y = yade::Yade.run(&sc, &opts).unwrap();
+        let nat = native(&sc);
         assert_agree(&nat, &y, case, &format!("{name}: native leapfrog vs yade"));
         // YADE's contact forces are the pilestress law at YADE's own overlaps, and its
         // bodyStressTensors() is our contact sum: both to rounding.
@@ -234,19 +234,18 @@ fn yade_polydisperse_growth_agrees_with_native_leapfrog() {
     .map(|s| s.to_string())
     .collect();
     let sc = Scene::load(Path::new(&path), &set).unwrap();
-    let origin = "reference/scenes/fdis_bumpy30_L1_97_r_1_30.toml";
     let opts = PeerOptions {
         binary: Some(bin),
         time_limit: Duration::from_secs(600),
         ..PeerOptions::default()
     };
-    let y = yade::Yade.run(&sc, origin, &opts).unwrap();
+    let y = yade::Yade.run(&sc, &opts).unwrap();
     assert!(y
         .summary
         .notes
         .iter()
         .any(|n| n.contains("diameters grown")));
-    let nat = native(&sc, origin);
+    let nat = native(&sc);
     let case = Case {
         name: "fdis_small",
         tol: 1e-8,

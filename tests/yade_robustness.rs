@@ -39,7 +39,7 @@ fn run(bin: &Path, limit: Duration) -> Result<pilestress::io::ResultSet, Error> 
         time_limit: limit,
         ..PeerOptions::default()
     };
-    yade::Yade.run(&scene(), "small.toml", &opts)
+    yade::Yade.run(&scene(), &opts)
 }
 
 fn engine_error(r: Result<pilestress::io::ResultSet, Error>) -> (String, String) {
@@ -240,7 +240,7 @@ fn unsupported_scenes_fail_before_running() {
         &[],
     )
     .unwrap();
-    match yade::Yade.run(&verlet, "v.toml", &opts) {
+    match yade::Yade.run(&verlet, &opts) {
         Err(Error::SceneKey { key, message, .. }) => {
             assert_eq!(key, "protocol.integrator");
             assert!(
@@ -256,12 +256,12 @@ fn unsupported_scenes_fail_before_running() {
         &[],
     )
     .unwrap();
-    match yade::Yade.run(&clip, "c.toml", &opts) {
+    match yade::Yade.run(&clip, &opts) {
         Err(Error::SceneKey { key, .. }) => assert_eq!(key, "material.clip_attractive"),
         _ => panic!("clip_attractive must be refused"),
     }
     let d = tempfile::tempdir().unwrap();
-    assert!(yade::Yade.export(&clip, "c.toml", d.path()).is_err());
+    assert!(yade::Yade.export(&clip, d.path()).is_err());
 }
 
 #[test]

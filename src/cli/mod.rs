@@ -74,7 +74,6 @@ fn peer_run(
         .transpose()?;
     let r = eng.run_keep(
         sc,
-        &scene.display().to_string(),
         &args.options(scene, keep.as_ref().map(|k| k.out.dir.as_path())),
     );
     if let Some(k) = &keep {
@@ -127,12 +126,12 @@ pub fn export_all(
         target.check()?;
         scenes.push((f, sc, target));
     }
-    for (f, sc, target) in scenes {
+    for (_, sc, target) in scenes {
         let name = sc.display_name();
         if engine.supports(&sc).is_ok() {
             target.claim()?;
         }
-        match engine.export(&sc, &f.display().to_string(), &target.dir) {
+        match engine.export(&sc, &target.dir) {
             Ok(_) => {
                 target.record_all()?;
                 done.push(name)
@@ -221,7 +220,7 @@ pub fn run(cli: Cli) -> Result<i32> {
                 scene_file: scene.display().to_string(),
                 isa,
             };
-            let res = solver::run(&sc, &scene.display().to_string(), &opts)?;
+            let res = solver::run(&sc, &opts)?;
             res.write_out(&target)?;
             print_summary(&res, &out, false);
             Ok(if res.summary.converged { 0 } else { 2 })
@@ -362,7 +361,7 @@ pub fn run(cli: Cli) -> Result<i32> {
                     let sc = Scene::load(&scene, &set)?;
                     let target = Out::new(&out, Kind::Deck, force);
                     target.claim()?;
-                    let files = eng.export(&sc, &scene.display().to_string(), &out)?;
+                    let files = eng.export(&sc, &out)?;
                     target.record_all()?;
                     for f in files {
                         println!("{}", f.display());

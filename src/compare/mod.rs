@@ -1164,7 +1164,6 @@ pub fn run_cli(o: &CompareOptions) -> Result<i32> {
         }
         sens = Some(sensitivity::assess(
             &sc,
-            &path.display().to_string(),
             o.jitter,
             if o.seeds.is_empty() {
                 &sensitivity::DEFAULT_SEEDS
@@ -1174,7 +1173,7 @@ pub fn run_cli(o: &CompareOptions) -> Result<i32> {
             o.remeasure,
         )?);
     } else if let Ok(sc) = Scene::from_toml_str(&ra.scene_toml, &format!("{la}/scene.toml"), &[]) {
-        sens = sensitivity::declared(&sc, &format!("{la}/scene.toml"));
+        sens = sensitivity::declared(&sc);
     }
     let mode = if let Some(s) = &sens {
         s.mode()

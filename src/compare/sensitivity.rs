@@ -72,10 +72,10 @@ impl Sensitivity {
     }
 }
 
-fn run_native(scene: &Scene, origin: &str) -> Result<crate::io::ResultSet> {
+fn run_native(scene: &Scene) -> Result<crate::io::ResultSet> {
+    let origin: &str = &scene.origin;
     let r = solver::run(
         scene,
-        origin,
         &RunOptions {
             allow_unstable: false,
             progress: false,
@@ -96,7 +96,7 @@ fn run_native(scene: &Scene, origin: &str) -> Result<crate::io::ResultSet> {
 /// jittered static state stays within the identical-protocol tolerances of the unjittered
 /// one. All seeds are run (a pattern may flip for one seed in several, as the 60° pile at
 /// g = 9.81 does), so the report is the same whatever the outcome.
-pub fn measure(scene: &Scene, origin: &str, jitter: f64, seeds: &[u64]) -> Result<Sensitivity> {
+pub fn measure(scene: &Scene, jitter: f64, seeds: &[u64]) -> Result<Sensitivity> {
     if !(jitter.is_finite() && jitter > 0.0) {
         return Err(Error::Other(format!(
             "well-posedness check: the jitter must be a finite number > 0 m, got {jitter}"
@@ -109,18 +109,18 @@ pub fn measure(scene: &Scene, origin: &str, jitter: f64, seeds: &[u64]) -> Resul
     }
     let mut plain = scene.clone();
     plain.protocol.jitter = 0.0;
-    let r0 = run_native(&plain, origin)?;
-    measure_from(&r0, scene, origin, jitter, seeds)
+    let r0 = run_native(&plain)?;
+    measure_from(&r0, scene, jitter, seeds)
 }
 
 /// As `measure`, with an unjittered native run of `scene` already at hand (saves a run).
 pub fn measure_from(
     r0: &crate::io::ResultSet,
     scene: &Scene,
-    origin: &str,
     jitter: f64,
     seeds: &[u64],
 ) -> Result<Sensitivity> {
+    let origin: &str = &scene.origin;
     if !(jitter.is_finite() && jitter > 0.0) {
         return Err(Error::Other(format!(
             "well-posedness check: the jitter must be a finite number > 0 m, got {jitter}"
@@ -152,7 +152,7 @@ pub fn measure_from(
         jittered.protocol.seed = seed;
         // The scene's own validation bounds the jitter (below d0/100).
         let jittered = Scene::from_toml_str(&jittered.to_toml(), origin, &[])?;
-        let r1 = run_native(&jittered, origin)?;
+        let r1 = run_native(&jittered)?;
         let c = compare_labeled(r0, "unjittered", &r1, "jittered", &tol, Mode::Full)?;
         let worst = c
             .stress
@@ -223,29 +223,24 @@ pub fn measure_from(
 }
 
 /// The scene's declaration if it has one (and `remeasure` is false), else `measure`.
-pub fn assess(
-    scene: &Scene,
-    origin: &str,
-    jitter: f64,
-    seeds: &[u64],
-    remeasure: bool,
-) -> Result<Sensitivity> {
+pub fn assess(scene: &Scene, jitter: f64, seeds: &[u64], remeasure: bool) -> Result<Sensitivity> {
     let declared = scene.compare.well_posed.as_str();
     if !remeasure && (declared == "yes" || declared == "no") {
-        return Ok(declared_result(scene, origin));
+        return Ok(declared_result(scene));
     }
-    measure(scene, origin, jitter, seeds)
+    measure(scene, jitter, seeds)
 }
 
 /// The result a `[compare] well_posed` declaration gives, or None if the scene has none.
-pub fn declared(scene: &Scene, origin: &str) -> Option<Sensitivity> {
+pub fn declared(scene: &Scene) -> Option<Sensitivity> {
     match scene.compare.well_posed.as_str() {
-        "yes" | "no" => Some(declared_result(scene, origin)),
+        "yes" | "no" => Some(declared_result(scene)),
         _ => None,
     }
 }
 
-fn declared_result(scene: &Scene, origin: &str) -> Sensitivity {
+fn declared_result(scene: &Scene) -> Sensitivity {
+    let origin: &str = &scene.origin;
     let yes = scene.compare.well_posed == "yes";
     Sensitivity {
         scene: scene.display_name(),

@@ -322,7 +322,7 @@ mod tests {
     #[test]
     fn deck_refuses_other_integrators_and_sets_masses_per_type() {
         let mut sc = scene();
-        let init = build::initial_state(&sc, "t").unwrap();
+        let init = build::initial_state(&sc).unwrap();
         let d = deck(&sc, &init).unwrap();
         assert!(d.input.contains("set             type 1 mass 1e-5"));
         assert!(d.data.contains("6 atoms"));

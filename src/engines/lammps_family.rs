@@ -740,16 +740,12 @@ fn export_init<D: Dialect>(scene: &Scene, init: &InitialState, dir: &Path) -> Re
 }
 
 /// Run a scene in the peer and return the result with the peer's log.
-fn run_with_log<D: Dialect>(
-    scene: &Scene,
-    origin: &str,
-    opts: &PeerOptions,
-) -> Result<(ResultSet, Vec<u8>)> {
+fn run_with_log<D: Dialect>(scene: &Scene, opts: &PeerOptions) -> Result<(ResultSet, Vec<u8>)> {
     let id = &D::ID;
     let err = |message: String, log_tail: String| engine_err(id.engine, message, log_tail);
     check_supported(id, scene)?;
     D::check_options(opts)?;
-    let init = build::initial_state(scene, origin)?;
+    let init = build::initial_state(scene)?;
     let binary = super::checked_binary(opts.binary.as_deref(), id.env_var, id.binaries)
         .map_err(|m| err(format!("the {} binary {m}", id.title), String::new()))?
         .ok_or_else(|| {
@@ -885,22 +881,17 @@ impl<D: Dialect> Engine for D {
             )),
         }
     }
-    fn export(&self, scene: &Scene, origin: &str, dir: &Path) -> Result<Vec<PathBuf>> {
+    fn export(&self, scene: &Scene, dir: &Path) -> Result<Vec<PathBuf>> {
         check_supported(&D::ID, scene)?;
-        let init = build::initial_state(scene, origin)?;
+        let init = build::initial_state(scene)?;
         export_init::<D>(scene, &init, dir)
     }
-    fn run(&self, scene: &Scene, origin: &str, opts: &PeerOptions) -> Result<ResultSet> {
-        run_with_log::<D>(scene, origin, opts).map(|(r, _)| r)
+    fn run(&self, scene: &Scene, opts: &PeerOptions) -> Result<ResultSet> {
+        run_with_log::<D>(scene, opts).map(|(r, _)| r)
     }
     /// The peer's log is kept beside the result as `<engine>.log`.
-    fn run_keep(
-        &self,
-        scene: &Scene,
-        origin: &str,
-        opts: &PeerOptions,
-    ) -> Result<(ResultSet, ExtraFiles)> {
-        let (r, log) = run_with_log::<D>(scene, origin, opts)?;
+    fn run_keep(&self, scene: &Scene, opts: &PeerOptions) -> Result<(ResultSet, ExtraFiles)> {
+        let (r, log) = run_with_log::<D>(scene, opts)?;
         Ok((r, vec![(format!("{}.log", D::ID.engine), log)]))
     }
 }

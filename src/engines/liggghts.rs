@@ -414,7 +414,7 @@ mod tests {
     #[test]
     fn deck_has_exact_masses_frictionless_law_and_check_loop() {
         let mut sc = scene();
-        let init = build::initial_state(&sc, "t").unwrap();
+        let init = build::initial_state(&sc).unwrap();
         let d = deck(&sc, &init).unwrap();
         assert!(d.input.contains("set             type 1 mass 1e-5"));
         assert!(d

@@ -75,9 +75,9 @@ pub trait Engine {
     /// limit if it could not run or did not finish.
     fn probe_version(&self, binary: Option<&Path>, limit: Duration) -> Result<Option<String>>;
     /// Write a self-contained input deck for `scene` into `dir`; returns the files written.
-    fn export(&self, scene: &Scene, origin: &str, dir: &Path) -> Result<Vec<PathBuf>>;
+    fn export(&self, scene: &Scene, dir: &Path) -> Result<Vec<PathBuf>>;
     /// Run `scene` and parse the result into the common schema.
-    fn run(&self, scene: &Scene, origin: &str, opts: &PeerOptions) -> Result<ResultSet>;
+    fn run(&self, scene: &Scene, opts: &PeerOptions) -> Result<ResultSet>;
     /// Whether this engine can run `scene` faithfully; the error says what it lacks.
     fn supports(&self, _scene: &Scene) -> Result<()> {
         Ok(())
@@ -89,13 +89,8 @@ pub trait Engine {
     }
     /// Run, and also return extra files to keep beside the result (e.g. the peer's log),
     /// so that the caller writes result and log in one atomic step.
-    fn run_keep(
-        &self,
-        scene: &Scene,
-        origin: &str,
-        opts: &PeerOptions,
-    ) -> Result<(ResultSet, ExtraFiles)> {
-        Ok((self.run(scene, origin, opts)?, Vec::new()))
+    fn run_keep(&self, scene: &Scene, opts: &PeerOptions) -> Result<(ResultSet, ExtraFiles)> {
+        Ok((self.run(scene, opts)?, Vec::new()))
     }
 }
 

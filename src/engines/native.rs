@@ -21,15 +21,14 @@ impl Engine for Native {
         Ok(Some(format!("pilestress {}", env!("CARGO_PKG_VERSION"))))
     }
     /// The native "deck" is the scene with every default filled in.
-    fn export(&self, scene: &Scene, _origin: &str, dir: &Path) -> Result<Vec<PathBuf>> {
+    fn export(&self, scene: &Scene, dir: &Path) -> Result<Vec<PathBuf>> {
         let p = dir.join("scene.toml");
         write_file_atomic(&p, scene.to_toml().as_bytes())?;
         Ok(vec![p])
     }
-    fn run(&self, scene: &Scene, origin: &str, opts: &PeerOptions) -> Result<ResultSet> {
+    fn run(&self, scene: &Scene, opts: &PeerOptions) -> Result<ResultSet> {
         solver::run(
             scene,
-            origin,
             &RunOptions {
                 allow_unstable: false,
                 progress: false,

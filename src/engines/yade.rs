@@ -75,7 +75,8 @@ pub fn filter_banner(log: &str) -> String {
 }
 
 /// Reject what the YADE mapping cannot represent, before anything runs.
-pub fn check_exportable(scene: &Scene, origin: &str) -> Result<()> {
+pub fn check_exportable(scene: &Scene) -> Result<()> {
+    let origin: &str = &scene.origin;
     if scene.material.clip_attractive {
         return Err(Error::SceneKey {
             path: origin.into(),
@@ -90,8 +91,9 @@ pub fn check_exportable(scene: &Scene, origin: &str) -> Result<()> {
 }
 
 /// A run needs the integrator YADE has.
-pub fn check_runnable(scene: &Scene, origin: &str) -> Result<()> {
-    check_exportable(scene, origin)?;
+pub fn check_runnable(scene: &Scene) -> Result<()> {
+    let origin: &str = &scene.origin;
+    check_exportable(scene)?;
     if scene.protocol.integrator != IntegratorKind::Leapfrog {
         return Err(Error::SceneKey {
             path: origin.into(),
@@ -112,9 +114,10 @@ fn num(v: f64) -> String {
 }
 
 /// The deck: `pile.py` (parameters + driver), `initial.csv` (the pile), `scene.toml`.
-pub fn deck(scene: &Scene, origin: &str) -> Result<Vec<(&'static str, String)>> {
-    check_exportable(scene, origin)?;
-    let init = build::initial_state(scene, origin)?;
+pub fn deck(scene: &Scene) -> Result<Vec<(&'static str, String)>> {
+    let origin: &str = &scene.origin;
+    check_exportable(scene)?;
+    let init = build::initial_state(scene)?;
     let pr = &scene.protocol;
     let st = &scene.stop;
     let mat = &scene.material;
@@ -669,7 +672,7 @@ impl Yade {
 
 impl Engine for Yade {
     fn supports(&self, scene: &Scene) -> Result<()> {
-        check_exportable(scene, &scene.display_name())
+        check_exportable(scene)
     }
     /// YADE integrates with leapfrog: the like-for-like native run uses it too.
     fn adapt(&self, scene: &Scene) -> Scene {
@@ -700,8 +703,8 @@ impl Engine for Yade {
         }))
     }
 
-    fn export(&self, scene: &Scene, origin: &str, dir: &Path) -> Result<Vec<PathBuf>> {
-        let files = deck(scene, origin)?;
+    fn export(&self, scene: &Scene, dir: &Path) -> Result<Vec<PathBuf>> {
+        let files = deck(scene)?;
         let mut written = Vec::new();
         for (name, text) in files {
             let p = dir.join(name);
@@ -711,11 +714,12 @@ impl Engine for Yade {
         Ok(written)
     }
 
-    fn run(&self, scene: &Scene, origin: &str, opts: &PeerOptions) -> Result<ResultSet> {
-        check_runnable(scene, origin)?;
+    fn run(&self, scene: &Scene, opts: &PeerOptions) -> Result<ResultSet> {
+        let origin: &str = &scene.origin;
+        check_runnable(scene)?;
         let bin = Yade::binary(opts.binary.as_deref())?;
         let t0 = Instant::now();
-        let init = build::initial_state(scene, origin)?;
+        let init = build::initial_state(scene)?;
         // Declared first, dropped last: the folder is removed before it is unregistered.
         let _registered;
         let _tmp;
@@ -741,7 +745,7 @@ impl Engine for Yade {
                 p
             }
         };
-        self.export(scene, origin, &work)?;
+        self.export(scene, &work)?;
         let out = work.join("out");
         if out.exists() {
             std::fs::remove_dir_all(&out).map_err(|source| Error::Write {

@@ -231,7 +231,7 @@ impl Ctx {
             scene_file: origin.clone(),
             ..Default::default()
         };
-        let mut r = solver::run(&scene, &origin, &opts);
+        let mut r = solver::run(&scene, &opts);
         let mut scene = scene;
         // Under `auto` the quasi-static solver is used only where it is valid: it must reach
         // the static state, and its path must not pass a buckling point (past one the state
@@ -243,7 +243,7 @@ impl Ctx {
                 && res.summary.static_solver.as_ref().is_some_and(|s| !s.near_buckling && !s.path_indefinite));
             if !valid {
                 scene.protocol.method = crate::scene::Method::Md;
-                r = solver::run(&scene, &origin, &opts);
+                r = solver::run(&scene, &opts);
             }
         }
         lock(&self.timings).push((job.key.clone(), t0.elapsed().as_secs_f64()));
@@ -276,7 +276,6 @@ impl Ctx {
         let t0 = Instant::now();
         let r = engine.run(
             &scene,
-            &origin,
             &crate::engines::PeerOptions {
                 scene_file: origin.clone(),
                 ..Default::default()

@@ -581,7 +581,7 @@ pub fn particle_counts(ctx: &Ctx) -> Result<()> {
                     "particle counts",
                     &[],
                 )?;
-                let built = crate::scene::build::build(&s, "particle counts")?.len() as f64;
+                let built = crate::scene::build::build(&s)?.len() as f64;
                 let lf = l as f64;
                 let formula = if slope == 60 {
                     lf * (lf + 1.0) / 2.0

@@ -113,10 +113,10 @@ struct Labeled {
     result: ResultSet,
 }
 
-fn run_native(scene: &Scene, origin: &str) -> Result<ResultSet> {
+fn run_native(scene: &Scene) -> Result<ResultSet> {
+    let origin: &str = &scene.origin;
     crate::solver::run(
         scene,
-        origin,
         &crate::solver::RunOptions {
             scene_file: origin.into(),
             ..Default::default()
@@ -297,7 +297,7 @@ pub fn run(opts: &ValidateOptions) -> Result<Validation> {
         };
         let name = scene.display_name();
         eprintln!("validate: {name}");
-        let (res, section) = validate_scene(&scene, &origin, &peers, opts, &mut analytic);
+        let (res, section) = validate_scene(&scene, &peers, opts, &mut analytic);
         scenes.push(res);
         html_sections.push(section);
     }
@@ -350,11 +350,11 @@ pub fn run(opts: &ValidateOptions) -> Result<Validation> {
 
 fn validate_scene(
     scene: &Scene,
-    origin: &str,
     peers: &[Box<dyn engines::Engine>],
     opts: &ValidateOptions,
     analytic: &mut Vec<AnalyticCheck>,
 ) -> (SceneResult, String) {
+    let origin: &str = &scene.origin;
     let name = scene.display_name();
     let mut out = SceneResult {
         scene: name.clone(),
@@ -367,7 +367,7 @@ fn validate_scene(
         error: None,
     };
     let t0 = Instant::now();
-    let native = match run_native(scene, origin) {
+    let native = match run_native(scene) {
         Ok(r) => r,
         Err(e) => {
             out.error = Some(format!("native: {e}"));
@@ -395,17 +395,14 @@ fn validate_scene(
         steps: native.summary.steps,
     });
     // Well-posedness: the scene's declaration, else three jittered native reruns.
-    let sens = sensitivity::declared(scene, origin)
-        .map(Ok)
-        .unwrap_or_else(|| {
-            sensitivity::measure_from(
-                &native,
-                scene,
-                origin,
-                sensitivity::DEFAULT_JITTER,
-                &sensitivity::DEFAULT_SEEDS,
-            )
-        });
+    let sens = sensitivity::declared(scene).map(Ok).unwrap_or_else(|| {
+        sensitivity::measure_from(
+            &native,
+            scene,
+            sensitivity::DEFAULT_JITTER,
+            &sensitivity::DEFAULT_SEEDS,
+        )
+    });
     let mode = match &sens {
         Ok(s) => {
             out.well_posed = Some(s.well_posed);
@@ -432,7 +429,7 @@ fn validate_scene(
                 return Some(k);
             }
             let t = Instant::now();
-            match run_native(scene_for, origin) {
+            match run_native(scene_for) {
                 Ok(r) => {
                     out.runs.push(EngineRun {
                         engine: format!("native ({key})"),
@@ -476,7 +473,6 @@ fn validate_scene(
         let t = Instant::now();
         match e.run(
             &adapted,
-            origin,
             &PeerOptions {
                 scene_file: origin.into(),
                 time_limit: opts.time_limit,

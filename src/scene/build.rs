@@ -76,7 +76,8 @@ pub fn mass_of(d: f64, d0: f64, m0: f64) -> f64 {
 }
 
 /// Build the initial state of a validated scene. `origin` names the scene in messages.
-pub fn build(scene: &Scene, origin: &str) -> Result<InitialState> {
+pub fn build(scene: &Scene) -> Result<InitialState> {
+    let origin: &str = &scene.origin;
     let mat = &scene.material;
     let pile = &scene.pile;
     let d0 = mat.d0;
@@ -262,8 +263,9 @@ pub fn build(scene: &Scene, origin: &str) -> Result<InitialState> {
 
 /// The state every engine starts from: the built pile, jittered by `protocol.jitter`
 /// (seeded by `protocol.seed`), checked again for overlaps.
-pub fn initial_state(scene: &Scene, origin: &str) -> Result<InitialState> {
-    let mut state = build(scene, origin)?;
+pub fn initial_state(scene: &Scene) -> Result<InitialState> {
+    let origin: &str = &scene.origin;
+    let mut state = build(scene)?;
     if scene.protocol.jitter > 0.0 {
         jitter(&mut state, scene.protocol.jitter, scene.protocol.seed);
         check_no_overlap(&state, origin)?;

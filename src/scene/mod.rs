@@ -32,6 +32,33 @@ pub struct Scene {
     pub neighbor: Neighbor,
     #[serde(default)]
     pub compare: CompareMeta,
+    /// Where the scene came from (a file path, or what stands for one), for messages.
+    #[serde(skip)]
+    pub origin: Origin,
+}
+
+/// The name of a scene's source in error messages. It is not part of the scene's physics, so
+/// two scenes that differ only in where they were read from compare equal.
+#[derive(Debug, Clone, Default)]
+pub struct Origin(pub String);
+
+impl PartialEq for Origin {
+    fn eq(&self, _: &Origin) -> bool {
+        true
+    }
+}
+
+impl std::ops::Deref for Origin {
+    type Target = str;
+    fn deref(&self) -> &str {
+        &self.0
+    }
+}
+
+impl std::fmt::Display for Origin {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
@@ -356,7 +383,7 @@ impl Scene {
             apply_override(&mut value, assignment)?;
         }
         let de = toml::Value::Table(value);
-        let scene: Scene = serde_path_to_error::deserialize(de).map_err(|e| {
+        let mut scene: Scene = serde_path_to_error::deserialize(de).map_err(|e| {
             let key = e.path().to_string();
             Error::SceneKey {
                 path: origin.to_string(),
@@ -368,7 +395,8 @@ impl Scene {
                 message: e.into_inner().to_string(),
             }
         })?;
-        scene.validate(origin)?;
+        scene.origin = Origin(origin.to_string());
+        scene.validate()?;
         Ok(scene)
     }
 

@@ -72,7 +72,8 @@ impl Scene {
     }
 
     /// Every check of a loaded scene, each error naming its key.
-    pub(super) fn validate(&self, origin: &str) -> Result<()> {
+    pub(super) fn validate(&self) -> Result<()> {
+        let origin: &str = &self.origin;
         let bad = |key: &str, message: String| Error::SceneKey {
             path: origin.to_string(),
             key: key.to_string(),

@@ -79,9 +79,9 @@ struct Solve {
     held_since: [Option<u64>; 2],
 }
 
-pub fn run(scene: &Scene, origin: &str, opts: &RunOptions) -> Result<ResultSet> {
+pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
     let t0 = Instant::now();
-    let state = build::initial_state(scene, origin)?;
+    let state = build::initial_state(scene)?;
     let mat = &scene.material;
     let k = mat.k();
     let g = scene.protocol.g;
@@ -342,8 +342,8 @@ fn smallest_eigenvalue(sys: &mut System, _g: f64) -> f64 {
 }
 
 /// The energy system of a scene's initial state (for the FIRE comparison in the tests).
-pub fn system_of(scene: &Scene, origin: &str) -> Result<System> {
-    let state = build::initial_state(scene, origin)?;
+pub fn system_of(scene: &Scene) -> Result<System> {
+    let state = build::initial_state(scene)?;
     Ok(make_system(scene, &state))
 }
 

@@ -54,7 +54,7 @@ pub fn run_peer(engine: &dyn Engine, title: &str, bin: &Path, name: &str) -> Res
         ..PeerOptions::default()
     };
     engine
-        .run(&sc, &f, &opts)
+        .run(&sc, &opts)
         .unwrap_or_else(|e| panic!("{title} run: {e}"))
 }
 

@@ -82,7 +82,7 @@ pub fn native_at_step(scene_file: &str, steps: u64) -> ResultSet {
         ],
     )
     .expect("scene");
-    let r = solver::run(&sc, scene_file, &RunOptions::default()).expect("native run");
+    let r = solver::run(&sc, &RunOptions::default()).expect("native run");
     assert_eq!(r.summary.steps, steps);
     r
 }
@@ -90,7 +90,7 @@ pub fn native_at_step(scene_file: &str, steps: u64) -> ResultSet {
 /// The native result with its own stopping rule.
 pub fn native(scene_file: &str) -> ResultSet {
     let sc = Scene::load(std::path::Path::new(scene_file), &[]).expect("scene");
-    solver::run(&sc, scene_file, &RunOptions::default()).expect("native run")
+    solver::run(&sc, &RunOptions::default()).expect("native run")
 }
 
 /// Invariants every static state must satisfy.
@@ -123,8 +123,7 @@ pub fn load(name: &str, set: &[&str]) -> Scene {
 /// Run a reference scene natively; panics with the error (tests only).
 pub fn run(name: &str, set: &[&str]) -> ResultSet {
     let scene = load(name, set);
-    let res =
-        solver::run(&scene, name, &RunOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let res = solver::run(&scene, &RunOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}"));
     assert!(
         res.summary.converged,
         "{name}: {}",
