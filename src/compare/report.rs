@@ -15,6 +15,18 @@ fn g(x: f64) -> String {
 /// Render `c` as plain text.
 pub fn render(c: &Comparison) -> String {
     let mut o = String::new();
+    header(&mut o, c);
+    well_posedness(&mut o, c);
+    invariants(&mut o, c);
+    stress(&mut o, c);
+    rows(&mut o, c);
+    network(&mut o, c);
+    checks(&mut o, c);
+    o
+}
+
+/// The two sides, units, tolerance set and mode.
+fn header(o: &mut String, c: &Comparison) {
     let _ = writeln!(
         o,
         "pilestress compare — scene {} ({} particles)",
@@ -59,6 +71,10 @@ pub fn render(c: &Comparison) -> String {
             let _ = writeln!(o, "  mode: INVARIANTS AND ROW STATISTICS ONLY — {reason}");
         }
     }
+}
+
+/// The well-posedness check and its jittered reruns, when one ran or was declared.
+fn well_posedness(o: &mut String, c: &Comparison) {
     if let Some(s) = &c.sensitivity {
         let _ = writeln!(
             o,
@@ -108,7 +124,10 @@ pub fn render(c: &Comparison) -> String {
             }
         }
     }
+}
 
+/// Each side's invariants, recomputed from its files.
+fn invariants(o: &mut String, c: &Comparison) {
     let _ = writeln!(
         o,
         "\nInvariants (recomputed from particles.csv and contacts.csv)"
@@ -139,7 +158,10 @@ pub fn render(c: &Comparison) -> String {
             g(s.stress_consistency)
         );
     }
+}
 
+/// Per-particle stress errors, then the field-level difference.
+fn stress(o: &mut String, c: &Comparison) {
     let _ = writeln!(o, "\nPer-particle stress (sigma, compression positive)");
     let _ = writeln!(
         o,
@@ -163,7 +185,10 @@ pub fn render(c: &Comparison) -> String {
     }
 
     o.push_str(&super::fields::render(&c.fields, c.d0));
+}
 
+/// Row profiles and row statistics.
+fn rows(o: &mut String, c: &Comparison) {
     let _ = writeln!(
         o,
         "\nRows: profile deviations (max over the row) and statistics of V"
@@ -198,7 +223,10 @@ pub fn render(c: &Comparison) -> String {
             r.std_v_b
         );
     }
+}
 
+/// The contact networks and the forces on shared contacts.
+fn network(o: &mut String, c: &Comparison) {
     let n = &c.network;
     let _ = writeln!(o, "\nContact network");
     let _ = writeln!(
@@ -237,7 +265,10 @@ pub fn render(c: &Comparison) -> String {
         f.worst_rel.as_ref().map(|x| x.to_string()).unwrap_or_else(|| "-".into()),
         f.rel_floor
     );
+}
 
+/// The checks and the verdict.
+fn checks(o: &mut String, c: &Comparison) {
     let _ = writeln!(o, "\nChecks ({})", c.tolerance.name);
     let w = c
         .checks
@@ -272,5 +303,4 @@ pub fn render(c: &Comparison) -> String {
         let _ = writeln!(o, "  (ok)/(>limit): reported against the identical-protocol limit, not judged in this mode");
     }
     let _ = writeln!(o, "\nVerdict: {} — {}", c.verdict.label(), c.verdict_reason);
-    o
 }
