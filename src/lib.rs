@@ -23,6 +23,7 @@ pub mod figures;
 pub mod interrupt;
 pub mod io;
 pub mod observe;
+pub mod reference;
 pub mod report;
 pub mod solver;
 pub mod static_solver;

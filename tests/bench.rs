@@ -1,5 +1,5 @@
-//! `pilestress bench --quick` writes its tables and charts, and the measured stability
-//! limits agree with theory.
+//! `pilestress bench --quick` writes its tables and charts (from any directory), and the
+//! measured stability limits agree with theory.
 
 mod common;
 
@@ -9,8 +9,10 @@ use std::process::Command;
 fn quick_bench_measures_stability_limits_as_theory_says() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("bench");
+    // Run where there is no reference/ folder: an installed pilestress reads the reference
+    // scenes embedded in it, and says so.
     let o = Command::new(common::bin())
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(tmp.path())
         .args([
             "bench",
             "--quick",
@@ -26,6 +28,10 @@ fn quick_bench_measures_stability_limits_as_theory_says() {
     // instruction sets, the default among them.
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.starts_with("machine: "), "{stdout}");
+    assert!(
+        stdout.contains("reference scenes: reference/scenes (embedded in pilestress"),
+        "{stdout}"
+    );
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("bench.json")).unwrap()).unwrap();
     let m = &json["machine"];

@@ -200,6 +200,13 @@ pub enum IntegratorKind {
 }
 
 impl IntegratorKind {
+    /// Every integrator, the paper's first: what bench and validate sweep over.
+    pub const ALL: [IntegratorKind; 3] = [
+        IntegratorKind::Gear5,
+        IntegratorKind::Verlet,
+        IntegratorKind::Leapfrog,
+    ];
+
     pub fn name(self) -> &'static str {
         match self {
             IntegratorKind::Gear5 => "gear5",
