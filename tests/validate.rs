@@ -134,3 +134,69 @@ fn validate_quick_passes_and_writes_a_rendering_report() {
         }
     }
 }
+
+/// An installed pilestress works from any directory: run where there is no `reference/`,
+/// validate reads the pinned peer results embedded in the binary (and says so), and finds
+/// the scene given on disk. One small scene with three pinned peers keeps it short.
+#[test]
+fn validate_outside_the_repository_uses_the_embedded_reference() {
+    let tmp = tempfile::tempdir().unwrap();
+    let name = "fnet_bumpy30_L1_19_c_p1_15";
+    let scenes = tmp.path().join("scenes");
+    std::fs::create_dir(&scenes).unwrap();
+    let text = pilestress::reference::scene_text(name).expect("the scene is embedded");
+    std::fs::write(scenes.join(format!("{name}.toml")), text).unwrap();
+    let o = Command::new(common::bin())
+        .current_dir(tmp.path())
+        .args(["validate", "--engines", "none", "--scenes", "scenes"])
+        .args(["--report", "report"])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stdout}\n{stderr}");
+    assert!(
+        stderr.contains("pinned results reference (embedded in pilestress"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("scenes scenes (on disk)"), "{stderr}");
+    for peer in ["lammps", "liggghts", "yade"] {
+        assert!(
+            stdout.contains(&format!("{peer} (pinned): AGREE")),
+            "{peer}: {stdout}"
+        );
+    }
+}
+
+/// The embedded copy is the reference folder as it is: same files, same text.
+#[test]
+fn the_embedded_reference_is_the_reference_folder() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("reference");
+    let mut on_disk = Vec::new();
+    let mut stack = vec![root.clone()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let key = p
+                    .strip_prefix(&root)
+                    .unwrap()
+                    .to_string_lossy()
+                    .into_owned();
+                on_disk.push((key, std::fs::read_to_string(&p).unwrap()));
+            }
+        }
+    }
+    on_disk.sort();
+    let embedded: Vec<(String, String)> = pilestress::reference::FILES
+        .iter()
+        .map(|(k, t)| (k.to_string(), t.to_string()))
+        .collect();
+    assert_eq!(embedded.len(), on_disk.len());
+    assert!(
+        embedded == on_disk,
+        "an embedded file differs from reference/"
+    );
+}

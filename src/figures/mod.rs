@@ -63,38 +63,7 @@ pub const FAMILIES: &[&str] = &[
 
 /// Embedded reference scenes (name → TOML text).
 pub fn scene_text(name: &str) -> Option<&'static str> {
-    macro_rules! scenes {
-        ($($n:literal),* $(,)?) => {
-            match name {
-                $($n => Some(include_str!(concat!("../../reference/scenes/", $n, ".toml"))),)*
-                _ => None,
-            }
-        };
-    }
-    scenes!(
-        "bumpy60_L1_20_smallg",
-        "fdis_bumpy30_L1_97_r_1_30",
-        "fdis_bumpy30_L1_97_r_2_300",
-        "fdis_bumpy30_L1_97_r_2_3000",
-        "fig1a_bumpy60_L1_20",
-        "fig1b_bumpy30_L1_20",
-        "fig1b_bumpy30_L1_97",
-        "fig2a_flat60_L0_20",
-        "fig2a_flat60_L0_40",
-        "fig2b_flat30_L0_100",
-        "fig2b_flat30_L0_22",
-        "fig3_flat30_L0_22_c_m1_15",
-        "fig3_flat30_L0_22_c_m2_15",
-        "fig3_flat30_L0_22_c_p1_150",
-        "fig3_flat30_L0_22_c_p1_300",
-        "figt_bumpy60_L1_20_vacancy_R3",
-        "figt_bumpy60_L1_20_vacancy_R5",
-        "figt_bumpy60_L1_20_vacancy_R7",
-        "fnet_bumpy30_L1_19_c_0",
-        "fnet_bumpy30_L1_19_c_m1_150",
-        "fnet_bumpy30_L1_19_c_m1_750",
-        "fnet_bumpy30_L1_19_c_p1_15",
-    )
+    crate::reference::scene_text(name)
 }
 
 /// One measured quantity for the claims table, with the size it was measured at.

@@ -1,0 +1,129 @@
+//! The report as Markdown (report.md).
+
+use super::{PairResult, Validation};
+use crate::compare::Verdict;
+use std::fmt::Write as _;
+
+pub(super) fn verdict_cell(p: &PairResult) -> String {
+    if p.verdict == Verdict::Agree.label() {
+        format!("agree ({:.1e})", p.max_stress_rel)
+    } else if p.verdict == Verdict::AgreeOnInvariantsOnly.label() {
+        "invariants only: agree (state not unique)".into()
+    } else {
+        format!("DISAGREE: {}", p.failed.join(", "))
+    }
+}
+
+pub(super) fn markdown(v: &Validation, claims: Option<&str>) -> String {
+    let mut m = String::new();
+    let _ = writeln!(m, "# pilestress validation report\n");
+    let _ = writeln!(
+        m,
+        "**Result: {}**\n",
+        if v.passed {
+            "PASSED — every well-posed comparison agrees"
+        } else {
+            "FAILED — see the disagreements below"
+        }
+    );
+    let _ = writeln!(m, "## Engines\n\n| engine | version |\n|---|---|");
+    for (e, ver) in &v.engines {
+        let _ = writeln!(m, "| {e} | {ver} |");
+    }
+    for s in &v.skipped {
+        let _ = writeln!(m, "\n- skipped {s}");
+    }
+    let _ = writeln!(m, "\n## Summary matrix\n\n| scene | particles | well-posed | comparisons |\n|---|---|---|---|");
+    for s in &v.scenes {
+        let cells: Vec<String> = s
+            .pairs
+            .iter()
+            .map(|p| format!("{} vs {}: {}", p.a, p.b, verdict_cell(p)))
+            .collect();
+        let wp = match s.well_posed {
+            Some(true) => "yes".to_string(),
+            Some(false) => "no".to_string(),
+            None => "?".to_string(),
+        };
+        let mut row = cells.join("<br>");
+        if let Some(e) = &s.error {
+            row.push_str(&format!(
+                "<br>ERROR: {}",
+                e.lines().next().unwrap_or_default()
+            ));
+        }
+        let _ = writeln!(
+            m,
+            "| {} | {} | {} | {} |",
+            s.scene,
+            s.particles,
+            wp,
+            if row.is_empty() {
+                "native only".into()
+            } else {
+                row
+            }
+        );
+    }
+    let _ = writeln!(m, "\n## Analytic checks of the native solver\n\n| check | value | expected | tolerance | result |\n|---|---|---|---|---|");
+    for a in &v.analytic {
+        let _ = writeln!(
+            m,
+            "| {} | {:.6e} | {:.6e} | {:.1e} | {} |",
+            a.name,
+            a.value,
+            a.expected,
+            a.tolerance,
+            if a.passed { "pass" } else { "FAIL" }
+        );
+    }
+    let _ = writeln!(m, "\n## Engine runs\n\n| scene | engine | source | integrator | status | steps | wall s |\n|---|---|---|---|---|---|---|");
+    for s in &v.scenes {
+        for r in &s.runs {
+            let _ = writeln!(
+                m,
+                "| {} | {} | {} | {} | {} | {} | {:.2} |",
+                s.scene, r.engine, r.source, r.integrator, r.status, r.steps, r.wall_seconds
+            );
+        }
+    }
+    let _ = writeln!(m, "\n## Stability limits (largest stable ω·dt)\n\nUndamped: measured as the largest ω·dt at which the oscillator's amplitude does not grow over 10⁶ steps; theory: spectral radius ρ ≤ 1 of the scheme's step map; the 20 000-step measurement (energy below 1e8 × its start) misses growth slower than ρ = 1 + 4.6e-4.\n\n| integrator | undamped (10⁶ steps) | theory | ρ − 1 there | 20 000 steps | ρ − 1 there | damped (ζ) | pile | enforced by `run` |\n|---|---|---|---|---|---|---|---|---|");
+    for s in &v.stability {
+        let _ = writeln!(
+            m,
+            "| {} | {:.6} | {:.6} | {:.1e} | {:.4} | {:.1e} | {:.4} ({:.2}) | {:.4} | {:.4} |",
+            s.integrator,
+            s.undamped,
+            s.undamped_theory,
+            s.radius_at_undamped - 1.0,
+            s.undamped_20k,
+            s.radius_at_undamped_20k - 1.0,
+            s.damped,
+            s.zeta,
+            s.pile,
+            s.enforced
+        );
+    }
+    let _ = writeln!(m, "\n## Speed against accuracy (head-on collision, two mobile discs)\n\n| integrator | dt/t_c | force evaluations | abs(Δε/ε) | abs(Δt_c/t_c) |\n|---|---|---|---|---|");
+    for c in v.accuracy.iter().filter(|c| c.partner == "mobile") {
+        let _ = writeln!(
+            m,
+            "| {} | {:.2e} | {:.0} | {:.2e} | {:.2e} |",
+            c.integrator, c.dt_over_tc, c.force_evaluations, c.eps_rel_error, c.tc_rel_error
+        );
+    }
+    let _ = writeln!(
+        m,
+        "\nThe full sweep, the pile accuracy and the peers: `pilestress bench --out DIR`."
+    );
+    match claims {
+        Some(c) => {
+            let _ = writeln!(m, "\n## Paper claims\n\n```\n{c}\n```");
+        }
+        None => {
+            let _ = writeln!(m, "\n## Paper claims\n\nNot included: run `pilestress figures --out DIR` and pass `--claims DIR/claims.csv`.");
+        }
+    }
+    let _ = writeln!(m, "\n## Environment\n\n- date (UTC): {}\n- pilestress {} (commit {})\n- machine: {}\n- scene parameters: every scene file of `reference/scenes/` with its defaults is in each result's `scene.toml`; the scenes run here are listed above.", v.date, v.version, v.commit, v.machine);
+    m
+}
