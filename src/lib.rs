@@ -18,6 +18,7 @@ pub mod analytic;
 pub mod bench;
 pub mod cli;
 pub mod compare;
+pub mod draw;
 pub mod engines;
 pub mod figures;
 pub mod interrupt;

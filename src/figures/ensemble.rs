@@ -5,10 +5,10 @@
 
 use super::panels::big_bumpy30;
 use super::{csv_text, f, lock, row, Ctx, Job};
+use crate::draw::network::{self, Crop, NetworkStyle};
+use crate::draw::plot::{Chart, Series};
 use crate::error::{Error, Result};
 use crate::io::ResultSet;
-use crate::report::network::{self, NetworkStyle};
-use crate::report::plot::{Chart, Series};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 
@@ -363,19 +363,21 @@ pub fn fdis2(ctx: &Ctx) -> Result<()> {
         },
     );
     ctx.write("fdis2-a.svg", a.as_bytes())?;
+    let zoom = Crop {
+        x: (0.3, 0.55),
+        z: (0.55, 1.0),
+    };
     let b = network::svg(
         &r,
         None,
         &NetworkStyle {
             width_px: 1200.0,
             title: "fdis2-b: zoom into (a), width ∝ force".into(),
+            crop: Some(zoom),
             ..Default::default()
         },
     );
-    ctx.write(
-        "fdis2-b.svg",
-        super::crop_svg(&b, (0.3, 0.55), (0.55, 1.0)).as_bytes(),
-    )?;
+    ctx.write("fdis2-b.svg", b.as_bytes())?;
     let c = network::svg(
         &r,
         None,
@@ -383,13 +385,11 @@ pub fn fdis2(ctx: &Ctx) -> Result<()> {
             width_px: 1200.0,
             axes: true,
             title: "fdis2-c: principal axes, zoom as (b)".into(),
+            crop: Some(zoom),
             ..Default::default()
         },
     );
-    ctx.write(
-        "fdis2-c.svg",
-        super::crop_svg(&c, (0.3, 0.55), (0.55, 1.0)).as_bytes(),
-    )?;
+    ctx.write("fdis2-c.svg", c.as_bytes())?;
     let mut rows = Vec::new();
     for c in r.contacts.iter().filter(|c| c.j >= 0) {
         let (p, q) = (&r.particles[c.i], &r.particles[c.j as usize]);

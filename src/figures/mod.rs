@@ -10,6 +10,11 @@
 
 pub mod claims;
 pub mod ensemble;
+pub mod fig1;
+pub mod fig2;
+pub mod fig3;
+pub mod figt;
+pub mod fnet;
 pub mod panels;
 pub mod structure;
 
@@ -377,101 +382,6 @@ pub fn horizontal_contacts(r: &ResultSet) -> usize {
         .count()
 }
 
-/// Replace the viewBox of an SVG by a sub-rectangle (fractions of width and height), to
-/// zoom into part of a network drawn by `report::network::svg`.
-pub fn crop_svg(svg: &str, fx: (f64, f64), fz: (f64, f64)) -> String {
-    let grab = |key: &str| -> Option<f64> {
-        let i = svg.find(&format!("{key}=\""))? + key.len() + 2;
-        let j = svg[i..].find('"')? + i;
-        svg[i..j].parse().ok()
-    };
-    let (Some(w), Some(h)) = (grab("width"), grab("height")) else {
-        return svg.to_string();
-    };
-    let (x0, x1, z0, z1) = (fx.0 * w, fx.1 * w, fz.0 * h, fz.1 * h);
-    let old = format!(
-        r#"width="{w:.0}" height="{h:.0}" viewBox="0 0 {w:.0} {h:.0}""#,
-        w = w,
-        h = h
-    );
-    let new = format!(
-        r#"width="{:.0}" height="{:.0}" viewBox="{x0:.1} {z0:.1} {:.1} {:.1}""#,
-        (x1 - x0) * 1.5,
-        (z1 - z0) * 1.5,
-        x1 - x0,
-        z1 - z0
-    );
-    let mut out = svg.replacen(&old, &new, 1);
-    // The title sits at the top left of the full drawing, outside the zoomed view: move it
-    // (on a white band, so that the network does not run through it) into the view.
-    let head = r#"<text x="6" y="14">"#;
-    if let Some(i) = out.find(head) {
-        if let Some(j) = out[i..].find("</text>").map(|j| i + j) {
-            let title = out[i + head.len()..j].to_string();
-            let moved = format!(
-                r#"<rect x="{x0:.1}" y="{z0:.1}" width="{:.1}" height="20" fill="white" fill-opacity="0.85"/><text x="{:.1}" y="{:.1}">{title}</text>"#,
-                x1 - x0,
-                x0 + 6.0,
-                z0 + 14.0
-            );
-            out.replace_range(i..j + "</text>".len(), "");
-            // Drawn last, so that it stays on top.
-            let end = out.rfind("</svg>").unwrap_or(out.len());
-            out.insert_str(end, &moved);
-        }
-    }
-    out
-}
-
-/// Overlay a dashed V(X) profile over a network SVG drawn by `report::network::svg` (same
-/// transform: x from the particle extent, the profile scaled to the pile height).
-pub fn overlay_profile(svg: &str, r: &ResultSet, pts: &[(f64, f64)], label: &str) -> String {
-    let ps = &r.particles;
-    let x0 = ps.iter().map(|p| p.x - p.d).fold(f64::INFINITY, f64::min);
-    let x1 = ps
-        .iter()
-        .map(|p| p.x + p.d)
-        .fold(f64::NEG_INFINITY, f64::max);
-    let z0 = ps.iter().map(|p| p.z - p.d).fold(f64::INFINITY, f64::min);
-    let z1 = ps
-        .iter()
-        .map(|p| p.z + p.d)
-        .fold(f64::NEG_INFINITY, f64::max);
-    if !x0.is_finite() || pts.is_empty() || svg.len() < 6 {
-        return svg.to_string();
-    }
-    let w = 900.0;
-    let scale = w / (x1 - x0);
-    let h = (z1 - z0) * scale + 30.0;
-    let vmax = pts.iter().map(|p| p.1).fold(f64::MIN_POSITIVE, f64::max);
-    let mobile: Vec<_> = ps.iter().filter(|p| !p.fixed).collect();
-    let (xl, xr) = (
-        mobile.iter().map(|p| p.x).fold(f64::INFINITY, f64::min),
-        mobile.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max),
-    );
-    let l = (xr - xl).max(f64::MIN_POSITIVE);
-    let mut path = String::new();
-    for (k, (xs, v)) in pts.iter().enumerate() {
-        let x = xl + xs * l;
-        let px = (x - x0) * scale;
-        let pz = h - 0.9 * (h - 30.0) * v / vmax;
-        path.push_str(&format!(
-            "{}{px:.1},{pz:.1} ",
-            if k == 0 { "M" } else { "L" }
-        ));
-    }
-    let overlay = format!(
-        r##"<path d="{path}" fill="none" stroke="#d62728" stroke-width="1.5" stroke-dasharray="6,4"/><text x="{:.0}" y="28" fill="#d62728">{}</text></svg>"##,
-        w - 260.0,
-        crate::report::network::escape(label)
-    );
-    let mut s = svg.trim_end().to_string();
-    if s.ends_with("</svg>") {
-        s.truncate(s.len() - 6);
-    }
-    s + &overlay
-}
-
 /// Run the selected figure families into `out`, then evaluate and write the claims table.
 /// Returns the claims table as text.
 pub fn run(opts: &FigureOptions, out: &Path) -> Result<String> {
@@ -504,12 +414,12 @@ pub fn run(opts: &FigureOptions, out: &Path) -> Result<String> {
         }
         let t = Instant::now();
         let r = match *fam {
-            "fig1" => panels::fig1(&ctx),
-            "fnet" => panels::fnet(&ctx),
-            "fphi" => panels::fphi(&ctx),
-            "figt" => panels::figt(&ctx),
-            "fig2" => panels::fig2(&ctx),
-            "fig3" => panels::fig3(&ctx),
+            "fig1" => fig1::fig1(&ctx),
+            "fnet" => fnet::fnet(&ctx),
+            "fphi" => fnet::fphi(&ctx),
+            "figt" => figt::figt(&ctx),
+            "fig2" => fig2::fig2(&ctx),
+            "fig3" => fig3::fig3(&ctx),
             "fdis" => ensemble::fdis(&ctx),
             "fdis2" => ensemble::fdis2(&ctx),
             "fdis3" => ensemble::fdis3(&ctx),

@@ -6,10 +6,11 @@
 //! particle-count formulas are measured here, and the classification figures drawn.
 
 use super::{csv_text, f, row, Ctx, Job};
+use crate::draw::network::{self, NetworkStyle};
+use crate::draw::{self, Drawing};
 use crate::error::Result;
 use crate::io::ResultSet;
 use crate::observe::contact_key;
-use crate::report::network::{self, NetworkStyle};
 use crate::scene::Scene;
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -243,7 +244,7 @@ fn auc(ls: &[Local]) -> (f64, f64, f64) {
 }
 
 /// Network drawing with contacts and discs coloured by the class of their particles.
-fn class_svg(r: &ResultSet, ls: &[Local], title: &str, width: f64) -> String {
+fn class_svg(r: &ResultSet, ls: &[Local], title: &str, width: f64) -> Option<Drawing> {
     let mut class: BTreeMap<usize, Class> = BTreeMap::new();
     for l in ls {
         class.insert(l.id, l.class());
@@ -266,55 +267,17 @@ fn class_svg(r: &ResultSet, ls: &[Local], title: &str, width: f64) -> String {
         };
         style.contact_color.insert(contact_key(c), col.to_string());
     }
-    let svg = network::svg(r, None, &style);
-    legend(&svg)
-}
-
-/// Append the colour legend below the title of a network SVG.
-fn legend(svg: &str) -> String {
-    let mut s = svg.trim_end().to_string();
-    if s.ends_with("</svg>") {
-        s.truncate(s.len() - 6);
-    }
-    let mut x = 6.0;
-    for (c, label) in [
+    style.legend = [
         (Class::Triangular, "z=6 triangular"),
         (Class::Diamond, "z=4 diamond"),
         (Class::TiltedOut, "z=4 tilted out"),
         (Class::TiltedIn, "z=4 tilted in"),
         (Class::Other, "surface/other"),
-    ] {
-        s.push_str(&format!(
-            r#"<rect x="{x:.0}" y="20" width="10" height="10" fill="{}"/><text x="{:.0}" y="29" font-size="11">{label}</text>"#,
-            c.color(),
-            x + 13.0
-        ));
-        x += 13.0 + 6.0 * label.chars().count() as f64 + 12.0;
-    }
-    s + "</svg>"
-}
-
-/// Panels in a grid of `cols` columns in one SVG.
-fn grid(parts: &[String], cols: usize) -> String {
-    let grab = |p: &str, key: &str| -> f64 {
-        let i = p.find(&format!(" {key}=\"")).map(|i| i + key.len() + 3);
-        i.and_then(|i| p[i..].find('"').and_then(|j| p[i..i + j].parse().ok()))
-            .unwrap_or(300.0)
-    };
-    let cw = parts.iter().map(|p| grab(p, "width")).fold(0.0, f64::max) + 10.0;
-    let ch = parts.iter().map(|p| grab(p, "height")).fold(0.0, f64::max) + 10.0;
-    let mut body = String::new();
-    for (k, p) in parts.iter().enumerate() {
-        let (x, y) = ((k % cols) as f64 * cw, (k / cols) as f64 * ch);
-        body.push_str(&p.replacen("<svg ", &format!("<svg x=\"{x:.0}\" y=\"{y:.0}\" "), 1));
-    }
-    let (w, h) = (
-        cols.min(parts.len()) as f64 * cw,
-        parts.len().div_ceil(cols) as f64 * ch,
-    );
-    format!(
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w:.0}" height="{h:.0}" viewBox="0 0 {w:.0} {h:.0}">{body}</svg>"#
-    )
+    ]
+    .iter()
+    .map(|(c, label)| (c.color().to_string(), label.to_string()))
+    .collect();
+    network::draw(r, None, &style)
 }
 
 fn class_csv(items: &[(&str, &ResultSet, &[Local])]) -> String {
@@ -370,7 +333,7 @@ pub fn fnet_structure(ctx: &Ctx, scenes: &[(&str, &str, &str)], rs: &[&ResultSet
             format!("{scene}: mean s of interior z = 6 {s6:.3}, of z = 4 {s4:.3}"),
         );
         if *tag != "p1_15" {
-            panels.push(class_svg(
+            panels.extend(class_svg(
                 r,
                 l,
                 &format!("fnet-class: {label}, 30° bumpy L1 = 19"),
@@ -393,14 +356,14 @@ pub fn fnet_structure(ctx: &Ctx, scenes: &[(&str, &str, &str)], rs: &[&ResultSet
         );
         ctx.metric("fnet_coord_mix_m1_750_g1", all.f4.min(all.f6), &note);
         ctx.metric("fnet_s_auc_m1_750_g1", a, &note);
-        panels.push(class_svg(
+        panels.extend(class_svg(
             &r,
             &l,
             "fnet-class: c = -1/750 at g = 1, 30° bumpy L1 = 19",
             700.0,
         ));
     }
-    ctx.write("fnet-class.svg", grid(&panels, 2).as_bytes())?;
+    ctx.write("fnet-class.svg", draw::grid(&panels, 2).as_bytes())?;
     ctx.write("fnet-class.csv", class_csv(&items).as_bytes())
 }
 
@@ -481,6 +444,7 @@ pub fn flat_zones(ctx: &Ctx, job: &Job, r: &ResultSet, label: &str) -> Result<()
         &format!("fig2-class: flat 30° {label}, contacts and discs by local class"),
         1200.0,
     );
+    let svg = svg.map_or_else(String::new, |d| d.svg());
     ctx.write("fig2-class.svg", svg.as_bytes())?;
     ctx.write(
         "fig2-class.csv",
