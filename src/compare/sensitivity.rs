@@ -92,11 +92,8 @@ fn run_native(scene: &Scene) -> Result<crate::io::ResultSet> {
     Ok(r)
 }
 
-/// Rerun `scene` unjittered and once per seed jittered; the scene is well-posed when every
-/// jittered static state stays within the identical-protocol tolerances of the unjittered
-/// one. All seeds are run (a pattern may flip for one seed in several, as the 60° pile at
-/// g = 9.81 does), so the report is the same whatever the outcome.
-pub fn measure(scene: &Scene, jitter: f64, seeds: &[u64]) -> Result<Sensitivity> {
+/// The jitter and seeds of a well-posedness check are usable: checked before any run.
+fn check_jitter(jitter: f64, seeds: &[u64]) -> Result<()> {
     if !(jitter.is_finite() && jitter > 0.0) {
         return Err(Error::Other(format!(
             "well-posedness check: the jitter must be a finite number > 0 m, got {jitter}"
@@ -107,6 +104,15 @@ pub fn measure(scene: &Scene, jitter: f64, seeds: &[u64]) -> Result<Sensitivity>
             "well-posedness check: at least one seed is needed".into(),
         ));
     }
+    Ok(())
+}
+
+/// Rerun `scene` unjittered and once per seed jittered; the scene is well-posed when every
+/// jittered static state stays within the identical-protocol tolerances of the unjittered
+/// one. All seeds are run (a pattern may flip for one seed in several, as the 60° pile at
+/// g = 9.81 does), so the report is the same whatever the outcome.
+pub fn measure(scene: &Scene, jitter: f64, seeds: &[u64]) -> Result<Sensitivity> {
+    check_jitter(jitter, seeds)?;
     let mut plain = scene.clone();
     plain.protocol.jitter = 0.0;
     let r0 = run_native(&plain)?;
@@ -121,16 +127,7 @@ pub fn measure_from(
     seeds: &[u64],
 ) -> Result<Sensitivity> {
     let origin: &str = &scene.origin;
-    if !(jitter.is_finite() && jitter > 0.0) {
-        return Err(Error::Other(format!(
-            "well-posedness check: the jitter must be a finite number > 0 m, got {jitter}"
-        )));
-    }
-    if seeds.is_empty() {
-        return Err(Error::Other(
-            "well-posedness check: at least one seed is needed".into(),
-        ));
-    }
+    check_jitter(jitter, seeds)?;
     let base = Scene::from_toml_str(&r0.scene_toml, "baseline scene.toml", &[])?;
     let mut expected = scene.clone();
     expected.protocol.jitter = 0.0;
