@@ -4,6 +4,9 @@
 //! of running again, so an interrupted ensemble resumes where it stopped.
 
 use super::panels::big_bumpy30;
+use super::stats::{
+    fits, histogram, interval, ks, mean_of, mean_se, power_exponent, ratios, same_width, t_of,
+};
 use super::{csv_text, f, lock, row, Ctx, Job};
 use crate::draw::network::{self, Crop, NetworkStyle};
 use crate::draw::plot::{Chart, Series};
@@ -153,150 +156,193 @@ pub fn fdis(ctx: &Ctx) -> Result<()> {
         let n = size(ctx, *full);
         let ms = members(ctx, scene, n)?;
         let one: Vec<Rec> = ms[0].iter().filter(|r| r.row == 1).cloned().collect();
-        // Mean by index over runs; (b), (c) also over three neighbouring particles.
-        let mut sum: BTreeMap<usize, (f64, f64, usize)> = BTreeMap::new();
-        for m in &ms {
-            for r in m.iter().filter(|r| r.row == 1) {
-                let e = sum.entry(r.index).or_insert((0.0, 0.0, 0));
-                e.0 += r.x;
-                e.1 += r.v;
-                e.2 += 1;
-            }
-        }
-        let raw: Vec<(usize, f64, f64)> = sum
-            .iter()
-            .map(|(i, (x, v, c))| (*i, x / *c as f64, v / *c as f64))
-            .collect();
-        let smooth = k > 0;
-        let avg: Vec<(f64, f64)> = (0..raw.len())
-            .map(|j| {
-                if !smooth {
-                    return (raw[j].1, raw[j].2);
-                }
-                let lo = j.saturating_sub(1);
-                let hi = (j + 1).min(raw.len() - 1);
-                let v = raw[lo..=hi].iter().map(|r| r.2).sum::<f64>() / (hi - lo + 1) as f64;
-                (raw[j].1, v)
-            })
-            .collect();
-        let monov: Vec<(f64, f64)> = one
-            .iter()
-            .filter_map(|r| v0.get(&(1, r.index)).map(|v| (r.x, *v)))
-            .collect();
         let note = size_note(ctx, n);
-        let panel = ["a", "b", "c"][k];
-        let ch = Chart::new(
-            &format!("fdis-{panel}: V(1), 30° bumpy, polydisperse {label} ({note})"),
-            "X = x/l (dimensionless)",
-            "V = S_zz (dimensionless)",
-        )
-        .with(Series {
-            markers: false,
-            ..Series::new("one run (seed 0)", one.iter().map(|r| (r.x, r.v)).collect())
-        })
-        .with(Series::new(
-            if smooth {
-                format!("mean over {n} runs and 3 particles")
-            } else {
-                format!("mean over {n} runs")
-            },
-            avg.clone(),
-        ))
-        .with(Series {
-            markers: false,
-            ..Series::new("monodisperse r = 0", monov.clone())
-        });
-        ctx.write(&format!("fdis-{panel}.svg"), ch.svg().as_bytes())?;
-        let rows: Vec<Vec<String>> = raw
-            .iter()
-            .zip(&avg)
-            .map(|((i, x, _), (_, a))| {
-                let one_v = one
-                    .iter()
-                    .find(|r| r.index == *i)
-                    .map(|r| r.v)
-                    .unwrap_or(f64::NAN);
-                let mv = v0.get(&(1, *i)).cloned().unwrap_or(f64::NAN);
-                vec![i.to_string(), f(*x), f(one_v), f(*a), f(mv)]
-            })
-            .collect();
-        ctx.write(
-            &format!("fdis-{panel}.csv"),
-            csv_text(&["index", "X", "V_one_run", "V_mean", "V_mono"], &rows).as_bytes(),
-        )?;
-        // Hump or dip: mean V(1) over the centre |X − 0.5| ≤ 0.06 against the annulus
-        // 0.06 < |X − 0.5| ≤ 0.12. Both windows lie inside the plateau of the monodisperse
-        // pile (it falls off beyond |X − 0.5| ≈ 0.13), so the ratio is 1 for a flat plateau;
-        // computed per run, its standard error over the runs says whether the shape is
-        // resolved (a max over a noisy shoulder, as first used, is biased upwards).
-        let win = |m: &[Rec], inner: bool| {
-            mean_of(m.iter().filter(|r| r.row == 1).filter_map(|r| {
-                let d = (r.x - 0.5).abs();
-                (if inner {
-                    d <= 0.06
-                } else {
-                    d > 0.06 && d <= 0.12
-                })
-                .then_some(r.v)
-            }))
-        };
-        let diffs: Vec<f64> = ms.iter().map(|m| win(m, true) - win(m, false)).collect();
-        let ann = mean_of(ms.iter().map(|m| win(m, false)));
-        let (dm, dse) = mean_se(&diffs);
-        let mono_recs: Vec<Rec> = one
-            .iter()
-            .filter_map(|r| v0.get(&(1, r.index)).map(|v| Rec { v: *v, ..*r }))
-            .collect();
-        let mono_ratio = win(&mono_recs, true) / win(&mono_recs, false);
-        ctx.metric_sized(
-            &format!("fdis_centre_z_{tag}"),
-            dm / dse,
-            format!(
-                "{note}; centre/annulus = {:.4} ± {:.4} (monodisperse {mono_ratio:.4}); z = (centre − annulus)/SE over runs",
-                1.0 + dm / ann,
-                dse / ann
-            ),
-            ctx.opts.quick,
-        );
-        // Fluctuations over every run and particle 10 ≤ i ≤ 87 (the ends, where V_mono → 0,
-        // are left out as in fdis3), scaled by the monodisperse V.
-        let (lo, hi) = (interval(&v0, 1, 10, 87).1, interval(&v0, 1, 10, 87).2);
-        let devs: Vec<Vec<f64>> = ms
-            .iter()
-            .map(|m| {
-                m.iter()
-                    .filter(|r| r.row == 1 && (lo..=hi).contains(&r.index))
-                    .filter_map(|r| v0.get(&(1, r.index)).map(|v| r.v / v - 1.0))
-                    .collect()
-            })
-            .collect();
-        let all: Vec<f64> = devs.iter().flatten().cloned().collect();
-        let rms = (all.iter().map(|d| d * d).sum::<f64>() / all.len().max(1) as f64).sqrt();
-        ctx.metric_sized(
-            &format!("fdis_fluct_{tag}"),
-            rms,
-            format!("{note}; rms of V_run/V_mono − 1 over row 1, 10 ≤ i ≤ 87, all runs"),
-            ctx.opts.quick,
-        );
-        let mut maxes: Vec<f64> = devs
-            .iter()
-            .map(|d| d.iter().map(|x| x.abs()).fold(0.0, f64::max))
-            .collect();
-        maxes.sort_by(f64::total_cmp);
-        let med = maxes.get(maxes.len() / 2).cloned().unwrap_or(f64::NAN);
-        let top = maxes.last().cloned().unwrap_or(f64::NAN);
-        let above = maxes.iter().filter(|x| **x > 1.0).count();
-        ctx.metric_sized(
-            &format!("fdis_maxdev_{tag}"),
-            med,
-            format!("{note}; median over runs of max |V_run/V_mono − 1| over 10 ≤ i ≤ 87; largest over all runs {top:.3}; {above} of {} runs exceed 1; rms {rms:.3}", maxes.len()),
-            ctx.opts.quick,
-        );
+        fdis_profile(ctx, (k, label, n), &ms, &one, &v0)?;
+        fdis_shape(ctx, (tag, &note), &ms, &one, &v0);
+        fdis_fluct(ctx, (tag, &note), &ms, &v0);
     }
-    // Disorder against elastic scale: the half-width r d0/2 of the size distribution over the
-    // mean overlap of the row-0/row-1 contacts of the monodisperse pile. The static state
-    // depends on r through this ratio (as c through ξ in fnet): ≪ 1, the sizes hardly open a
-    // contact.
+    fdis_disorder(ctx, &mono_res);
+    let m = lock(&ctx.metrics).clone();
+    let g = |k: &str| m.get(k).map(|x| x.value).unwrap_or(f64::NAN);
+    ctx.metric_sized(
+        "fdis_fluct_increasing",
+        (g("fdis_fluct_r2_300") - g("fdis_fluct_r2_3000"))
+            .min(g("fdis_fluct_r1_30") - g("fdis_fluct_r2_300")),
+        format!(
+            "min of successive differences of the rms fluctuation with r: {:.4}, {:.4}, {:.4}",
+            g("fdis_fluct_r2_3000"),
+            g("fdis_fluct_r2_300"),
+            g("fdis_fluct_r1_30")
+        ),
+        ctx.opts.quick,
+    );
+    Ok(())
+}
+
+/// fdis-a/b/c: V(1) of one run, the mean over the runs (b, c: also over three neighbouring
+/// particles) and the monodisperse pile's, as SVG and CSV.
+fn fdis_profile(
+    ctx: &Ctx,
+    (k, label, n): (usize, &str, usize),
+    ms: &[Vec<Rec>],
+    one: &[Rec],
+    v0: &VMap,
+) -> Result<()> {
+    let note = size_note(ctx, n);
+    // Mean by index over runs; (b), (c) also over three neighbouring particles.
+    let mut sum: BTreeMap<usize, (f64, f64, usize)> = BTreeMap::new();
+    for m in ms {
+        for r in m.iter().filter(|r| r.row == 1) {
+            let e = sum.entry(r.index).or_insert((0.0, 0.0, 0));
+            e.0 += r.x;
+            e.1 += r.v;
+            e.2 += 1;
+        }
+    }
+    let raw: Vec<(usize, f64, f64)> = sum
+        .iter()
+        .map(|(i, (x, v, c))| (*i, x / *c as f64, v / *c as f64))
+        .collect();
+    let smooth = k > 0;
+    let avg: Vec<(f64, f64)> = (0..raw.len())
+        .map(|j| {
+            if !smooth {
+                return (raw[j].1, raw[j].2);
+            }
+            let lo = j.saturating_sub(1);
+            let hi = (j + 1).min(raw.len() - 1);
+            let v = raw[lo..=hi].iter().map(|r| r.2).sum::<f64>() / (hi - lo + 1) as f64;
+            (raw[j].1, v)
+        })
+        .collect();
+    let monov: Vec<(f64, f64)> = one
+        .iter()
+        .filter_map(|r| v0.get(&(1, r.index)).map(|v| (r.x, *v)))
+        .collect();
+    let panel = ["a", "b", "c"][k];
+    let ch = Chart::new(
+        &format!("fdis-{panel}: V(1), 30° bumpy, polydisperse {label} ({note})"),
+        "X = x/l (dimensionless)",
+        "V = S_zz (dimensionless)",
+    )
+    .with(Series {
+        markers: false,
+        ..Series::new("one run (seed 0)", one.iter().map(|r| (r.x, r.v)).collect())
+    })
+    .with(Series::new(
+        if smooth {
+            format!("mean over {n} runs and 3 particles")
+        } else {
+            format!("mean over {n} runs")
+        },
+        avg.clone(),
+    ))
+    .with(Series {
+        markers: false,
+        ..Series::new("monodisperse r = 0", monov.clone())
+    });
+    ctx.write(&format!("fdis-{panel}.svg"), ch.svg().as_bytes())?;
+    let rows: Vec<Vec<String>> = raw
+        .iter()
+        .zip(&avg)
+        .map(|((i, x, _), (_, a))| {
+            let one_v = one
+                .iter()
+                .find(|r| r.index == *i)
+                .map(|r| r.v)
+                .unwrap_or(f64::NAN);
+            let mv = v0.get(&(1, *i)).cloned().unwrap_or(f64::NAN);
+            vec![i.to_string(), f(*x), f(one_v), f(*a), f(mv)]
+        })
+        .collect();
+    ctx.write(
+        &format!("fdis-{panel}.csv"),
+        csv_text(&["index", "X", "V_one_run", "V_mean", "V_mono"], &rows).as_bytes(),
+    )?;
+    Ok(())
+}
+
+/// Hump or dip of the mean V(1) at the centre, per run.
+fn fdis_shape(ctx: &Ctx, (tag, note): (&str, &str), ms: &[Vec<Rec>], one: &[Rec], v0: &VMap) {
+    // Hump or dip: mean V(1) over the centre |X − 0.5| ≤ 0.06 against the annulus
+    // 0.06 < |X − 0.5| ≤ 0.12. Both windows lie inside the plateau of the monodisperse
+    // pile (it falls off beyond |X − 0.5| ≈ 0.13), so the ratio is 1 for a flat plateau;
+    // computed per run, its standard error over the runs says whether the shape is
+    // resolved (a max over a noisy shoulder, as first used, is biased upwards).
+    let win = |m: &[Rec], inner: bool| {
+        mean_of(m.iter().filter(|r| r.row == 1).filter_map(|r| {
+            let d = (r.x - 0.5).abs();
+            (if inner {
+                d <= 0.06
+            } else {
+                d > 0.06 && d <= 0.12
+            })
+            .then_some(r.v)
+        }))
+    };
+    let diffs: Vec<f64> = ms.iter().map(|m| win(m, true) - win(m, false)).collect();
+    let ann = mean_of(ms.iter().map(|m| win(m, false)));
+    let (dm, dse) = mean_se(&diffs);
+    let mono_recs: Vec<Rec> = one
+        .iter()
+        .filter_map(|r| v0.get(&(1, r.index)).map(|v| Rec { v: *v, ..*r }))
+        .collect();
+    let mono_ratio = win(&mono_recs, true) / win(&mono_recs, false);
+    ctx.metric_sized(
+        &format!("fdis_centre_z_{tag}"),
+        dm / dse,
+        format!(
+            "{note}; centre/annulus = {:.4} ± {:.4} (monodisperse {mono_ratio:.4}); z = (centre − annulus)/SE over runs",
+            1.0 + dm / ann,
+            dse / ann
+        ),
+        ctx.opts.quick,
+    );
+}
+
+/// Fluctuations of the runs about the monodisperse V.
+fn fdis_fluct(ctx: &Ctx, (tag, note): (&str, &str), ms: &[Vec<Rec>], v0: &VMap) {
+    // Fluctuations over every run and particle 10 ≤ i ≤ 87 (the ends, where V_mono → 0,
+    // are left out as in fdis3), scaled by the monodisperse V.
+    let (lo, hi) = (interval(v0, 1, 10, 87).1, interval(v0, 1, 10, 87).2);
+    let devs: Vec<Vec<f64>> = ms
+        .iter()
+        .map(|m| {
+            m.iter()
+                .filter(|r| r.row == 1 && (lo..=hi).contains(&r.index))
+                .filter_map(|r| v0.get(&(1, r.index)).map(|v| r.v / v - 1.0))
+                .collect()
+        })
+        .collect();
+    let all: Vec<f64> = devs.iter().flatten().cloned().collect();
+    let rms = (all.iter().map(|d| d * d).sum::<f64>() / all.len().max(1) as f64).sqrt();
+    ctx.metric_sized(
+        &format!("fdis_fluct_{tag}"),
+        rms,
+        format!("{note}; rms of V_run/V_mono − 1 over row 1, 10 ≤ i ≤ 87, all runs"),
+        ctx.opts.quick,
+    );
+    let mut maxes: Vec<f64> = devs
+        .iter()
+        .map(|d| d.iter().map(|x| x.abs()).fold(0.0, f64::max))
+        .collect();
+    maxes.sort_by(f64::total_cmp);
+    let med = maxes.get(maxes.len() / 2).cloned().unwrap_or(f64::NAN);
+    let top = maxes.last().cloned().unwrap_or(f64::NAN);
+    let above = maxes.iter().filter(|x| **x > 1.0).count();
+    ctx.metric_sized(
+        &format!("fdis_maxdev_{tag}"),
+        med,
+        format!("{note}; median over runs of max |V_run/V_mono − 1| over 10 ≤ i ≤ 87; largest over all runs {top:.3}; {above} of {} runs exceed 1; rms {rms:.3}", maxes.len()),
+        ctx.opts.quick,
+    );
+}
+
+/// Disorder against elastic scale: the half-width r d0/2 of the size distribution over the
+/// mean overlap of the row-0/row-1 contacts of the monodisperse pile. The static state
+/// depends on r through this ratio (as c through ξ in fnet): ≪ 1, the sizes hardly open a
+/// contact.
+fn fdis_disorder(ctx: &Ctx, mono_res: &ResultSet) {
     let ov = mean_of(
         mono_res
             .contacts
@@ -332,21 +378,6 @@ pub fn fdis(ctx: &Ctx) -> Result<()> {
             ctx.opts.quick,
         );
     }
-    let m = lock(&ctx.metrics).clone();
-    let g = |k: &str| m.get(k).map(|x| x.value).unwrap_or(f64::NAN);
-    ctx.metric_sized(
-        "fdis_fluct_increasing",
-        (g("fdis_fluct_r2_300") - g("fdis_fluct_r2_3000"))
-            .min(g("fdis_fluct_r1_30") - g("fdis_fluct_r2_300")),
-        format!(
-            "min of successive differences of the rms fluctuation with r: {:.4}, {:.4}, {:.4}",
-            g("fdis_fluct_r2_3000"),
-            g("fdis_fluct_r2_300"),
-            g("fdis_fluct_r1_30")
-        ),
-        ctx.opts.quick,
-    );
-    Ok(())
 }
 
 pub fn fdis2(ctx: &Ctx) -> Result<()> {
@@ -440,219 +471,6 @@ fn max_row(r: &ResultSet) -> usize {
     r.particles.iter().map(|p| p.row).max().unwrap_or(0)
 }
 
-/// V^(r)/V^(0) over the given (row, index range), one vector per member (run).
-fn ratios(
-    ms: &[Vec<Rec>],
-    v0: &BTreeMap<(usize, usize), f64>,
-    sel: (usize, usize, usize),
-) -> Vec<Vec<f64>> {
-    let (rw, lo, hi) = sel;
-    ms.iter()
-        .map(|m| {
-            m.iter()
-                .filter(|r| r.row == rw && (lo..=hi).contains(&r.index))
-                .filter_map(|r| v0.get(&(r.row, r.index)).map(|m| r.v / m))
-                .filter(|t| t.is_finite())
-                .collect()
-        })
-        .collect()
-}
-
-/// Sorted T = ratio − `min` of the runs `which` (all runs: `None`).
-fn t_of(runs: &[Vec<f64>], which: Option<&[usize]>, min: f64) -> Vec<f64> {
-    let mut t: Vec<f64> = match which {
-        None => runs.iter().flatten().map(|x| x - min).collect(),
-        Some(w) => w
-            .iter()
-            .flat_map(|&k| runs[k].iter())
-            .map(|x| x - min)
-            .collect(),
-    };
-    t.sort_by(f64::total_cmp);
-    t
-}
-
-/// Do the intervals `x` and `y` (ratios per run, the same runs) give the same P(T)
-/// "besides fluctuations"? T values within one pile are correlated (stress chains span
-/// several particles), so a textbook KS critical value assumes too many independent values.
-/// The test is on the width of T (the offset min T is common, and the means agree to 0.01
-/// and better): ln(std_x/std_y), with its standard error from a bootstrap over runs (500
-/// resamples of whole runs, fixed seed), which is valid whatever the correlation within a
-/// pile. Returns (std_x/std_y, SE of the log ratio, |ln ratio|/(2.58 SE)): ≤ 1, no difference
-/// at the 1 % level.
-fn same_width(x: &[Vec<f64>], y: &[Vec<f64>]) -> (f64, f64, f64) {
-    let sd = |runs: &[&Vec<f64>]| {
-        let (mut s, mut s2, mut n) = (0.0, 0.0, 0.0);
-        for v in runs.iter().flat_map(|r| r.iter()) {
-            s += v;
-            s2 += v * v;
-            n += 1.0;
-        }
-        let m = s / n;
-        (s2 / n - m * m).max(0.0).sqrt()
-    };
-    let all_x: Vec<&Vec<f64>> = x.iter().collect();
-    let all_y: Vec<&Vec<f64>> = y.iter().collect();
-    let ratio = sd(&all_x) / sd(&all_y);
-    let n = x.len();
-    let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
-    let mut next = || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        state
-    };
-    let logs: Vec<f64> = (0..500)
-        .map(|_| {
-            let pick: Vec<usize> = (0..n).map(|_| (next() % n as u64) as usize).collect();
-            let bx: Vec<&Vec<f64>> = pick.iter().map(|&k| &x[k]).collect();
-            let by: Vec<&Vec<f64>> = pick.iter().map(|&k| &y[k]).collect();
-            (sd(&bx) / sd(&by)).ln()
-        })
-        .collect();
-    let m = logs.iter().sum::<f64>() / logs.len() as f64;
-    let se = (logs.iter().map(|l| (l - m).powi(2)).sum::<f64>() / (logs.len() - 1) as f64).sqrt();
-    (ratio, se, ratio.ln().abs() / (2.58 * se))
-}
-
-/// The paper's intervals at L1 = 97 scaled to the row lengths present (row, lo, hi).
-fn interval(
-    v0: &BTreeMap<(usize, usize), f64>,
-    rw: usize,
-    lo: usize,
-    hi: usize,
-) -> (usize, usize, usize) {
-    let full = if rw == 1 { 97.0 } else { 94.0 };
-    let n = v0.keys().filter(|k| k.0 == rw).count() as f64;
-    let s = |k: usize| ((k as f64 * n / full).round() as usize).max(1);
-    (rw, s(lo), s(hi))
-}
-
-/// Exponent a of P(T) ∝ T^a from the empirical CDF F ∝ T^(a+1) between the quantiles
-/// `q1` and `q2` (no binning).
-fn power_exponent(t: &[f64], q1: f64, q2: f64) -> f64 {
-    let n = t.len();
-    let q = |a: f64| ((a * n as f64) as usize).min(n - 1);
-    let (mut xs, mut ys) = (Vec::new(), Vec::new());
-    for (i, &ti) in t.iter().enumerate().take(q(q2) + 1).skip(q(q1)) {
-        if ti > 0.0 {
-            xs.push(ti.ln());
-            ys.push(((i + 1) as f64 / n as f64).ln());
-        }
-    }
-    slope(&xs, &ys) - 1.0
-}
-
-/// The exponent at small T (2–25 % quantiles), the exponential rate λ of the tail from
-/// ln S(T) between the 50 % and 98 % quantiles, and how exponential that tail is: R² of
-/// ln S linear in T minus R² of ln S linear in (T − mean)² (a Gaussian tail); > 0: the
-/// tail is closer to exponential than to Gaussian.
-fn fits(t: &[f64]) -> (f64, f64, f64) {
-    let n = t.len();
-    if n < 20 {
-        return (f64::NAN, f64::NAN, f64::NAN);
-    }
-    let a = power_exponent(t, 0.02, 0.25);
-    let q = |a: f64| ((a * n as f64) as usize).min(n - 1);
-    let (mut xs, mut ys) = (Vec::new(), Vec::new());
-    for (i, &ti) in t.iter().enumerate().take(q(0.98)).skip(q(0.5)) {
-        xs.push(ti);
-        ys.push(((n - i) as f64 / n as f64).ln());
-    }
-    let mu = t.iter().sum::<f64>() / n as f64;
-    let x2: Vec<f64> = xs.iter().map(|x| (x - mu).powi(2)).collect();
-    (a, -slope(&xs, &ys), r2(&xs, &ys) - r2(&x2, &ys))
-}
-
-/// R² of the least-squares line y(x).
-fn r2(x: &[f64], y: &[f64]) -> f64 {
-    let n = x.len() as f64;
-    let b = slope(x, y);
-    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
-    let ss: f64 = x
-        .iter()
-        .zip(y)
-        .map(|(a, c)| (c - my - b * (a - mx)).powi(2))
-        .sum();
-    let tot: f64 = y.iter().map(|c| (c - my).powi(2)).sum();
-    1.0 - ss / tot
-}
-
-fn mean_of(v: impl Iterator<Item = f64>) -> f64 {
-    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
-    if n == 0 {
-        f64::NAN
-    } else {
-        s / n as f64
-    }
-}
-
-/// Mean and standard error of the mean.
-fn mean_se(x: &[f64]) -> (f64, f64) {
-    let n = x.len() as f64;
-    let m = x.iter().sum::<f64>() / n;
-    let var = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
-    (m, (var / n).sqrt())
-}
-
-fn slope(x: &[f64], y: &[f64]) -> f64 {
-    let n = x.len() as f64;
-    if x.len() < 3 {
-        return f64::NAN;
-    }
-    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
-    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
-    let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
-    sxy / sxx
-}
-
-/// Two-sample Kolmogorov–Smirnov distance of two sorted samples.
-fn ks(a: &[f64], b: &[f64]) -> f64 {
-    let (mut i, mut j, mut d) = (0, 0, 0.0f64);
-    while i < a.len() && j < b.len() {
-        let x = a[i].min(b[j]);
-        while i < a.len() && a[i] <= x {
-            i += 1;
-        }
-        while j < b.len() && b[j] <= x {
-            j += 1;
-        }
-        d = d.max((i as f64 / a.len() as f64 - j as f64 / b.len() as f64).abs());
-    }
-    d
-}
-
-/// Density histogram of T with `log` (geometric) or linear bins: (centre, P, count).
-fn histogram(t: &[f64], bins: usize, log: bool) -> Vec<(f64, f64, usize)> {
-    let pos: Vec<f64> = t.iter().cloned().filter(|x| *x > 0.0).collect();
-    let (Some(lo), Some(hi)) = (pos.first().cloned(), pos.last().cloned()) else {
-        return Vec::new();
-    };
-    if hi <= lo {
-        return Vec::new();
-    }
-    let edge = |k: usize| {
-        let u = k as f64 / bins as f64;
-        if log {
-            lo * (hi / lo).powf(u)
-        } else {
-            lo + (hi - lo) * u
-        }
-    };
-    let n = t.len() as f64;
-    (0..bins)
-        .map(|k| {
-            let (a, b) = (edge(k), edge(k + 1));
-            let c = pos
-                .iter()
-                .filter(|x| **x >= a && (**x < b || (k + 1 == bins && **x <= b)))
-                .count();
-            let centre = if log { (a * b).sqrt() } else { 0.5 * (a + b) };
-            (centre, c as f64 / n / (b - a), c)
-        })
-        .collect()
-}
-
 pub fn fdis3(ctx: &Ctx) -> Result<()> {
     let (_, v0) = mono(ctx)?;
     let mut a = Chart::new(
@@ -692,58 +510,8 @@ pub fn fdis3(ctx: &Ctx) -> Result<()> {
             size_note(ctx, n),
             main.len()
         );
-        let others = [(0.001, 0.01), (0.01, 0.05), (0.05, 0.3)]
-            .iter()
-            .map(|(a, b)| {
-                format!(
-                    "{:.1}–{:.0} %: {:.2}",
-                    a * 100.0,
-                    b * 100.0,
-                    power_exponent(&main, *a, *b)
-                )
-            })
-            .collect::<Vec<_>>()
-            .join(", ");
-        ctx.metric_sized(
-            &format!("fdis3_power_{tag}"),
-            expo,
-            format!("{note}; CDF fit, 2–25 % quantiles (T from {:.3} to {:.3}); other quantile ranges: {others}", main[(0.02 * main.len() as f64) as usize], main[(0.25 * main.len() as f64) as usize]),
-            ctx.opts.quick,
-        );
-        ctx.metric_sized(
-            &format!("fdis3_tail_rate_{tag}"),
-            rate,
-            format!("{note}; survival fit, 50–98 % quantiles"),
-            ctx.opts.quick,
-        );
-        ctx.metric_sized(
-            &format!("fdis3_exp_tail_{tag}"),
-            expness,
-            format!("{note}; R²(ln S vs T) − R²(ln S vs (T − mean)²) over the 50–98 % quantiles"),
-            ctx.opts.quick,
-        );
-        // Shielded particles (the paper: min T comes from particles that feel only their own
-        // weight, "this occurs frequently, even inside the pile"): V below twice the V of a
-        // row-1 end particle of the monodisperse pile, which carries only its own weight.
-        let own = v0.get(&(1, 1)).cloned().unwrap_or(f64::NAN);
-        let (lo, hi) = (interval(&v0, 1, 10, 87).1, interval(&v0, 1, 10, 87).2);
-        let sel: Vec<f64> = ms
-            .iter()
-            .flat_map(|m| m.iter())
-            .filter(|r| r.row == 1 && (lo..=hi).contains(&r.index))
-            .map(|r| r.v)
-            .collect();
-        let shielded = sel.iter().filter(|v| **v < 2.0 * own).count();
-        ctx.metric_sized(
-            &format!("fdis3_shielded_{tag}"),
-            shielded as f64 / sel.len().max(1) as f64,
-            format!(
-                "{note}; {shielded} of {} row-1 values (10 ≤ i ≤ 87) below 2 V_own = {:.4} (V_own: a row-1 end particle of the monodisperse pile)",
-                sel.len(),
-                2.0 * own
-            ),
-            ctx.opts.quick,
-        );
+        fit_metrics(ctx, (tag, &note), &main, (expo, rate, expness));
+        shielded(ctx, (tag, &note), &ms, &v0);
         let (sr1, se1, w1) = same_width(&main_r, &mid_r);
         let (sr2, se2, w2) = same_width(&main_r, &r2_r);
         let (mid, r2t) = (t_of(&mid_r, None, tmin), t_of(&r2_r, None, tmin));
@@ -767,43 +535,14 @@ pub fn fdis3(ctx: &Ctx) -> Result<()> {
                 .map(|h| (h.0, h.1))
                 .collect(),
         ));
-        // Fitted lines over the fit ranges.
-        if expo.is_finite() && rate.is_finite() {
-            let nn = main.len();
-            let tq = |a: f64| main[((a * nn as f64) as usize).min(nn - 1)].max(1e-12);
-            let (t1, t2) = (tq(0.02), tq(0.25));
-            let pref = hl
-                .iter()
-                .filter(|h| h.2 > 0)
-                .map(|h| (h.0, h.1))
-                .find(|h| h.0 >= t1)
-                .unwrap_or((t1, 1.0));
-            let line: Vec<(f64, f64)> = (0..=10)
-                .map(|k| {
-                    let t = t1 * (t2 / t1).powf(k as f64 / 10.0);
-                    (t, pref.1 * (t / pref.0).powf(expo))
-                })
-                .collect();
+        if let Some((la, lb)) = fit_lines(&main, &hl, &hlin, expo, rate) {
             a = a.with(Series {
                 markers: false,
-                ..Series::new(format!("fit T^{expo:.2}, {label}"), line)
+                ..Series::new(format!("fit T^{expo:.2}, {label}"), la)
             });
-            let (u1, u2) = (tq(0.5), tq(0.98));
-            let p1 = hlin
-                .iter()
-                .filter(|h| h.2 > 0)
-                .map(|h| (h.0, h.1))
-                .find(|h| h.0 >= u1)
-                .unwrap_or((u1, 1.0));
-            let line: Vec<(f64, f64)> = (0..=10)
-                .map(|k| {
-                    let t = u1 + (u2 - u1) * k as f64 / 10.0;
-                    (t, p1.1 * (-rate * (t - p1.0)).exp())
-                })
-                .collect();
             b = b.with(Series {
                 markers: false,
-                ..Series::new(format!("fit exp(−{rate:.2} T), {label}"), line)
+                ..Series::new(format!("fit exp(−{rate:.2} T), {label}"), lb)
             });
         }
         for (kind, h) in [("log", &hl), ("linear", &hlin)] {
@@ -836,4 +575,104 @@ pub fn fdis3(ctx: &Ctx) -> Result<()> {
         ctx.opts.quick,
     );
     Ok(())
+}
+
+/// A histogram bin: centre, probability density, count.
+type Bin = (f64, f64, usize);
+/// Points of a fitted line.
+type Line = Vec<(f64, f64)>;
+
+/// The fitted lines over the fit ranges: the power law T^expo over the 2–25 % quantiles (on
+/// the log histogram `hl`), the exponential exp(−rate T) over 50–98 % (on `hlin`).
+fn fit_lines(main: &[f64], hl: &[Bin], hlin: &[Bin], expo: f64, rate: f64) -> Option<(Line, Line)> {
+    if !(expo.is_finite() && rate.is_finite()) || main.is_empty() {
+        return None;
+    }
+    // The first non-empty bin from `t` on: where a fitted line is anchored.
+    let first_bin = |h: &[Bin], t: f64| {
+        h.iter()
+            .filter(|h| h.2 > 0)
+            .map(|h| (h.0, h.1))
+            .find(|h| h.0 >= t)
+            .unwrap_or((t, 1.0))
+    };
+    let nn = main.len();
+    let tq = |a: f64| main[((a * nn as f64) as usize).min(nn - 1)].max(1e-12);
+    let (t1, t2) = (tq(0.02), tq(0.25));
+    let pref = first_bin(hl, t1);
+    let power: Vec<(f64, f64)> = (0..=10)
+        .map(|k| {
+            let t = t1 * (t2 / t1).powf(k as f64 / 10.0);
+            (t, pref.1 * (t / pref.0).powf(expo))
+        })
+        .collect();
+    let (u1, u2) = (tq(0.5), tq(0.98));
+    let p1 = first_bin(hlin, u1);
+    let line: Vec<(f64, f64)> = (0..=10)
+        .map(|k| {
+            let t = u1 + (u2 - u1) * k as f64 / 10.0;
+            (t, p1.1 * (-rate * (t - p1.0)).exp())
+        })
+        .collect();
+    Some((power, line))
+}
+
+/// The fits of P(T): power at small T, exponential rate of the tail, and how exponential.
+fn fit_metrics(ctx: &Ctx, (tag, note): (&str, &str), main: &[f64], fits: (f64, f64, f64)) {
+    let (expo, rate, expness) = fits;
+    let others = [(0.001, 0.01), (0.01, 0.05), (0.05, 0.3)]
+        .iter()
+        .map(|(a, b)| {
+            format!(
+                "{:.1}–{:.0} %: {:.2}",
+                a * 100.0,
+                b * 100.0,
+                power_exponent(main, *a, *b)
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ");
+    ctx.metric_sized(
+        &format!("fdis3_power_{tag}"),
+        expo,
+        format!("{note}; CDF fit, 2–25 % quantiles (T from {:.3} to {:.3}); other quantile ranges: {others}", main[(0.02 * main.len() as f64) as usize], main[(0.25 * main.len() as f64) as usize]),
+        ctx.opts.quick,
+    );
+    ctx.metric_sized(
+        &format!("fdis3_tail_rate_{tag}"),
+        rate,
+        format!("{note}; survival fit, 50–98 % quantiles"),
+        ctx.opts.quick,
+    );
+    ctx.metric_sized(
+        &format!("fdis3_exp_tail_{tag}"),
+        expness,
+        format!("{note}; R²(ln S vs T) − R²(ln S vs (T − mean)²) over the 50–98 % quantiles"),
+        ctx.opts.quick,
+    );
+}
+
+/// Shielded particles (the paper: min T comes from particles that feel only their own
+/// weight, "this occurs frequently, even inside the pile"): V below twice the V of a row-1
+/// end particle of the monodisperse pile, which carries only its own weight.
+fn shielded(ctx: &Ctx, (tag, note): (&str, &str), ms: &[Vec<Rec>], v0: &VMap) {
+    let own = v0.get(&(1, 1)).cloned().unwrap_or(f64::NAN);
+    let (lo, hi) = (interval(v0, 1, 10, 87).1, interval(v0, 1, 10, 87).2);
+    let sel: Vec<f64> = ms
+        .iter()
+        .flat_map(|m| m.iter())
+        .filter(|r| r.row == 1 && (lo..=hi).contains(&r.index))
+        .map(|r| r.v)
+        .collect();
+    let shielded = sel.iter().filter(|v| **v < 2.0 * own).count();
+    ctx.metric_sized(
+        &format!("fdis3_shielded_{tag}"),
+        shielded as f64 / sel.len().max(1) as f64,
+        format!(
+            "{note}; {shielded} of {} row-1 values (10 ≤ i ≤ 87) below 2 V_own = {:.4} (V_own: a row-1 end particle of the monodisperse pile)",
+            sel.len(),
+            2.0 * own
+        ),
+        ctx.opts.quick,
+    );
 }

@@ -7,6 +7,8 @@ use super::{horizontal_contacts, row, Ctx, Job};
 use crate::draw::plot::{Chart, Series};
 use crate::error::Result;
 use crate::io::ResultSet;
+use crate::observe::StressRecord;
+use std::sync::Arc;
 
 pub fn fig1(ctx: &Ctx) -> Result<()> {
     let a = Job::new("bumpy60_L1_20_smallg", &[]);
@@ -52,55 +54,9 @@ pub fn fig1(ctx: &Ctx) -> Result<()> {
             - r1.iter().map(|s| s.h).fold(f64::INFINITY, f64::min),
         &note,
     );
-    // Force from below on each row-1 particle, against (L1 + 1) m0 g / 2.
-    let g = ra.summary.g;
-    let m0 = ra.summary.m0;
-    let mut below = vec![0.0; ra.particles.len()];
-    // Contacts are listed once per pair (force on i): take either orientation.
-    for c in ra.contacts.iter().filter(|c| c.j >= 0) {
-        let (pi, pj) = (&ra.particles[c.i], &ra.particles[c.j as usize]);
-        if pj.fixed && pi.row == 1 {
-            below[c.i] += c.fz;
-        } else if pi.fixed && pj.row == 1 {
-            below[pj.id] -= c.fz;
-        }
-    }
-    let want = (l1 + 1.0) * m0 * g / 2.0;
-    let ratios: Vec<f64> = r1.iter().map(|s| below[s.id] / want).collect();
-    ctx.metric("fig1a_fz_ratio_mean", mean(ratios.iter().cloned()), &note);
-    ctx.metric(
-        "fig1a_fz_ratio_maxdev",
-        ratios.iter().map(|r| (r - 1.0).abs()).fold(0.0, f64::max),
-        &note,
-    );
-    // The paper's V: force from below only, f_z = d0 σ_zz, scaled by l/(m g).
-    let v_below =
-        mean(r1.iter().map(|s| below[s.id])) * ra.summary.l / ra.summary.d0 / (ra.summary.mass * g);
-    ctx.metric("fig1a_v1_from_below", v_below, &note);
+    from_below(ctx, &ra, &r1, &note);
     ctx.metric("max_overlap_smallg", ra.summary.max_overlap_over_d0, &note);
-    // Buckling at g = 9.81.
-    match &rbuck {
-        Ok(b) => {
-            let rb = row(b, 1);
-            let nb = ctx.size_note(&buck);
-            ctx.metric("buckle_v1_spread", spread(&rb), &nb);
-            ctx.metric(
-                "buckle_horizontal_contacts",
-                horizontal_contacts(b) as f64,
-                &nb,
-            );
-            ctx.metric("max_overlap_g981", b.summary.max_overlap_over_d0, &nb);
-            let ch = Chart::new(
-                "fig1a (g = 9.81 m/s²): the 60° pile L1 = 20 buckles",
-                X_LABEL,
-                "V = S_zz (dimensionless)",
-            )
-            .with(Series::new("g = 0.01", pts(&r1, |s| s.v)))
-            .with(Series::new("g = 9.81", pts(&rb, |s| s.v)));
-            ctx.write("fig1a-g981.svg", ch.svg().as_bytes())?;
-        }
-        Err(e) => ctx.metric("buckle_v1_spread", f64::NAN, e.to_string()),
-    }
+    buckling(ctx, &buck, &rbuck, &r1)?;
     ctx.metric(
         "horizontal_contacts_smallg",
         horizontal_contacts(&ra) as f64,
@@ -141,6 +97,68 @@ pub fn fig1(ctx: &Ctx) -> Result<()> {
             ctx.size_note(job),
             small,
         );
+    }
+    Ok(())
+}
+
+/// Force from below on each row-1 particle, against (L1 + 1) m0 g / 2, and the paper's V
+/// from it.
+fn from_below(ctx: &Ctx, ra: &ResultSet, r1: &[&StressRecord], note: &str) {
+    let l1 = r1.len() as f64;
+    let g = ra.summary.g;
+    let m0 = ra.summary.m0;
+    let mut below = vec![0.0; ra.particles.len()];
+    // Contacts are listed once per pair (force on i): take either orientation.
+    for c in ra.contacts.iter().filter(|c| c.j >= 0) {
+        let (pi, pj) = (&ra.particles[c.i], &ra.particles[c.j as usize]);
+        if pj.fixed && pi.row == 1 {
+            below[c.i] += c.fz;
+        } else if pi.fixed && pj.row == 1 {
+            below[pj.id] -= c.fz;
+        }
+    }
+    let want = (l1 + 1.0) * m0 * g / 2.0;
+    let ratios: Vec<f64> = r1.iter().map(|s| below[s.id] / want).collect();
+    ctx.metric("fig1a_fz_ratio_mean", mean(ratios.iter().cloned()), note);
+    ctx.metric(
+        "fig1a_fz_ratio_maxdev",
+        ratios.iter().map(|r| (r - 1.0).abs()).fold(0.0, f64::max),
+        note,
+    );
+    // The paper's V: force from below only, f_z = d0 σ_zz, scaled by l/(m g).
+    let v_below =
+        mean(r1.iter().map(|s| below[s.id])) * ra.summary.l / ra.summary.d0 / (ra.summary.mass * g);
+    ctx.metric("fig1a_v1_from_below", v_below, note);
+}
+
+/// Buckling at g = 9.81: V(1) against the unbuckled pile's.
+fn buckling(
+    ctx: &Ctx,
+    buck: &Job,
+    rbuck: &Result<Arc<ResultSet>>,
+    r1: &[&StressRecord],
+) -> Result<()> {
+    match &rbuck {
+        Ok(b) => {
+            let rb = row(b, 1);
+            let nb = ctx.size_note(buck);
+            ctx.metric("buckle_v1_spread", spread(&rb), &nb);
+            ctx.metric(
+                "buckle_horizontal_contacts",
+                horizontal_contacts(b) as f64,
+                &nb,
+            );
+            ctx.metric("max_overlap_g981", b.summary.max_overlap_over_d0, &nb);
+            let ch = Chart::new(
+                "fig1a (g = 9.81 m/s²): the 60° pile L1 = 20 buckles",
+                X_LABEL,
+                "V = S_zz (dimensionless)",
+            )
+            .with(Series::new("g = 0.01", pts(r1, |s| s.v)))
+            .with(Series::new("g = 9.81", pts(&rb, |s| s.v)));
+            ctx.write("fig1a-g981.svg", ch.svg().as_bytes())?;
+        }
+        Err(e) => ctx.metric("buckle_v1_spread", f64::NAN, e.to_string()),
     }
     Ok(())
 }

@@ -37,20 +37,7 @@ pub fn fig2(ctx: &Ctx) -> Result<()> {
         c30,
     ];
     let mut rs = ctx.run_all(&jobs);
-    for name in ["flat30_g981_static", "flat60_g981_static"] {
-        match rs.pop() {
-            Some(Err(e)) => ctx.metric(name, 0.0, format!("g = 9.81: {e}")),
-            Some(Ok(r)) => ctx.metric(
-                name,
-                if r.summary.converged { 1.0 } else { 0.0 },
-                format!(
-                    "g = 9.81: converged = {}, max overlap/d0 = {:.3e}",
-                    r.summary.converged, r.summary.max_overlap_over_d0
-                ),
-            ),
-            None => {}
-        }
-    }
+    static_at_981(ctx, &mut rs);
     let rs: Vec<Arc<ResultSet>> = rs.into_iter().collect::<Result<_>>()?;
     let (l40, l100) = if quick {
         ("L0 = 23 (quick)", "L0 = 28 (quick)")
@@ -74,9 +61,76 @@ pub fn fig2(ctx: &Ctx) -> Result<()> {
         &profile_csv(&[("L0=20", &rs[0]), (l40, &rs[1])], &[0]),
     )?;
     ctx.metric("fig2a_dip_20", centre_dip(&p20), ctx.size_note(&a20));
-    // The flat scenes' g = 0.1 is ours (g = 9.81 collapses them): the dip of V(0) against g.
+    g_sweep(ctx, &a20, &a40);
+    ctx.metric_sized("fig2a_dip_40", centre_dip(&p40), ctx.size_note(&a40), quick);
+    let hend = |p: &[&StressRecord]| {
+        let c = p
+            .iter()
+            .filter(|s| (s.x_scaled - 0.5).abs() < 0.1)
+            .map(|s| s.h);
+        match (p.first(), p.last()) {
+            (Some(a), Some(b)) => 0.5 * (a.h + b.h) / mean(c),
+            _ => f64::NAN,
+        }
+    };
+    ctx.metric(
+        "fig2a_h_end_over_centre_20",
+        hend(&p20),
+        ctx.size_note(&a20),
+    );
+    let (p100, p22, pb) = (row(&rs[2], 0), row(&rs[3], 0), row(&rs[4], 1));
+    let lb = l1_of(&bump);
+    let b = Chart::new(
+        "fig2b: V, 30° flat base V(0) against bumpy V(1)",
+        X_LABEL,
+        "V = S_zz (dimensionless)",
+    )
+    .with(Series::new(format!("flat {l100}"), pts(&p100, |s| s.v)))
+    .with(Series::new("flat L0 = 22", pts(&p22, |s| s.v)))
+    .with(Series::new(format!("bumpy {lb}"), pts(&pb, |s| s.v)));
+    let mut csv = profile_csv(&[(l100, &rs[2]), ("L0=22", &rs[3])], &[0]);
+    csv.push_str(
+        profile_csv(&[(lb, &rs[4])], &[1])
+            .split_once('\n')
+            .map(|x| x.1)
+            .unwrap_or(""),
+    );
+    panel(ctx, "fig2b", &b, &csv)?;
+    ctx.metric_sized(
+        "fig2b_dip_100",
+        centre_dip(&p100),
+        ctx.size_note(&b100),
+        quick,
+    );
+    ctx.metric("fig2b_dip_22", centre_dip(&p22), ctx.size_note(&b22));
+    super::structure::flat_zones(ctx, &b100, &rs[2], l100)?;
+    // (c) left half of the bumpy pile, (d) right half of the flat pile, with V over them.
+    let vc: Vec<(f64, f64)> = pts(&pb, |s| s.v);
+    half_network(
+        ctx,
+        "fig2c",
+        (lb, &rs[4]),
+        &format!("bumpy 30° {lb}, left half"),
+        ("V(1)", &vc),
+        (0.0, 0.55),
+    )?;
+    let vd: Vec<(f64, f64)> = pts(&p100, |s| s.v);
+    half_network(
+        ctx,
+        "fig2d",
+        (l100, &rs[2]),
+        &format!("flat 30° {l100}"),
+        ("V(0)", &vd),
+        (0.45, 1.0),
+    )?;
+    Ok(())
+}
+
+/// The flat scenes' g = 0.1 is ours (g = 9.81 collapses them): the dip of V(0) against g.
+fn g_sweep(ctx: &Ctx, a20: &Job, a40: &Job) {
+    let quick = ctx.opts.quick;
     let sweep_g = [0.03, 0.1, 0.3, 1.0, 3.0];
-    let jobs: Vec<Job> = [&a20, &a40]
+    let jobs: Vec<Job> = [a20, a40]
         .iter()
         .flat_map(|j| {
             sweep_g.iter().map(move |g| {
@@ -131,98 +185,56 @@ pub fn fig2(ctx: &Ctx) -> Result<()> {
         ),
         quick,
     );
-    ctx.metric_sized("fig2a_dip_40", centre_dip(&p40), ctx.size_note(&a40), quick);
-    let hend = |p: &[&StressRecord]| {
-        let c = p
-            .iter()
-            .filter(|s| (s.x_scaled - 0.5).abs() < 0.1)
-            .map(|s| s.h);
-        match (p.first(), p.last()) {
-            (Some(a), Some(b)) => 0.5 * (a.h + b.h) / mean(c),
-            _ => f64::NAN,
-        }
-    };
-    ctx.metric(
-        "fig2a_h_end_over_centre_20",
-        hend(&p20),
-        ctx.size_note(&a20),
+}
+
+/// Part `xs` (fractions of the width) of the network of the `series` result, with the
+/// profile `v` = (label, points) dashed over it: SVG and CSV.
+fn half_network(
+    ctx: &Ctx,
+    name: &str,
+    (series, r): (&str, &ResultSet),
+    label: &str,
+    (v, prof): (&str, &[(f64, f64)]),
+    xs: (f64, f64),
+) -> Result<()> {
+    let svg = network::svg(
+        r,
+        None,
+        &NetworkStyle {
+            width_px: 900.0,
+            title: format!("{name}: contact network, {label}; dashed: {v}"),
+            profile: Some(Profile {
+                points: prof.to_vec(),
+                label: v.to_string(),
+            }),
+            crop: Some(Crop {
+                x: xs,
+                z: (0.0, 1.0),
+            }),
+            ..Default::default()
+        },
     );
-    let (p100, p22, pb) = (row(&rs[2], 0), row(&rs[3], 0), row(&rs[4], 1));
-    let lb = l1_of(&bump);
-    let b = Chart::new(
-        "fig2b: V, 30° flat base V(0) against bumpy V(1)",
-        X_LABEL,
-        "V = S_zz (dimensionless)",
+    ctx.write(&format!("{name}.svg"), svg.as_bytes())?;
+    ctx.write(
+        &format!("{name}.csv"),
+        network_csv(&[(series, r)]).as_bytes(),
     )
-    .with(Series::new(format!("flat {l100}"), pts(&p100, |s| s.v)))
-    .with(Series::new("flat L0 = 22", pts(&p22, |s| s.v)))
-    .with(Series::new(format!("bumpy {lb}"), pts(&pb, |s| s.v)));
-    let mut csv = profile_csv(&[(l100, &rs[2]), ("L0=22", &rs[3])], &[0]);
-    csv.push_str(
-        profile_csv(&[(lb, &rs[4])], &[1])
-            .split_once('\n')
-            .map(|x| x.1)
-            .unwrap_or(""),
-    );
-    panel(ctx, "fig2b", &b, &csv)?;
-    ctx.metric_sized(
-        "fig2b_dip_100",
-        centre_dip(&p100),
-        ctx.size_note(&b100),
-        quick,
-    );
-    ctx.metric("fig2b_dip_22", centre_dip(&p22), ctx.size_note(&b22));
-    super::structure::flat_zones(ctx, &b100, &rs[2], l100)?;
-    // (c) left half of the bumpy pile, (d) right half of the flat pile, with V over them.
-    let half_network = |name: &str,
-                        r: &ResultSet,
-                        series: &str,
-                        label: &str,
-                        v: &str,
-                        prof: &[(f64, f64)],
-                        xs: (f64, f64)| {
-        let svg = network::svg(
-            r,
-            None,
-            &NetworkStyle {
-                width_px: 900.0,
-                title: format!("{name}: contact network, {label}; dashed: {v}"),
-                profile: Some(Profile {
-                    points: prof.to_vec(),
-                    label: v.to_string(),
-                }),
-                crop: Some(Crop {
-                    x: xs,
-                    z: (0.0, 1.0),
-                }),
-                ..Default::default()
-            },
-        );
-        ctx.write(&format!("{name}.svg"), svg.as_bytes())?;
-        ctx.write(
-            &format!("{name}.csv"),
-            network_csv(&[(series, r)]).as_bytes(),
-        )
-    };
-    let vc: Vec<(f64, f64)> = pts(&pb, |s| s.v);
-    half_network(
-        "fig2c",
-        &rs[4],
-        lb,
-        &format!("bumpy 30° {lb}, left half"),
-        "V(1)",
-        &vc,
-        (0.0, 0.55),
-    )?;
-    let vd: Vec<(f64, f64)> = pts(&p100, |s| s.v);
-    half_network(
-        "fig2d",
-        &rs[2],
-        l100,
-        &format!("flat 30° {l100}"),
-        "V(0)",
-        &vd,
-        (0.45, 1.0),
-    )?;
-    Ok(())
+}
+
+/// The paper's g = 9.81 on a flat base: does the pile stay static? (The last two runs.)
+fn static_at_981(ctx: &Ctx, rs: &mut Vec<Result<Arc<ResultSet>>>) {
+    for name in ["flat30_g981_static", "flat60_g981_static"] {
+        match rs.pop() {
+            Some(Err(e)) => ctx.metric(name, 0.0, format!("g = 9.81: {e}")),
+            Some(Ok(r)) => ctx.metric(
+                name,
+                if r.summary.converged { 1.0 } else { 0.0 },
+                format!(
+                    "g = 9.81: converged = {}, max overlap/d0 = {:.3e}",
+                    r.summary.converged, r.summary.max_overlap_over_d0
+                ),
+            ),
+            None => {}
+        }
+    }
 }

@@ -69,12 +69,18 @@ pub fn figt(ctx: &Ctx) -> Result<()> {
         true,
     )?;
     ctx.write("figt-d.csv", axes_csv(&[("R = 7", r7)]).as_bytes())?;
-    // Minima along the 60° lines: from the vacancy (row 7) down 6 rows, ±3 d0 in x.
-    let v0 = mean(p1.iter().map(|s| s.v));
+    line_minima(ctx, &rs[1..], mean(p1.iter().map(|s| s.v)));
+    Ok(())
+}
+
+/// Minima along the 60° lines: from the vacancy (row 7) down 6 rows, ±3 d0 in x; the jump
+/// outside them and the asymmetry about the vacancy, against the complete pile's mean V(1)
+/// `v0`.
+fn line_minima(ctx: &Ctx, vacant: &[Arc<ResultSet>], v0: f64) {
     let mut lines_min = 0usize;
     let mut all_jump = true;
     let mut notes = Vec::new();
-    for ((scene, rr), r) in FIGT.iter().zip(&rs[1..]) {
+    for ((scene, rr), r) in FIGT.iter().zip(vacant) {
         let d0 = r.summary.d0;
         let row0: Vec<_> = r.particles.iter().filter(|p| p.row == 0).collect();
         let axis = mean(row0.iter().map(|p| p.x));
@@ -169,5 +175,4 @@ pub fn figt(ctx: &Ctx) -> Result<()> {
         if all_jump { 1.0 } else { 0.0 },
         notes.join(" | "),
     );
-    Ok(())
 }

@@ -195,59 +195,7 @@ fn fnet_g_sweep(ctx: &Ctx) -> Result<()> {
         &ch.log(true, false),
         &csv_text(&["series", "g", "xi", "dip", "horizontal_contacts"], &rows),
     )?;
-    // Fixed principal axes across g: std of φ(1) over the outer parts (as fphi).
-    let mut fpa = Vec::new();
-    for (ci, (_, _, c)) in cs.iter().enumerate() {
-        if *c == 0.0 {
-            continue;
-        }
-        for (gi, g) in gs.iter().enumerate() {
-            fpa.push((ci, *g, outer_phi_std(&rs[ci * gs.len() + gi]).0));
-        }
-    }
-    let fsweep = |ci: usize| {
-        fpa.iter()
-            .filter(|x| x.0 == ci)
-            .map(|(_, g, s)| format!("g={g}: {s:.2}°"))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    let fat = |ci: usize, g: f64| {
-        fpa.iter()
-            .find(|x| x.0 == ci && (x.1 - g).abs() < 1e-9)
-            .map_or(f64::NAN, |x| x.2)
-    };
-    // Largest g up to which every smaller swept g has FPA (std φ < 2°) for c = −1/750.
-    let mut up: Vec<(f64, f64)> = fpa
-        .iter()
-        .filter(|x| x.0 == 1)
-        .map(|x| (x.1, x.2))
-        .collect();
-    up.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let fgmax = up
-        .iter()
-        .take_while(|x| x.1 < 2.0)
-        .map(|x| x.0)
-        .fold(f64::NAN, f64::max);
-    ctx.metric_sized(
-        "fphi_outer_std_m1_750_g1",
-        fat(1, 1.0),
-        format!(
-            "g = 1; c = -1/750: {}; c = -1/150: {}",
-            fsweep(1),
-            fsweep(2)
-        ),
-        false,
-    );
-    ctx.metric_sized(
-        "fphi_fpa_m1_750_gmax",
-        fgmax,
-        format!(
-            "largest swept g up to which every smaller g has std φ < 2° for c = -1/750: {}",
-            fsweep(1)
-        ),
-        quick_sweep(ctx),
-    );
+    sweep_axes(ctx, cs, gs, &rs);
     let gi = |g: f64| gs.iter().position(|x| (x - g).abs() < 1e-9);
     let at = |ci: usize, g: f64| gi(g).map_or(f64::NAN, |k| dip[&(ci, k)]);
     let sweep = |ci: usize| {
@@ -370,4 +318,61 @@ fn outer_phi_std(r: &ResultSet) -> (f64, f64) {
     let sd =
         (outer.iter().map(|p| (p - m).powi(2)).sum::<f64>() / outer.len().max(1) as f64).sqrt();
     (sd, m)
+}
+
+/// Fixed principal axes across g: std of φ(1) over the outer parts (as fphi), for the swept
+/// scenes `cs` (scene, label, |c|) at every g of `gs` (`rs` in that order).
+fn sweep_axes(ctx: &Ctx, cs: &[(&str, &str, f64)], gs: &[f64], rs: &[Arc<ResultSet>]) {
+    let mut fpa = Vec::new();
+    for (ci, (_, _, c)) in cs.iter().enumerate() {
+        if *c == 0.0 {
+            continue;
+        }
+        for (gi, g) in gs.iter().enumerate() {
+            fpa.push((ci, *g, outer_phi_std(&rs[ci * gs.len() + gi]).0));
+        }
+    }
+    let fsweep = |ci: usize| {
+        fpa.iter()
+            .filter(|x| x.0 == ci)
+            .map(|(_, g, s)| format!("g={g}: {s:.2}°"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let fat = |ci: usize, g: f64| {
+        fpa.iter()
+            .find(|x| x.0 == ci && (x.1 - g).abs() < 1e-9)
+            .map_or(f64::NAN, |x| x.2)
+    };
+    // Largest g up to which every smaller swept g has FPA (std φ < 2°) for c = −1/750.
+    let mut up: Vec<(f64, f64)> = fpa
+        .iter()
+        .filter(|x| x.0 == 1)
+        .map(|x| (x.1, x.2))
+        .collect();
+    up.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let fgmax = up
+        .iter()
+        .take_while(|x| x.1 < 2.0)
+        .map(|x| x.0)
+        .fold(f64::NAN, f64::max);
+    ctx.metric_sized(
+        "fphi_outer_std_m1_750_g1",
+        fat(1, 1.0),
+        format!(
+            "g = 1; c = -1/750: {}; c = -1/150: {}",
+            fsweep(1),
+            fsweep(2)
+        ),
+        false,
+    );
+    ctx.metric_sized(
+        "fphi_fpa_m1_750_gmax",
+        fgmax,
+        format!(
+            "largest swept g up to which every smaller g has std φ < 2° for c = -1/750: {}",
+            fsweep(1)
+        ),
+        quick_sweep(ctx),
+    );
 }

@@ -16,6 +16,7 @@ pub mod fig3;
 pub mod figt;
 pub mod fnet;
 pub mod panels;
+pub mod stats;
 pub mod structure;
 
 use crate::error::{Error, Result};

@@ -208,6 +208,21 @@ fn draw_map(
     // Principal axes every `every` d0 (at most ~45 across), arms ∝ the eigenvalues.
     let every = ((x1 - x0) / 45.0).ceil().max(1.0);
     let stride = ((every / h).round() as usize).max(1);
+    chart.draw_series(crosses(map, d0, stride))?;
+    colour_bar(&bar, vmin, vmax)?;
+    main.draw(&Text::new(
+        format!("crosses: principal axes of sigma every {every} d0, arm length ∝ eigenvalue (black compressive, blue tensile)"),
+        (70, (main.dim_in_pixel().1 - 20) as i32),
+        ("sans-serif", 12),
+    ))?;
+    Ok(())
+}
+
+/// Crosses of the principal axes of σ at every `stride`-th grid node, arms ∝ the eigenvalues
+/// (black compressive, blue tensile), in d0.
+fn crosses(map: &FieldMap, d0: f64, stride: usize) -> Vec<PathElement<(f64, f64)>> {
+    let g = &map.grid;
+    let h = g.h / d0;
     let mut emax = 0.0f64;
     for v in &map.values {
         let (a, b, _) = principal(v.s[0], v.s[1], v.s[2]);
@@ -235,10 +250,18 @@ fn draw_map(
             }
         }
     }
-    chart.draw_series(crosses)?;
-    // Colour bar.
+    crosses
+}
+
+/// The colour bar of σ_zz from `vmin` to `vmax` (in m0 g / d0).
+fn colour_bar(
+    bar: &DrawingArea<SVGBackend, Shift>,
+    vmin: f64,
+    vmax: f64,
+) -> std::result::Result<(), Box<dyn std::error::Error>> {
+    let span = (vmax - vmin).max(1e-300);
     let fb = ticks(span);
-    let mut cb = ChartBuilder::on(&bar)
+    let mut cb = ChartBuilder::on(bar)
         .margin_top(50)
         .margin_bottom(86)
         .margin_right(10)
@@ -263,11 +286,6 @@ fn draw_map(
             colour((k as f64 + 0.5) / n as f64).filled(),
         )
     }))?;
-    main.draw(&Text::new(
-        format!("crosses: principal axes of sigma every {every} d0, arm length ∝ eigenvalue (black compressive, blue tensile)"),
-        (70, (main.dim_in_pixel().1 - 20) as i32),
-        ("sans-serif", 12),
-    ))?;
     Ok(())
 }
 
