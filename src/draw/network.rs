@@ -307,3 +307,101 @@ fn legend(s: &mut String, entries: &[(String, String)]) {
         x += 13.0 + 6.0 * label.chars().count() as f64 + 12.0;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fixture() -> ResultSet {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/result");
+        ResultSet::read(&dir).expect("the fixture result reads")
+    }
+
+    fn attr(svg: &str, key: &str) -> f64 {
+        let i = svg.find(&format!(" {key}=\"")).expect(key) + key.len() + 3;
+        let j = svg[i..].find('"').expect("closing quote") + i;
+        svg[i..j].parse().expect("a number")
+    }
+
+    #[test]
+    fn a_network_has_one_line_per_contact_and_its_title() {
+        let r = fixture();
+        let style = NetworkStyle {
+            title: "a < b".into(),
+            ..Default::default()
+        };
+        let svg = svg(&r, None, &style);
+        assert_eq!(svg.matches("<line ").count(), r.contacts.len());
+        assert!(
+            svg.contains(r#"<text x="6" y="14">a &lt; b</text>"#),
+            "{svg}"
+        );
+        assert_eq!(attr(&svg, "width"), 900.0);
+    }
+
+    #[test]
+    fn a_zoom_shows_part_of_the_drawing_with_the_title_on_top() {
+        let r = fixture();
+        let full = draw(&r, None, &NetworkStyle::default()).expect("particles");
+        let style = NetworkStyle {
+            title: "zoom".into(),
+            crop: Some(Crop {
+                x: (0.0, 0.5),
+                z: (0.0, 1.0),
+            }),
+            ..Default::default()
+        };
+        let svg = svg(&r, None, &style);
+        assert_eq!(attr(&svg, "width"), whole_px(0.5 * full.width * 1.5));
+        assert!(svg.contains(&format!("viewBox=\"0.0 0.0 {:.1} ", 0.5 * full.width)));
+        // The title is drawn last, inside the view.
+        let tail = &svg[svg.rfind("<rect").expect("band")..];
+        assert!(tail.contains(">zoom</text></svg>"), "{tail}");
+        assert_eq!(svg.matches(">zoom<").count(), 1);
+    }
+
+    #[test]
+    fn overlays_follow_the_network() {
+        let r = fixture();
+        let style = NetworkStyle {
+            profile: Some(Profile {
+                points: vec![(0.0, 1.0), (1.0, 2.0)],
+                label: "V".into(),
+            }),
+            legend: vec![("#123456".into(), "z=6".into())],
+            ..Default::default()
+        };
+        let svg = svg(&r, None, &style);
+        assert!(
+            svg.contains(
+                r##"stroke-dasharray="6,4"/><text x="640" y="28" fill="#d62728">V</text>"##
+            ),
+            "{svg}"
+        );
+        assert!(
+            svg.contains(
+                r##"fill="#123456"/><text x="19" y="29" font-size="11">z=6</text></svg>"##
+            ),
+            "{svg}"
+        );
+        // The highest point of the profile is at 90 % of the pile's height.
+        let h = attr(&svg, "height");
+        let path = &svg[svg.find("<path d=\"M").expect("profile")..];
+        let z: f64 = path
+            .split(' ')
+            .nth(2)
+            .and_then(|p| p.split(',').nth(1))
+            .and_then(|v| v.parse().ok())
+            .expect("second point");
+        assert!((z - (h - 0.9 * (h - 30.0))).abs() < 1.0, "{z} {h}");
+    }
+
+    #[test]
+    fn no_particles_draw_nothing() {
+        let mut r = fixture();
+        r.particles.clear();
+        r.contacts.clear();
+        assert!(draw(&r, None, &NetworkStyle::default()).is_none());
+        assert_eq!(svg(&r, None, &NetworkStyle::default()), "");
+    }
+}
