@@ -5,6 +5,7 @@
 //! - [`network`]: contact networks ([`network::NetworkStyle`]: discs, contacts, highlights,
 //!   principal axes, and the overlays a figure needs: a profile over the network, a colour
 //!   legend, a zoom into part of it);
+//! - [`fields`]: colour maps of coarse-grained fields and the row profile V(X);
 //! - [`Drawing`], [`stack`] and [`grid`]: whole drawings placed into one SVG.
 //!
 //! No caller edits the text of an SVG: a drawing is built from its description in one pass,
@@ -12,6 +13,7 @@
 
 mod bars;
 mod chart;
+pub mod fields;
 mod frame;
 pub mod network;
 pub mod plot;
