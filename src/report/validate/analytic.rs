@@ -9,7 +9,7 @@ use crate::observe::profile;
 use crate::scene::{IntegratorKind, Material};
 
 /// Analytic checks of the native solver: collisions against the closed forms for every
-/// integrator (tolerances as in tests/collision.rs: 0.6 dt/t_c for ε, one step for t_c).
+/// integrator (tolerances as in tests/it/collision.rs: 0.6 dt/t_c for ε, one step for t_c).
 pub fn analytic_checks() -> Vec<AnalyticCheck> {
     let m = Material::default();
     let law = ContactLaw {

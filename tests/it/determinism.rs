@@ -1,6 +1,6 @@
 //! The same scene and seed give bit-identical output files.
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 

@@ -1,14 +1,12 @@
 //! The main job: `pilestress validate --quick` passes on this machine, says which peers it
 //! skipped, and writes a self-contained report that renders in a browser.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::Command;
 
-fn required(what: &str) -> bool {
-    std::env::var("PILESTRESS_REQUIRE_PEERS").is_ok_and(|v| v.split(',').any(|p| p.trim() == what))
-}
+use crate::common::required;
 
 fn chromium() -> Option<std::path::PathBuf> {
     ["/usr/bin/chromium", "/usr/bin/chromium-browser"]

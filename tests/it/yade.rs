@@ -73,12 +73,7 @@ const PINNED: [Case; 3] = [
 ];
 
 fn required() -> bool {
-    std::env::var("PILESTRESS_REQUIRE_PEERS")
-        .map(|v| {
-            v.split(|c: char| c == ',' || c.is_whitespace())
-                .any(|w| w == "yade")
-        })
-        .unwrap_or(false)
+    crate::common::required("yade")
 }
 
 /// The YADE binary, or None (after a note) when it is absent and not required.

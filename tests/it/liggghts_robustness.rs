@@ -3,9 +3,8 @@
 //! output (LIGGGHTS runs with `-log none`), never a panic or a hang, and must leave no
 //! result directory behind.
 
-mod common;
 
-use common::family::{self, atom_rows as rows, atoms_dump, Outcome, ATOMS_HEADER as HEADER};
+use crate::common::family::{self, atom_rows as rows, atoms_dump, Outcome, ATOMS_HEADER as HEADER};
 use std::path::{Path, PathBuf};
 
 /// A fake `liggghts`: `-h` prints a banner; otherwise runs `body` in the work folder.

@@ -3,7 +3,7 @@
 //! `--out`, lets no scene name steer a path, and uses exit status 2 only for "did not
 //! converge / disagree".
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -1,7 +1,7 @@
 //! `pilestress bench --quick` writes its tables and charts (from any directory), and the
 //! measured stability limits agree with theory.
 
-mod common;
+use crate::common;
 
 use std::process::Command;
 

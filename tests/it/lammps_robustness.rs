@@ -2,9 +2,8 @@
 //! each must give a clear engine error carrying the log tail, never a panic or a hang, and
 //! must leave no result directory behind.
 
-mod common;
 
-use common::family::{
+use crate::common::family::{
     self, atom_rows as rows, atoms_dump, writes_dumps, Outcome, ATOMS_HEADER as HEADER,
 };
 use std::path::{Path, PathBuf};

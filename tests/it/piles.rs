@@ -1,6 +1,6 @@
 //! Static piles against analytic results and exact invariants.
 
-mod common;
+use crate::common;
 
 use pilestress::io::ResultSet;
 use pilestress::observe::profile;

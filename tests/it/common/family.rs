@@ -1,4 +1,4 @@
-//! Helpers of the LAMMPS-family peer tests (tests/lammps*.rs, tests/liggghts*.rs): the two
+//! Helpers of the LAMMPS-family peer tests (tests/it/lammps*.rs, tests/it/liggghts*.rs): the two
 //! peers are checked the same way, so the checks are written once, named by engine.
 
 use super::{
@@ -28,9 +28,7 @@ pub fn scene_file(name: &str) -> String {
 /// The peer binary, or None (with a message) when it is absent and not required by
 /// `PILESTRESS_REQUIRE_PEERS`.
 pub fn peer_binary(engine: &str, title: &str, env_var: &str, program: &str) -> Option<PathBuf> {
-    let required = std::env::var("PILESTRESS_REQUIRE_PEERS")
-        .map(|v| v.to_lowercase().contains(engine))
-        .unwrap_or(false);
+    let required = super::required(engine);
     match find_binary(None, env_var, &[program]) {
         Some(b) if b.is_file() => Some(b),
         _ => {

@@ -1,7 +1,7 @@
 //! The quasi-static solver against MD: same static state on well-posed scenes, the buckling
 //! indicator, exact invariants, determinism, and (ignored) the speed-up.
 
-mod common;
+use crate::common;
 
 use pilestress::io::ResultSet;
 use pilestress::observe::contact_key;

@@ -4,6 +4,16 @@
 
 pub mod family;
 
+/// Whether `PILESTRESS_REQUIRE_PEERS` names `what` (names separated by commas or spaces, any
+/// case): a test that needs a missing program then fails instead of skipping. CI names every
+/// peer and viewer, so nothing it can run is skipped there.
+pub fn required(what: &str) -> bool {
+    std::env::var("PILESTRESS_REQUIRE_PEERS").is_ok_and(|v| {
+        v.split(|c: char| c == ',' || c.is_whitespace())
+            .any(|w| w.eq_ignore_ascii_case(what))
+    })
+}
+
 use pilestress::io::ResultSet;
 use pilestress::observe::{contact_key, profile};
 use pilestress::scene::Scene;

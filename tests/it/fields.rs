@@ -2,7 +2,7 @@
 //! Goldhirsch/Weinhart contact stress satisfies, checked on a native run of the small-g 60°
 //! pile and on LAMMPS's pinned result of the same scene.
 
-mod common;
+use crate::common;
 
 use pilestress::io::ResultSet;
 use pilestress::observe::fields::{

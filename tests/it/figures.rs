@@ -253,13 +253,11 @@ fn v_by_particle(p: &Path) -> BTreeMap<(String, String), f64> {
 /// `--engine lammps --only fig1 --quick` draws the same V(1) as the native solver (both by
 /// MD, same start and ramp). Skipped without `lmp`, a failure then if PILESTRESS_REQUIRE_PEERS
 /// names lammps. Tolerance 1e-6 on V (~1): measured 2.3e-9 (the CSV's 10 digits and the two
-/// stopping rules, 5e-13..5e-8 relative in tests/lammps.rs); a physics mismatch (mass, ramp,
+/// stopping rules, 5e-13..5e-8 relative in tests/it/lammps.rs); a physics mismatch (mass, ramp,
 /// dashpot) shows at 1e-4 or more.
 #[test]
 fn figures_lammps_fig1_matches_native() {
-    let required = std::env::var("PILESTRESS_REQUIRE_PEERS")
-        .map(|v| v.to_lowercase().contains("lammps"))
-        .unwrap_or(false);
+    let required = crate::common::required("lammps");
     if pilestress::engines::find_binary(None, pilestress::engines::lammps::ENV_VAR, &["lmp"])
         .is_none()
     {

@@ -2,7 +2,7 @@
 //! must contain on `# expect:` lines. Each must fail with exit code 1, name the key, and
 //! leave no output directory behind (and an existing one untouched).
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::Command;

@@ -22,10 +22,10 @@
 //! so its stop step can only be later than with the exact PE: the own-stop comparison is
 //! bounded by the drift the criteria allow, as for LAMMPS.
 
-mod common;
+use crate::common;
 
-use common::family::{self, Case};
-use common::stress_deviation;
+use crate::common::family::{self, Case};
+use crate::common::stress_deviation;
 use pilestress::engines::liggghts::{self, Liggghts};
 use std::path::PathBuf;
 

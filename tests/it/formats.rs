@@ -4,7 +4,7 @@
 //! OVITO Python module (`ovito.io.import_file`). A missing client is a skip note, a failure
 //! when `PILESTRESS_REQUIRE_PEERS` names it (`paraview`, `ovito`).
 
-mod common;
+use crate::common;
 
 use pilestress::io::ResultSet;
 use serde_json::Value;
@@ -37,11 +37,7 @@ fn results() -> &'static Vec<Written> {
     .1
 }
 
-fn required(client: &str) -> bool {
-    std::env::var("PILESTRESS_REQUIRE_PEERS")
-        .map(|v| v.split(',').any(|s| s.trim() == client))
-        .unwrap_or(false)
-}
+use crate::common::required;
 
 /// Runs `program args... script files...`; None (with a note) when the client is missing.
 fn client(

@@ -23,9 +23,8 @@
 //!   the criteria: measured 5e-13 where both stop at the same check, 3.5e-9 (smallg, 3
 //!   checks apart) and 4.8e-8 (fig2b, 34 checks apart); tolerance 2e-7.
 
-mod common;
 
-use common::family::{self, Case};
+use crate::common::family::{self, Case};
 use pilestress::engines::lammps::{self, Lammps};
 use std::path::PathBuf;
 
@@ -122,7 +121,7 @@ fn native_agrees_with_pinned_lammps_buckled_pile() {
 
 #[test]
 fn committed_decks_are_current() {
-    // Decks of the other LAMMPS-family peer live in a subfolder (tests/liggghts.rs).
+    // Decks of the other LAMMPS-family peer live in a subfolder (tests/it/liggghts.rs).
     family::committed_decks_are_current(&Lammps, "lammps_inputs", Some("liggghts"));
 }
 
