@@ -421,19 +421,7 @@ pub fn fdis2(ctx: &Ctx) -> Result<()> {
         },
     );
     ctx.write("fdis2-c.svg", c.as_bytes())?;
-    let mut rows = Vec::new();
-    for c in r.contacts.iter().filter(|c| c.j >= 0) {
-        let (p, q) = (&r.particles[c.i], &r.particles[c.j as usize]);
-        rows.push(vec![
-            c.i.to_string(),
-            c.j.to_string(),
-            f(p.x),
-            f(p.z),
-            f(q.x),
-            f(q.z),
-            f(c.fn_),
-        ]);
-    }
+    let rows = super::panels::contact_rows(&r);
     let csv = csv_text(&["i", "j", "xi", "zi", "xj", "zj", "fn_N"], &rows);
     ctx.write("fdis2-a.csv", csv.as_bytes())?;
     ctx.write("fdis2-b.csv", csv.as_bytes())?;

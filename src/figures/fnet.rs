@@ -18,6 +18,14 @@ const FNET: &[(&str, &str, &str)] = &[
     ("fnet_bumpy30_L1_19_c_m1_150", "c = -1/150", "m1_150"),
 ];
 
+/// The runs of `fnet_runs` with their legend labels.
+fn labelled(rs: &[Arc<ResultSet>]) -> Vec<(&str, &ResultSet)> {
+    FNET.iter()
+        .zip(rs)
+        .map(|((_, l, _), r)| (*l, &**r))
+        .collect()
+}
+
 fn fnet_runs(ctx: &Ctx) -> Result<Vec<Arc<ResultSet>>> {
     let jobs: Vec<Job> = FNET.iter().map(|(s, _, _)| Job::new(s, &[])).collect();
     ctx.run_all(&jobs).into_iter().collect()
@@ -25,11 +33,7 @@ fn fnet_runs(ctx: &Ctx) -> Result<Vec<Arc<ResultSet>>> {
 
 pub fn fnet(ctx: &Ctx) -> Result<()> {
     let rs = fnet_runs(ctx)?;
-    let items: Vec<(&str, &ResultSet)> = FNET
-        .iter()
-        .zip(&rs)
-        .map(|((_, l, _), r)| (*l, &**r))
-        .collect();
+    let items = labelled(&rs);
     let csv = profile_csv(&items, &[1]);
     for (panel_name, pick, y) in [
         ("fnet-a", 0usize, "V = S_zz (dimensionless)"),
@@ -259,11 +263,7 @@ fn fnet_g_sweep(ctx: &Ctx) -> Result<()> {
 
 pub fn fphi(ctx: &Ctx) -> Result<()> {
     let rs = fnet_runs(ctx)?;
-    let items: Vec<(&str, &ResultSet)> = FNET
-        .iter()
-        .zip(&rs)
-        .map(|((_, l, _), r)| (*l, &**r))
-        .collect();
+    let items = labelled(&rs);
     let csv = profile_csv(&items, &[1]);
     let mut a = Chart::new(
         "fphi-a: angle φ(1) of the major principal axis, 30° bumpy L1 = 19",

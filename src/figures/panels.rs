@@ -79,22 +79,29 @@ pub(super) fn net(ctx: &Ctx, name: &str, r: &ResultSet, title: &str, axes: bool)
     Ok(svg)
 }
 
+/// Rows `i, j, xi, zi, xj, zj, fn_N` of the particle-particle contacts of `r`.
+pub(super) fn contact_rows(r: &ResultSet) -> Vec<Vec<String>> {
+    let row = |c: &crate::observe::Contact| {
+        let (a, b) = (&r.particles[c.i], &r.particles[c.j as usize]);
+        vec![
+            c.i.to_string(),
+            c.j.to_string(),
+            f(a.x),
+            f(a.z),
+            f(b.x),
+            f(b.z),
+            f(c.fn_),
+        ]
+    };
+    r.contacts.iter().filter(|c| c.j >= 0).map(row).collect()
+}
+
 /// CSV of a contact network (positions and forces) for a network panel.
 pub(super) fn network_csv(items: &[(&str, &ResultSet)]) -> String {
     let mut out = Vec::new();
     for (label, r) in items {
-        for c in r.contacts.iter().filter(|c| c.j >= 0) {
-            let (a, b) = (&r.particles[c.i], &r.particles[c.j as usize]);
-            out.push(vec![
-                label.to_string(),
-                c.i.to_string(),
-                c.j.to_string(),
-                f(a.x),
-                f(a.z),
-                f(b.x),
-                f(b.z),
-                f(c.fn_),
-            ]);
+        for row in contact_rows(r) {
+            out.push(std::iter::once(label.to_string()).chain(row).collect());
         }
     }
     csv_text(&["series", "i", "j", "xi", "zi", "xj", "zj", "fn_N"], &out)

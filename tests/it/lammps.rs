@@ -23,7 +23,6 @@
 //!   the criteria: measured 5e-13 where both stop at the same check, 3.5e-9 (smallg, 3
 //!   checks apart) and 4.8e-8 (fig2b, 34 checks apart); tolerance 2e-7.
 
-
 use crate::common::family::{self, Case};
 use pilestress::engines::lammps::{self, Lammps};
 use std::path::PathBuf;

@@ -2,7 +2,6 @@
 //! each must give a clear engine error carrying the log tail, never a panic or a hang, and
 //! must leave no result directory behind.
 
-
 use crate::common::family::{
     self, atom_rows as rows, atoms_dump, writes_dumps, Outcome, ATOMS_HEADER as HEADER,
 };

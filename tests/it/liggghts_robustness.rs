@@ -3,7 +3,6 @@
 //! output (LIGGGHTS runs with `-log none`), never a panic or a hang, and must leave no
 //! result directory behind.
 
-
 use crate::common::family::{self, atom_rows as rows, atoms_dump, Outcome, ATOMS_HEADER as HEADER};
 use std::path::{Path, PathBuf};
 
