@@ -22,10 +22,10 @@ fn scene() -> Scene {
 const BANNER: &str = "echo 'Welcome to Yade 2023.02a'
 echo 'TCP python prompt on localhost:9000, auth cookie `abc`'
 echo 'XMLRPC info provider on http://localhost:21000'
-echo 'Running script pile.py'
+echo 'Running script driver.py'
 ";
 
-/// Write an executable fake yade; it is called as `yade -n -x pile.py out` in the deck dir.
+/// Write an executable fake yade; it is called as `yade -n -x driver.py out` in the deck dir.
 fn fake(dir: &Path, body: &str) -> PathBuf {
     let p = dir.join("yade");
     std::fs::write(&p, format!("#!/bin/sh\n{BANNER}{body}\n")).unwrap();
@@ -301,7 +301,7 @@ fn cli_without_yade_on_path_says_how_to_get_it() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(
-        err.contains("yade binary was not found") && err.contains("PILESTRESS_YADE"),
+        err.contains("YADE binary was not found") && err.contains("PILESTRESS_YADE"),
         "{err}"
     );
     assert!(!dir.path().join("res").exists());
@@ -325,7 +325,7 @@ fn cli_export_writes_the_deck() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let py = std::fs::read_to_string(deck.join("pile.py")).unwrap();
+    let py = std::fs::read_to_string(deck.join("params.py")).unwrap();
     assert!(
         py.contains("FLOOR_Z = 0.0"),
         "flat base: the floor is in the deck"
@@ -336,4 +336,7 @@ fn cli_export_writes_the_deck() {
     );
     let csv = std::fs::read_to_string(deck.join("initial.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 15);
+    // Self-contained: the one driver comes along.
+    let driver = std::fs::read_to_string(deck.join("driver.py")).unwrap();
+    assert_eq!(driver, pilestress::engines::yade::DRIVER);
 }

@@ -1,18 +1,17 @@
 //! The command line: parses arguments into typed options and calls the library.
 
-use crate::compare;
 use crate::engines::{self, PeerOptions};
 use crate::error::{Error, Result};
 use crate::io::output::WorkLock;
 use crate::io::{Kind, Out, ResultSet};
 use crate::scene::Scene;
-use crate::solver::{self, RunOptions};
 use clap::Parser;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 mod args;
-pub use args::{Cli, Command, PeerArgs};
+mod commands;
+pub use args::*;
 
 impl PeerArgs {
     fn options(&self, scene_file: &Path, keep: Option<&Path>) -> PeerOptions {
@@ -200,266 +199,19 @@ pub fn run_peer(engine: &str, scene: &Path, out: &Path, args: &PeerArgs) -> Resu
     Ok(if res.summary.converged { 0 } else { 2 })
 }
 
-/// Exit status: 0 success, 1 error, 2 "ran but did not converge / did not agree".
+/// Exit status: 0 success, 1 error, 2 "ran but did not converge / did not agree". Each
+/// subcommand is one function of `commands`.
 pub fn run(cli: Cli) -> Result<i32> {
     match cli.command {
-        Command::Run {
-            scene,
-            out,
-            set,
-            allow_unstable,
-            isa,
-            force,
-        } => {
-            let sc = Scene::load(&scene, &set)?;
-            let target = Out::new(&out, Kind::Result, force);
-            target.check()?;
-            let opts = RunOptions {
-                allow_unstable,
-                progress: true,
-                scene_file: scene.display().to_string(),
-                isa,
-            };
-            let res = solver::run(&sc, &opts)?;
-            res.write_out(&target)?;
-            print_summary(&res, &out, false);
-            Ok(if res.summary.converged { 0 } else { 2 })
-        }
-        Command::Bench {
-            quick,
-            out,
-            scenes,
-            engines,
-            force,
-        } => {
-            let opts = crate::bench::BenchOptions {
-                quick,
-                scenes,
-                engines: without_none(engines),
-                force,
-            };
-            let r = crate::bench::run(&opts, &out)?;
-            print!("{}", crate::bench::summary_text(&r));
-            println!("tables and charts in {}", out.display());
-            Ok(0)
-        }
-        Command::Figures {
-            only,
-            quick,
-            method,
-            engine,
-            out,
-            force,
-        } => {
-            let opts = crate::figures::FigureOptions {
-                quick,
-                only,
-                method,
-                engine,
-                force,
-            };
-            let table = crate::figures::run(&opts, &out)?;
-            print!("{table}");
-            println!("figures, claims.md and claims.csv in {}", out.display());
-            Ok(0)
-        }
-        Command::Validate {
-            engines,
-            scenes,
-            pinned,
-            quick,
-            report,
-            claims,
-            force,
-            timeout,
-        } => {
-            let opts = crate::report::validate::ValidateOptions {
-                engines: without_none(engines),
-                scenes,
-                pinned,
-                quick,
-                report: report.clone(),
-                claims,
-                force,
-                time_limit: Duration::from_secs(timeout),
-            };
-            let v = crate::report::validate::run(&opts)?;
-            for (e, ver) in &v.engines {
-                println!("engine {e}: {ver}");
-            }
-            for s in &v.skipped {
-                println!("skipped {s}");
-            }
-            for a in v.analytic.iter().filter(|a| !a.passed) {
-                println!(
-                    "analytic check FAILED: {} = {:e} (expected {:e} ± {:e})",
-                    a.name, a.value, a.expected, a.tolerance
-                );
-            }
-            println!(
-                "{} analytic checks, {} passed",
-                v.analytic.len(),
-                v.analytic.iter().filter(|a| a.passed).count()
-            );
-            for s in &v.scenes {
-                let verdicts: Vec<String> = s
-                    .pairs
-                    .iter()
-                    .map(|p| format!("{} vs {}: {}", p.a, p.b, p.verdict))
-                    .collect();
-                println!(
-                    "{:<34} {}{}",
-                    s.scene,
-                    if verdicts.is_empty() {
-                        "native only".to_string()
-                    } else {
-                        verdicts.join("; ")
-                    },
-                    s.error
-                        .as_ref()
-                        .map(|e| format!("  ERROR: {}", e.lines().next().unwrap_or_default()))
-                        .unwrap_or_default()
-                );
-            }
-            println!(
-                "{}: {}",
-                if v.passed { "PASSED" } else { "FAILED" },
-                crate::report::validate::describe(&report)
-            );
-            Ok(if v.passed { 0 } else { 2 })
-        }
-        Command::Compare {
-            a,
-            b,
-            tolerance,
-            sensitivity,
-            remeasure,
-            jitter,
-            seed,
-            json,
-        } => compare::run_cli(&compare::CompareOptions {
-            a,
-            b,
-            tolerance,
-            sensitivity,
-            remeasure,
-            jitter,
-            seeds: seed,
-            json,
-        }),
-        Command::Export {
-            engine,
-            scene,
-            all,
-            out,
-            set,
-            force,
-        } => {
-            let eng = engines::by_name(&engine)?;
-            match (scene, all) {
-                (Some(scene), None) => {
-                    let sc = Scene::load(&scene, &set)?;
-                    let target = Out::new(&out, Kind::Deck, force);
-                    target.claim()?;
-                    let files = eng.export(&sc, &out)?;
-                    target.record_all()?;
-                    for f in files {
-                        println!("{}", f.display());
-                    }
-                }
-                (None, Some(dir)) => {
-                    let (done, skipped) = export_all(eng.as_ref(), &dir, &out, &set, force)?;
-                    println!("{} decks written into {}", done.len(), out.display());
-                    for (n, why) in skipped {
-                        println!("  skipped {n}: {why}");
-                    }
-                }
-                _ => {
-                    return Err(Error::Other(
-                        "export needs a SCENE file or --all DIR".into(),
-                    ))
-                }
-            }
-            Ok(0)
-        }
-        Command::Peer {
-            engine,
-            scene,
-            out,
-            peer,
-        } => run_peer(&engine, &scene, &out, &peer),
-        Command::Fields {
-            result,
-            out,
-            width,
-            spacing,
-            kernel,
-            force,
-        } => {
-            let o = crate::observe::fields::FieldOptions {
-                kernel,
-                width,
-                spacing,
-            };
-            let f = crate::report::fields::run(&result, &out, &o, force)?;
-            let g = &f.map.grid;
-            println!(
-                "fields of {}: {} kernel, W = {} d0 (cut-off {:.4e} m), H = {} d0, grid {} x {} from x = {:.6e} m, z = {:.6e} m",
-                result.display(),
-                kernel.name(),
-                width,
-                f.map.cutoff,
-                spacing,
-                g.nx,
-                g.nz,
-                g.x0,
-                g.z0
-            );
-            println!(
-                "  integral of sigma over the grid vs sum of sigma_i V_i: relative difference {:.2e}",
-                f.integral_error
-            );
-            println!("  {} in {}", f.files.join(", "), out.display());
-            Ok(0)
-        }
-        Command::Pin {
-            engine,
-            scenes,
-            out,
-            peer,
-        } => {
-            let eng = engines::by_name(&engine)?;
-            // Every scene is attempted; a failure is reported and makes the exit status 1.
-            let mut code = 0;
-            for scene in scenes {
-                let run = || -> Result<ResultSet> {
-                    let sc = Scene::load(&scene, &peer.set)?;
-                    // scene.name is checked at load to be a plain folder name.
-                    let dest = out.join(sc.display_name());
-                    let target = Out::new(&dest, Kind::Result, peer.force);
-                    target.check()?;
-                    // Each scene keeps its own work folder, so runs never share one.
-                    let keep = peer.keep.as_ref().map(|k| k.join(sc.display_name()));
-                    let (res, _) =
-                        peer_run(eng.as_ref(), &sc, &scene, &peer, keep.as_deref(), &dest)?;
-                    res.write_out(&target)?;
-                    Ok(res)
-                };
-                match run() {
-                    Ok(res) => {
-                        print_summary(&res, &out.join(&res.summary.scene), true);
-                        if !res.summary.converged && code == 0 {
-                            code = 2;
-                        }
-                    }
-                    Err(e) => {
-                        eprintln!("error: {}: {e}", scene.display());
-                        code = 1;
-                    }
-                }
-            }
-            Ok(code)
-        }
+        Command::Run(a) => commands::run(a),
+        Command::Bench(a) => commands::bench(a),
+        Command::Figures(a) => commands::figures(a),
+        Command::Validate(a) => commands::validate(a),
+        Command::Compare(a) => commands::compare(a),
+        Command::Export(a) => commands::export(a),
+        Command::Peer(a) => run_peer(&a.engine, &a.scene, &a.out, &a.peer),
+        Command::Fields(a) => commands::fields(a),
+        Command::Pin(a) => commands::pin(a),
     }
 }
 
@@ -481,10 +233,7 @@ pub fn main_exit() -> i32 {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e}");
-            match e {
-                Error::Other(_) => 1,
-                _ => 1,
-            }
+            1
         }
     }
 }

@@ -88,59 +88,64 @@ pub fn read_last_frame(path: &Path, kind: DumpKind) -> Result<Frame> {
     })
 }
 
-/// Parse dump text; `path` names the file in messages.
-pub fn parse_frames(text: &str, path: &Path, kind: DumpKind) -> Result<Vec<Frame>> {
-    let err = |line: usize, message: String| Error::Parse {
-        path: path.to_path_buf(),
-        line,
-        message,
-    };
-    let lines: Vec<&str> = text.lines().collect();
-    let mut frames = Vec::new();
-    let mut k = 0;
-    // Next line or a "truncated" error naming what was expected.
-    let next = |k: &mut usize, what: &str| -> Result<(usize, &str)> {
-        let l = lines.get(*k).ok_or_else(|| {
-            err(
-                *k + 1,
+/// The lines of a dump being read, with the position of the next one.
+struct Cursor<'a> {
+    path: &'a Path,
+    lines: Vec<&'a str>,
+    k: usize,
+}
+
+impl<'a> Cursor<'a> {
+    fn err(&self, line: usize, message: String) -> Error {
+        Error::Parse {
+            path: self.path.to_path_buf(),
+            line,
+            message,
+        }
+    }
+
+    /// Next line (its 1-based number, trimmed) or a "truncated" error naming what was
+    /// expected.
+    fn next(&mut self, what: &str) -> Result<(usize, &'a str)> {
+        let l = *self.lines.get(self.k).ok_or_else(|| {
+            self.err(
+                self.k + 1,
                 format!("truncated dump: end of file where {what} was expected"),
             )
         })?;
-        *k += 1;
-        Ok((*k, l.trim()))
-    };
-    while k < lines.len() {
-        if lines[k].trim().is_empty() {
-            k += 1;
-            continue;
+        self.k += 1;
+        Ok((self.k, l.trim()))
+    }
+
+    /// The next line, which must be `item`.
+    fn item(&mut self, item: &str, hint: &str) -> Result<()> {
+        let (ln, l) = self.next(item)?;
+        if l != item {
+            return Err(self.err(ln, format!("expected `{item}`, found {l:?}{hint}")));
         }
-        let (ln, l) = next(&mut k, "ITEM: TIMESTEP")?;
-        let start_line = ln;
-        if l != "ITEM: TIMESTEP" {
-            return Err(err(ln, format!("expected `ITEM: TIMESTEP`, found {l:?}")));
-        }
-        let (ln, l) = next(&mut k, "the time step")?;
-        let timestep: u64 = l
-            .parse()
-            .map_err(|_| err(ln, format!("time step {l:?} is not a whole number")))?;
+        Ok(())
+    }
+
+    /// The next line, a whole number (`what` names it).
+    fn whole(&mut self, what: &str, name: &str) -> Result<u64> {
+        let (ln, l) = self.next(what)?;
+        l.parse()
+            .map_err(|_| self.err(ln, format!("{name} {l:?} is not a whole number")))
+    }
+
+    /// The header of a frame up to its column names: (time step, row count, columns).
+    fn header(&mut self, kind: DumpKind) -> Result<(u64, usize, Vec<String>)> {
+        self.item("ITEM: TIMESTEP", "")?;
+        let timestep = self.whole("the time step", "time step")?;
         let count_item = format!("ITEM: NUMBER OF {}", kind.word());
-        let (ln, l) = next(&mut k, &count_item)?;
-        if l != count_item {
-            return Err(err(
-                ln,
-                format!("expected `{count_item}`, found {l:?} (wrong kind of dump?)"),
-            ));
-        }
-        let (ln, l) = next(&mut k, "the number of rows")?;
-        let count: usize = l
-            .parse()
-            .map_err(|_| err(ln, format!("row count {l:?} is not a whole number")))?;
-        let (ln, l) = next(&mut k, "ITEM: BOX BOUNDS")?;
+        self.item(&count_item, " (wrong kind of dump?)")?;
+        let count = self.whole("the number of rows", "row count")? as usize;
+        let (ln, l) = self.next("ITEM: BOX BOUNDS")?;
         if !l.starts_with("ITEM: BOX BOUNDS") {
-            return Err(err(ln, format!("expected `ITEM: BOX BOUNDS`, found {l:?}")));
+            return Err(self.err(ln, format!("expected `ITEM: BOX BOUNDS`, found {l:?}")));
         }
         for _ in 0..3 {
-            let (ln, l) = next(&mut k, "a box bound")?;
+            let (ln, l) = self.next("a box bound")?;
             // `lo hi` or `lo hi tilt`: finite numbers (a blown-up box is `nan` or `inf`).
             let toks: Vec<&str> = l.split_whitespace().collect();
             if !(2..=3).contains(&toks.len())
@@ -148,65 +153,81 @@ pub fn parse_frames(text: &str, path: &Path, kind: DumpKind) -> Result<Vec<Frame
                     .iter()
                     .any(|t| t.parse::<f64>().map_or(true, |v| !v.is_finite()))
             {
-                return Err(err(
+                return Err(self.err(
                     ln,
                     format!("box bound {l:?} is not two or three finite numbers"),
                 ));
             }
         }
         let header = format!("ITEM: {}", kind.word());
-        let (ln, l) = next(&mut k, &header)?;
+        let (ln, l) = self.next(&header)?;
         let cols = l
             .strip_prefix(&header)
-            .ok_or_else(|| err(ln, format!("expected `{header} ...`, found {l:?}")))?;
+            .ok_or_else(|| self.err(ln, format!("expected `{header} ...`, found {l:?}")))?;
         let columns: Vec<String> = cols.split_whitespace().map(String::from).collect();
         if columns.is_empty() {
-            return Err(err(ln, "the dump names no columns".into()));
+            return Err(self.err(ln, "the dump names no columns".into()));
         }
-        // Never trust the count for an allocation: a corrupted count must fail as
-        // "truncated", not abort.
-        let mut rows = Vec::with_capacity(count.min(lines.len()));
-        let mut row_lines = Vec::with_capacity(count.min(lines.len()));
-        for r in 0..count {
-            let (ln, l) = next(
-                &mut k,
-                &format!("row {} of {count} (the dump is truncated)", r + 1),
-            )?;
-            let mut row = Vec::with_capacity(columns.len());
-            for (c, tok) in l.split_whitespace().enumerate() {
-                let v: f64 = tok.parse().map_err(|_| {
-                    err(
-                        ln,
-                        format!(
-                            "column {} ({}) is not a number: {tok:?}",
-                            c + 1,
-                            columns.get(c).map(String::as_str).unwrap_or("extra")
-                        ),
-                    )
-                })?;
-                if !v.is_finite() {
-                    return Err(err(
-                        ln,
-                        format!(
-                            "column {} ({}) is {tok}: the run blew up",
-                            c + 1,
-                            columns.get(c).map(String::as_str).unwrap_or("extra")
-                        ),
-                    ));
-                }
-                row.push(v);
-            }
-            if row.len() != columns.len() {
-                return Err(err(
+        Ok((timestep, count, columns))
+    }
+
+    /// Row `r` of `count`: one finite number per column; returns it with its line.
+    fn row(&mut self, columns: &[String], r: usize, count: usize) -> Result<(Vec<f64>, usize)> {
+        let (ln, l) = self.next(&format!("row {} of {count} (the dump is truncated)", r + 1))?;
+        let name = |c: usize| columns.get(c).map(String::as_str).unwrap_or("extra");
+        let mut row = Vec::with_capacity(columns.len());
+        for (c, tok) in l.split_whitespace().enumerate() {
+            let v: f64 = tok.parse().map_err(|_| {
+                self.err(
                     ln,
-                    format!(
-                        "{} values where the header names {} columns ({}): truncated or wrong columns",
-                        row.len(),
-                        columns.len(),
-                        columns.join(" ")
-                    ),
+                    format!("column {} ({}) is not a number: {tok:?}", c + 1, name(c)),
+                )
+            })?;
+            if !v.is_finite() {
+                return Err(self.err(
+                    ln,
+                    format!("column {} ({}) is {tok}: the run blew up", c + 1, name(c)),
                 ));
             }
+            row.push(v);
+        }
+        if row.len() != columns.len() {
+            return Err(self.err(
+                ln,
+                format!(
+                    "{} values where the header names {} columns ({}): truncated or wrong columns",
+                    row.len(),
+                    columns.len(),
+                    columns.join(" ")
+                ),
+            ));
+        }
+        Ok((row, ln))
+    }
+}
+
+/// Parse dump text; `path` names the file in messages.
+pub fn parse_frames(text: &str, path: &Path, kind: DumpKind) -> Result<Vec<Frame>> {
+    let mut cur = Cursor {
+        path,
+        lines: text.lines().collect(),
+        k: 0,
+    };
+    let mut frames = Vec::new();
+    while cur.k < cur.lines.len() {
+        if cur.lines[cur.k].trim().is_empty() {
+            cur.k += 1;
+            continue;
+        }
+        let start_line = cur.k + 1;
+        let (timestep, count, columns) = cur.header(kind)?;
+        // Never trust the count for an allocation: a corrupted count must fail as
+        // "truncated", not abort.
+        let cap = count.min(cur.lines.len());
+        let mut rows = Vec::with_capacity(cap);
+        let mut row_lines = Vec::with_capacity(cap);
+        for r in 0..count {
+            let (row, ln) = cur.row(&columns, r, count)?;
             rows.push(row);
             row_lines.push(ln);
         }

@@ -28,7 +28,7 @@ use super::lammps_family::{
 };
 pub use super::lammps_family::{Deck, DATA, INPUT};
 use super::process;
-use super::{PeerOptions, PeerState};
+use super::{Binary, PeerOptions, PeerState};
 use crate::error::Result;
 use crate::observe::{self, Contact};
 use crate::scene::build::InitialState;
@@ -47,11 +47,14 @@ pub struct Lammps;
 
 impl Dialect for Lammps {
     const ID: Identity = Identity {
-        engine: "lammps",
-        title: "LAMMPS",
-        env_var: ENV_VAR,
-        binaries: &["lmp", "lmp_serial", "lmp_mpi"],
-        bin_flag: "--lmp",
+        bin: Binary {
+            engine: "lammps",
+            title: "LAMMPS",
+            env_var: ENV_VAR,
+            names: &["lmp", "lmp_serial", "lmp_mpi"],
+            flag: "lmp",
+            package: "lammps",
+        },
         integrate_fix: "nve",
         log: LOG,
         log_name: "the log",

@@ -43,7 +43,7 @@ use super::lammps_family::{
 };
 pub use super::lammps_family::{Deck, DATA, INPUT};
 use super::process;
-use super::{PeerOptions, PeerState};
+use super::{Binary, PeerOptions, PeerState};
 use crate::error::Result;
 use crate::observe::Contact;
 use crate::scene::build::InitialState;
@@ -64,11 +64,14 @@ pub struct Liggghts;
 
 impl Dialect for Liggghts {
     const ID: Identity = Identity {
-        engine: "liggghts",
-        title: "LIGGGHTS",
-        env_var: ENV_VAR,
-        binaries: &["liggghts", "lmp_auto"],
-        bin_flag: "--bin",
+        bin: Binary {
+            engine: "liggghts",
+            title: "LIGGGHTS",
+            env_var: ENV_VAR,
+            names: &["liggghts", "lmp_auto"],
+            flag: "liggghts",
+            package: "liggghts",
+        },
         integrate_fix: "nve/sphere",
         // LIGGGHTS runs with `-log none` (see `command`): the screen output is the log.
         log: SCREEN,
@@ -216,7 +219,6 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     let nt = kinds.len();
     let mat = &scene.material;
     let (k, mu) = (mat.k(), mat.mu());
-    let pr = &scene.protocol;
     let every = scene.stop.check_every.max(1);
     let c0 = family::first_check(scene);
     let flat = init.walls.bottom.is_some();
@@ -302,7 +304,18 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
             num(zw)
         );
     }
-    family::side_walls_and_rule_heading(&mut s, init, every, c0);
+    criteria(&mut s, scene, init, every, c0);
+    rule_loop_and_final_state(&mut s, scene, every, c0);
+    Ok(Deck { input: s, data })
+}
+
+/// The stopping rule's criteria, evaluated inside LIGGGHTS: (1) KE/PE with the pair-PE
+/// bound, (2) the residual, (3) the stress change, and the decision.
+fn criteria(s: &mut String, scene: &Scene, init: &InitialState, every: u64, c0: u64) {
+    macro_rules! w { ($($t:tt)*) => { let _ = writeln!(s, $($t)*); } }
+    let flat = init.walls.bottom.is_some();
+    let zw = init.walls.bottom.unwrap_or(0.0);
+    family::side_walls_and_rule_heading(s, init, every, c0);
     w!("# Contacts (defined before the first run): x1 y1 z1 x2 y2 z2 id1 id2 periodic fx fy fz delta");
     w!("compute         pg all pair/gran/local pos id force delta");
     w!("# (1) kinetic / elastic energy. compute reduce has no sumsq in LIGGGHTS 3.8 and pair gran");
@@ -313,13 +326,13 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     w!("compute         dsum all reduce sum c_pg[13]");
     w!("compute         dave all reduce ave c_pg[13]");
     if flat {
-        family::wall_energy(&mut s, zw);
+        family::wall_energy(s, zw);
         w!("variable        pe equal 0.5*v_k*c_dsum*c_dave+c_pew");
     } else {
         w!("variable        pe equal 0.5*v_k*c_dsum*c_dave");
     }
     family::residual_and_stress(
-        &mut s,
+        s,
         flat,
         [
             "# -stress/atom (pair part; LIGGGHTS order xx yy zz xy xz yz) / V, plus the wall contact.",
@@ -327,12 +340,19 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
         ],
     );
     family::stress_change_and_decision(
-        &mut s,
+        s,
         &Liggghts::ID,
         scene,
         every,
         "the print and the decision",
     );
+}
+
+/// The runs: step 0, the ramp in one run, then chunks of `every` steps until the rule
+/// holds or `max_steps` (no fix halt in LIGGGHTS), then the final state's dumps.
+fn rule_loop_and_final_state(s: &mut String, scene: &Scene, every: u64, c0: u64) {
+    macro_rules! w { ($($t:tt)*) => { let _ = writeln!(s, $($t)*); } }
+    let pr = &scene.protocol;
     w!("# Initialise LIGGGHTS's compute bookkeeping at step 0 (fix store/state cannot be");
     w!("# created before the first run); forces at rest, so the dynamics is untouched.");
     w!("thermo_style    custom step");
@@ -380,7 +400,6 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     w!("unfix           prev");
     w!("thermo_style    custom step c_ke v_pe");
     w!("run             0 post no");
-    Ok(Deck { input: s, data })
 }
 
 /// Version from the `liggghts -h` banner, e.g. "LIGGGHTS-PUBLIC 3.8.0" (with `-log none`:

@@ -1,6 +1,8 @@
 //! Engines behind one trait: the native solver and the peer codes (LAMMPS, LIGGGHTS, YADE).
 //! Adding a peer is one file: implement `Engine` (a LAMMPS-family peer implements
-//! `lammps_family::Dialect` instead) and register it in `all()`.
+//! `lammps_family::Dialect` instead), say how its binary is found (`Engine::binary`) and
+//! register it in `all()`. The command line reads everything else from the registry: the
+//! default of `--engines`, the aliases of `--bin`, the names in help texts and messages.
 //!
 //! A peer adapter exports a self-contained input deck that starts from the very positions
 //! `scene::build` produces, runs the peer binary with a time limit, and parses its dumps
@@ -8,6 +10,7 @@
 //! result schema with the same observables code the native solver uses, so stresses of
 //! every engine are computed identically.
 
+pub mod binary;
 pub mod dump;
 pub mod lammps;
 mod lammps_family;
@@ -23,7 +26,10 @@ use crate::observe::{self, Contact, ParticleRecord, Scale};
 use crate::scene::build::InitialState;
 use crate::scene::Scene;
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 use std::time::Duration;
+
+pub use binary::{checked_binary, find_binary, Binary};
 
 /// What an error of a peer run in a temporary work folder (removed when the run ends) says
 /// instead of naming that folder.
@@ -63,6 +69,10 @@ impl Default for PeerOptions {
 pub trait Engine {
     /// Name used on the command line and in result summaries ("native", "lammps", ...).
     fn name(&self) -> &'static str;
+    /// How the peer's binary is named and found; None for the native engine.
+    fn binary(&self) -> Option<Binary> {
+        None
+    }
     /// The engine's version as its binary reports it, or None if it is not installed (the
     /// probe runs with the default time limit of a run).
     fn version(&self, binary: Option<&Path>) -> Option<String> {
@@ -92,6 +102,14 @@ pub trait Engine {
     fn run_keep(&self, scene: &Scene, opts: &PeerOptions) -> Result<(ResultSet, ExtraFiles)> {
         Ok((self.run(scene, opts)?, Vec::new()))
     }
+    /// Parse the output a run of this peer left in `dir` into its final state, with every
+    /// check a run makes (errors name the file and the line).
+    fn parse_output(&self, _scene: &Scene, _init: &InitialState, _dir: &Path) -> Result<PeerState> {
+        Err(Error::Other(format!(
+            "engine {:?} leaves no output to parse",
+            self.name()
+        )))
+    }
 }
 
 /// Every engine pilestress knows, native first.
@@ -104,16 +122,60 @@ pub fn all() -> Vec<Box<dyn Engine>> {
     ]
 }
 
+/// The name of the native engine (always present, never a peer).
+pub const NATIVE: &str = "native";
+
+/// The names of every engine, native first.
+pub fn names() -> Vec<&'static str> {
+    all().iter().map(|e| e.name()).collect()
+}
+
+/// Every peer (every engine but native).
+pub fn peers() -> Vec<Box<dyn Engine>> {
+    all().into_iter().filter(|e| e.binary().is_some()).collect()
+}
+
+/// Comma-separated engine names (peers only, or native first), built once: the default
+/// of an `--engines` option.
+pub fn name_list(with_native: bool) -> &'static str {
+    static ALL: OnceLock<String> = OnceLock::new();
+    static PEERS: OnceLock<String> = OnceLock::new();
+    let (cell, list) = if with_native {
+        (&ALL, names())
+    } else {
+        (&PEERS, peers().iter().map(|e| e.name()).collect())
+    };
+    cell.get_or_init(|| list.join(","))
+}
+
+/// The aliases of `--bin`, one per peer (`--lmp`, `--liggghts`, `--yade`).
+pub fn bin_flags() -> Vec<&'static str> {
+    peers()
+        .iter()
+        .filter_map(|e| e.binary())
+        .map(|b| b.flag)
+        .collect()
+}
+
+/// The help text of `--bin`: where each peer's binary is looked for.
+pub fn bin_help() -> String {
+    let vars: Vec<String> = peers()
+        .iter()
+        .filter_map(|e| e.binary())
+        .map(|b| format!("${} for {}", b.env_var, b.engine))
+        .collect();
+    format!(
+        "The peer binary (default: the engine's environment variable, {}, then PATH)",
+        vars.join(", ")
+    )
+}
+
 /// Look an engine up by name.
 pub fn by_name(name: &str) -> Result<Box<dyn Engine>> {
     all().into_iter().find(|e| e.name() == name).ok_or_else(|| {
         Error::Other(format!(
             "unknown engine {name:?}; known engines: {}",
-            all()
-                .iter()
-                .map(|e| e.name())
-                .collect::<Vec<_>>()
-                .join(", ")
+            names().join(", ")
         ))
     })
 }
@@ -151,22 +213,15 @@ pub struct PeerState {
     pub notes: Vec<String>,
 }
 
-/// Parse the output a LAMMPS-family peer (`engine` = "lammps" or "liggghts") left in
-/// `dir` (final_atoms.dump, final_contacts.dump, checks.txt) into its final state, with
-/// every check a run makes: errors name the file and the line.
+/// Parse the output a run of `engine` left in `dir` into its final state
+/// (`Engine::parse_output`), with every check a run makes: errors name the file and the line.
 pub fn parse_family_output(
     engine: &str,
     scene: &Scene,
     init: &InitialState,
     dir: &Path,
 ) -> Result<PeerState> {
-    match engine {
-        "lammps" => lammps_family::parse_dir::<lammps::Lammps>(scene, init, dir),
-        "liggghts" => lammps_family::parse_dir::<liggghts::Liggghts>(scene, init, dir),
-        _ => Err(Error::Other(format!(
-            "engine {engine:?} is not of the LAMMPS family"
-        ))),
-    }
+    by_name(engine)?.parse_output(scene, init, dir)
 }
 
 /// Build the common result from a peer's final state: the same observables code as the
@@ -268,108 +323,6 @@ pub fn bottom_wall_contact(
         })
     } else {
         None
-    }
-}
-
-/// A peer binary as found: the path to run (absolute), the path as the user typed it, and
-/// where it came from ("--bin", "$PILESTRESS_LMP" or "PATH").
-struct Found {
-    path: PathBuf,
-    given: PathBuf,
-    source: String,
-}
-
-/// A binary named on PATH, if one of the folders holds it.
-fn on_path(names: &[&str]) -> Option<PathBuf> {
-    let path = std::env::var_os("PATH")?;
-    for dir in std::env::split_paths(&path) {
-        for n in names {
-            let c = dir.join(n);
-            if c.is_file() {
-                return Some(if c.is_absolute() { c } else { absolute(&c) });
-            }
-        }
-    }
-    None
-}
-
-/// `p` against the current folder (the child runs in its work folder and could not find
-/// a relative path). A bare name (no `/`) is looked up on PATH first, as a shell would.
-fn absolute(p: &Path) -> PathBuf {
-    if p.is_absolute() {
-        return p.to_path_buf();
-    }
-    if !p.as_os_str().to_string_lossy().contains('/') {
-        if let Some(f) = p.to_str().and_then(|n| on_path(&[n])) {
-            return f;
-        }
-    }
-    std::env::current_dir().unwrap_or_default().join(p)
-}
-
-fn lookup(explicit: Option<&Path>, env_var: &str, names: &[&str]) -> Option<Found> {
-    if let Some(p) = explicit {
-        return Some(Found {
-            path: absolute(p),
-            given: p.to_path_buf(),
-            source: "--bin".into(),
-        });
-    }
-    if let Ok(v) = std::env::var(env_var) {
-        if !v.is_empty() {
-            let p = PathBuf::from(v);
-            return Some(Found {
-                path: absolute(&p),
-                given: p,
-                source: format!("${env_var}"),
-            });
-        }
-    }
-    on_path(names).map(|p| Found {
-        given: p.clone(),
-        path: p,
-        source: "PATH".into(),
-    })
-}
-
-/// Find a peer binary: explicit path, then the environment variable, then PATH. The path
-/// returned is absolute: a relative one is resolved against the current folder now.
-pub fn find_binary(explicit: Option<&Path>, env_var: &str, names: &[&str]) -> Option<PathBuf> {
-    lookup(explicit, env_var, names).map(|f| f.path)
-}
-
-/// `find_binary`, checked: Ok(None) if no binary was named or found; an error (a sentence
-/// to follow "the LAMMPS binary ") if the one named is not an executable file, naming the
-/// path as given and where it came from.
-pub fn checked_binary(
-    explicit: Option<&Path>,
-    env_var: &str,
-    names: &[&str],
-) -> std::result::Result<Option<PathBuf>, String> {
-    use std::os::unix::fs::PermissionsExt;
-    let Some(f) = lookup(explicit, env_var, names) else {
-        return Ok(None);
-    };
-    let named = if f.given == f.path {
-        format!("{} (from {})", f.given.display(), f.source)
-    } else {
-        format!(
-            "{} (from {}, resolved to {})",
-            f.given.display(),
-            f.source,
-            f.path.display()
-        )
-    };
-    match std::fs::metadata(&f.path) {
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            Err(format!("{named} does not exist"))
-        }
-        Err(e) => Err(format!("{named} cannot be read: {e}")),
-        Ok(m) if m.is_dir() => Err(format!("{named} is a directory, not an executable")),
-        Ok(m) if m.permissions().mode() & 0o111 == 0 => Err(format!(
-            "{named} is not executable (chmod +x it, or name the program itself)"
-        )),
-        Ok(_) => Ok(Some(f.path)),
     }
 }
 

@@ -182,6 +182,135 @@ pub fn tail_of_files(dir: &Path, files: &[&str], n: usize) -> String {
     String::new()
 }
 
+/// The first line of `log` that reports an error (`ERROR...` or `<ERROR>...`, as LAMMPS,
+/// LIGGGHTS and YADE's logger write them), as a message naming the peer (`title`), the file
+/// and the line: peers that log an error may still exit 0.
+pub fn reported_error(title: &str, log: &str, file: &str) -> Option<String> {
+    log.lines()
+        .enumerate()
+        .find(|(_, l)| {
+            let t = l.trim_start();
+            t.starts_with("ERROR") || t.starts_with("<ERROR>")
+        })
+        .map(|(n, l)| {
+            format!(
+                "{title} reported an error although it exited 0 ({file}: line {}): {}",
+                n + 1,
+                l.trim()
+            )
+        })
+}
+
+/// Shortest round-trip decimal form of a float with an exponent (`1e-5`), as LAMMPS-family
+/// input scripts and data files accept it.
+pub fn exp_num(v: f64) -> String {
+    format!("{v:e}")
+}
+
+/// Shortest text that reads back as the same f64 in Python (`1e-05`, `0.5`).
+pub fn python_num(v: f64) -> String {
+    format!("{v:?}")
+}
+
+/// The work folder of a peer run: the `--keep` folder (created if missing), or a temporary
+/// one registered with `crate::interrupt` and removed when this is dropped. A temporary
+/// folder is gone when an error is read, so messages name only its files and say how to
+/// keep them (`place`, `scrub`, `hint`).
+pub struct WorkDir {
+    pub dir: PathBuf,
+    /// Whether the folder outlives the run (`--keep`).
+    pub kept: bool,
+    // Fields drop in order: the folder is removed before it is unregistered.
+    _tmp: Option<tempfile::TempDir>,
+    _registered: Option<crate::interrupt::TempGuard>,
+}
+
+impl WorkDir {
+    /// `keep`, or a fresh temporary folder named after `engine`.
+    pub fn new(keep: Option<&Path>, engine: &str) -> crate::error::Result<WorkDir> {
+        use crate::error::Error;
+        if let Some(d) = keep {
+            std::fs::create_dir_all(d).map_err(|source| Error::Write {
+                path: d.to_path_buf(),
+                source,
+            })?;
+            return Ok(WorkDir {
+                dir: d.to_path_buf(),
+                kept: true,
+                _tmp: None,
+                _registered: None,
+            });
+        }
+        let t = tempfile::Builder::new()
+            .prefix(&format!("pilestress-{engine}-"))
+            .tempdir()
+            .map_err(|source| Error::Write {
+                path: std::env::temp_dir(),
+                source,
+            })?;
+        let dir = t.path().to_path_buf();
+        let registered = crate::interrupt::register_temp(&dir);
+        Ok(WorkDir {
+            dir,
+            kept: false,
+            _tmp: Some(t),
+            _registered: Some(registered),
+        })
+    }
+
+    /// Where the user finds `what` after the run: in the kept folder, or how to keep it.
+    pub fn place(&self, what: &str) -> String {
+        if self.kept {
+            format!("see {what} in {}", self.dir.display())
+        } else {
+            crate::engines::KEEP_HINT.to_string()
+        }
+    }
+
+    /// `text` without the temporary folder's path (files are named relative to it).
+    pub fn scrub(&self, text: String) -> String {
+        if self.kept {
+            text
+        } else {
+            text.replace(&format!("{}/", self.dir.display()), "")
+                .replace(&self.dir.display().to_string(), "the work folder")
+        }
+    }
+
+    /// `message`, with how to keep the work folder appended if it is temporary.
+    pub fn hint(&self, message: String) -> String {
+        if self.kept {
+            message
+        } else {
+            format!("{message}; {}", crate::engines::KEEP_HINT)
+        }
+    }
+
+    /// Run `cmd` in the work folder with `run_with_limit`, stdout and stderr into `log` (a
+    /// file name in the folder); `what` names the program in messages. A failure is an
+    /// engine error of `engine`: a run past its limit carries `tail()` (the log's last
+    /// lines), and in a temporary folder the message says how to keep it.
+    pub fn run(
+        &self,
+        mut cmd: Command,
+        (limit, log, what): (Duration, &str, &str),
+        engine: &str,
+        tail: impl Fn() -> String,
+    ) -> crate::error::Result<Outcome> {
+        let err = |message: String, log_tail: String| crate::error::Error::Engine {
+            engine: engine.to_string(),
+            message: self.hint(self.scrub(message)),
+            log_tail,
+        };
+        cmd.current_dir(&self.dir);
+        match run_with_limit(&mut cmd, limit, &self.dir.join(log), what) {
+            Ok(o) => Ok(o),
+            Err(f @ Failure::TimedOut { .. }) => Err(err(f.to_string(), tail())),
+            Err(f) => Err(err(f.to_string(), String::new())),
+        }
+    }
+}
+
 /// One line of the process table.
 #[derive(Debug, Clone, Copy)]
 struct Proc {

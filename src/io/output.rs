@@ -39,10 +39,12 @@ pub const RESULT_FILES: [&str; 5] = [
 pub const RESULT_VIEWER_FILES: [&str; 3] = ["particles.xyz", "particles.vtp", "contacts.vtp"];
 const LEGACY_EXTRAS: [&str; 4] = ["lammps.log", "liggghts.log", "yade.log", "log.lammps"];
 /// The files of the input decks `export` writes (LAMMPS-family and YADE).
-const DECK_FILES: [&str; 5] = [
+const DECK_FILES: [&str; 7] = [
     "in.pile",
     "data.pile",
     "pile.py",
+    "driver.py",
+    "params.py",
     "initial.csv",
     "scene.toml",
 ];
