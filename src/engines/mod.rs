@@ -327,3 +327,32 @@ pub fn bottom_wall_contact(
 }
 
 pub use process::tail_lines;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The command line is built from the registry: every peer must say how its binary is
+    /// found, and no two may share a name, a `--bin` alias or an environment variable
+    /// (clap would refuse the alias, the lookup would run the wrong program).
+    #[test]
+    fn the_registry_names_each_peer_and_its_binary_once() {
+        let all = names();
+        assert_eq!(all[0], NATIVE);
+        assert!(by_name(NATIVE).unwrap().binary().is_none());
+        let bins: Vec<Binary> = peers().iter().map(|e| e.binary().unwrap()).collect();
+        assert_eq!(bins.len() + 1, all.len());
+        for (k, b) in bins.iter().enumerate() {
+            assert_eq!(b.engine, peers()[k].name());
+            assert!(!b.names.is_empty(), "{}", b.engine);
+            for o in &bins[k + 1..] {
+                assert!(b.engine != o.engine && b.flag != o.flag && b.env_var != o.env_var);
+            }
+        }
+        assert_eq!(name_list(true), all.join(","));
+        assert_eq!(name_list(false), all[1..].join(","));
+        assert_eq!(bin_flags().len(), bins.len());
+        let e = by_name("lamps").err().unwrap().to_string();
+        assert!(e.contains(&all.join(", ")), "{e}");
+    }
+}
