@@ -235,7 +235,7 @@ fn fire_finds_the_same_state_on_well_posed_scenes() {
 }
 
 /// Time to static of the 1717-particle pile, static solver against MD, in one run:
-/// `cargo test --release --test static_solver -- --ignored --nocapture`.
+/// `cargo test --release --test it static_solver:: -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn speed_up_on_the_1717_particle_pile() {

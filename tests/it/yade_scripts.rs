@@ -3,9 +3,9 @@
 //! is the scene's (`params.py`, `initial.csv`, `scene.toml`), byte for byte what
 //! `pilestress export yade` writes. The by-hand command of yade_scripts/README.md runs and
 //! gives the very run `pilestress peer yade` makes. To regenerate after a deliberate change:
-//! `PILESTRESS_BLESS=1 cargo test --release --test yade_scripts`.
+//! `PILESTRESS_BLESS=1 cargo test --release --test it yade_scripts::`.
 
-mod common;
+use crate::common;
 
 use pilestress::engines::yade::{self, Yade, DRIVER_FILE};
 use pilestress::engines::{Engine, PeerOptions};
@@ -54,7 +54,7 @@ fn yade_scripts_are_current_and_hold_one_driver() {
             }
             assert!(
                 text == std::fs::read(old.join(f)).unwrap_or_default(),
-                "yade_scripts/{name}/{f} is out of date: run PILESTRESS_BLESS=1 cargo test --release --test yade_scripts"
+                "yade_scripts/{name}/{f} is out of date: run PILESTRESS_BLESS=1 cargo test --release --test it yade_scripts::"
             );
         }
         // No copy of the driver, and nothing else, beside a scene's parameters.
