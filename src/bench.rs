@@ -11,6 +11,7 @@ use crate::integrate::{self, oscillator};
 use crate::io::{write_dir_atomic, Kind, Out};
 use crate::model::ContactLaw;
 use crate::report::plot::{BarChart, Chart, Series};
+use crate::scene::build::contact_law;
 use crate::scene::{IntegratorKind, Scene};
 use crate::solver::{self, RunOptions};
 use serde::Serialize;
@@ -348,11 +349,7 @@ fn slope(points: &[(f64, f64)]) -> f64 {
 /// Collision accuracy against the closed forms over dt = t_c/10 … t_c/2000.
 pub fn collisions(quick: bool) -> (Vec<CollisionRow>, Vec<OrderRow>) {
     let mat = crate::scene::Material::default();
-    let law = ContactLaw {
-        k: mat.k(),
-        mu: mat.mu(),
-        clip: false,
-    };
+    let law = ContactLaw::linear(mat.k(), mat.mu(), false);
     let v0 = 0.1;
     let divs = log_sweep(10.0, 2000.0, if quick { 5 } else { 12 });
     let mut rows = Vec::new();
@@ -360,7 +357,7 @@ pub fn collisions(quick: bool) -> (Vec<CollisionRow>, Vec<OrderRow>) {
     for kind in KINDS {
         for fixed in [false, true] {
             let m_ij = if fixed { mat.mass } else { 0.5 * mat.mass };
-            let cf: Collision = closed_form(law.k, law.mu, m_ij, v0);
+            let cf: Collision = closed_form(mat.k(), mat.mu(), m_ij, v0);
             let mut e_pts = Vec::new();
             for &div in &divs {
                 let dt = cf.t_c / div;
@@ -414,15 +411,14 @@ pub fn collisions(quick: bool) -> (Vec<CollisionRow>, Vec<OrderRow>) {
 /// Stability limits: oscillators by bisection, and a pile by bisection on dt.
 pub fn stability(scene: &Scene, quick: bool) -> Vec<StabilityRow> {
     let mat = &scene.material;
-    let w = integrate::omega_max(mat.k(), mat.mass);
-    let zeta = mat.mu() * w / (2.0 * mat.k());
+    let (w, zeta) = contact_law(mat).stiffest_mode(mat.mass);
     KINDS
         .iter()
         .map(|&kind| {
             let undamped = oscillator::stable_limit_long(kind, 0.0, 1_000_000);
             let undamped_20k = oscillator::stable_limit(kind, 0.0);
             let damped = oscillator::stable_limit(kind, zeta);
-            let (enforced, _) = integrate::dt_limit(kind, mat.k(), mat.mu(), mat.mass);
+            let (enforced, _) = integrate::dt_limit(kind, &contact_law(mat), mat.mass);
             let pile = pile_limit(scene, kind, if quick { 2000 } else { 20_000 }) * w;
             StabilityRow {
                 integrator: kind.name().into(),
@@ -442,7 +438,7 @@ pub fn stability(scene: &Scene, quick: bool) -> Vec<StabilityRow> {
 
 /// Largest dt at which the pile runs `steps` steps without blowing up (bisection, 2 %).
 fn pile_limit(scene: &Scene, kind: IntegratorKind, steps: u64) -> f64 {
-    let w = integrate::omega_max(scene.material.k(), scene.material.mass);
+    let (w, _) = contact_law(&scene.material).stiffest_mode(scene.material.mass);
     let stable = |dt: f64| {
         let s = with(scene, |s| {
             s.protocol.integrator = kind;
@@ -677,7 +673,7 @@ pub fn pareto(name: &str, scene: &Scene, quick: bool) -> Vec<ParetoRow> {
         IntegratorKind::Leapfrog,
         IntegratorKind::Gear5,
     ] {
-        let (limit, _) = integrate::dt_limit(kind, mat.k(), mat.mu(), mat.mass);
+        let (limit, _) = integrate::dt_limit(kind, &contact_law(mat), mat.mass);
         for &frac in fracs {
             for &tol in tols {
                 let dt = frac * limit;

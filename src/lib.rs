@@ -24,5 +24,6 @@ pub mod interrupt;
 pub mod io;
 pub mod observe;
 pub mod report;
+pub mod run;
 pub mod solver;
 pub mod static_solver;

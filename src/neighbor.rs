@@ -351,3 +351,4 @@ fn same_bits(a: &[f64], b: &[f64]) -> bool {
             .fold(0u64, |acc, (x, y)| acc | (x.to_bits() ^ y.to_bits()))
             == 0
 }
+

@@ -4,36 +4,21 @@
 //! Gravity follows g_n = g min(n/N, 1) at step n (step 0, the set-up force evaluation, has
 //! g = 0), which is what the LAMMPS deck's `(step<N)*step/N+(step>=N)` gives.
 //!
-//! Static detection, checked every `static.check_every` steps once the ramp is over: the
-//! state is static when, at one check, (1) kinetic over elastic energy, (2) the largest
-//! residual force on a mobile particle over its weight, and (3) the largest change of a
-//! per-particle stress component since the previous check over the largest stress
-//! component, are all below their thresholds. KE alone can pass at the turning point of an
-//! oscillation; the force and stress tests cannot.
+//! Static detection (`run::detect`) is checked every `static.check_every` steps once the
+//! ramp is over.
 
 use crate::error::{Error, Result};
 use crate::force::{ForceField, PileField};
 use crate::integrate::{self, Integrator};
-use crate::io::{Criterion, ResultSet, RunEnd, Summary};
-use crate::model::{ContactLaw, Particles};
-use crate::observe::{self, Contact, ParticleRecord, Scale};
+use crate::io::{ResultSet, RunEnd};
+use crate::model::Particles;
+use crate::observe::{self, Contact, ParticleRecord};
+use crate::run::detect::Detector;
+pub use crate::run::{run, RunOptions};
 use crate::scene::build::{self, InitialState};
 use crate::scene::Scene;
 use std::io::IsTerminal;
 use std::time::Instant;
-
-#[derive(Debug, Clone, Default)]
-pub struct RunOptions {
-    /// Run even when dt exceeds the integrator's stability limit.
-    pub allow_unstable: bool,
-    /// Show a progress spinner on a terminal.
-    pub progress: bool,
-    /// Path of the scene file, recorded in the summary.
-    pub scene_file: String,
-    /// Instruction set of the pair kernel (None: the fastest this CPU has). Results are
-    /// bit-identical either way; the choice exists to show that, and for benchmarks.
-    pub isa: Option<crate::force::Isa>,
-}
 
 /// Largest overlap (in d0) before a run is declared blown up.
 const BLOWUP_OVERLAP: f64 = 0.2;
@@ -53,28 +38,10 @@ impl Pile {
     pub fn new(scene: &Scene, state: InitialState, allow_unstable: bool) -> Result<Pile> {
         let origin: &str = &scene.origin;
         let n = state.len();
-        let first_mobile = state.n_fixed();
-        debug_assert!(state.info[..first_mobile].iter().all(|p| p.fixed));
-        let mut p = Particles {
-            x: state.x.clone(),
-            z: state.z.clone(),
-            vx: vec![0.0; n],
-            vz: vec![0.0; n],
-            fx: vec![0.0; n],
-            fz: vec![0.0; n],
-            radius: state.diameter.iter().map(|d| 0.5 * d).collect(),
-            mass: state.mass.clone(),
-            inv_mx: vec![0.0; n],
-            inv_mz: vec![0.0; n],
-            first_mobile,
-        };
-        set_inverse_masses(&mut p, &state);
+        let mut p = state.particles();
+        let first_mobile = p.first_mobile;
         let mat = &scene.material;
-        let law = ContactLaw {
-            k: mat.k(),
-            mu: mat.mu(),
-            clip: mat.clip_attractive,
-        };
+        let law = build::contact_law(mat);
         let dt = scene.protocol.dt;
         let kind = scene.protocol.integrator;
         let mut m_min = p.mass[first_mobile..]
@@ -86,7 +53,7 @@ impl Pile {
                 m_min = m_min.min(build::mass_of(*d, mat.d0, mat.mass).min(p.mass[i]));
             }
         }
-        let (limit, omega) = integrate::dt_limit(kind, law.k, law.mu, m_min);
+        let (limit, omega) = integrate::dt_limit(kind, &law, m_min);
         if dt > limit && !allow_unstable {
             return Err(Error::UnstableDt {
                 path: origin.to_string(),
@@ -176,7 +143,7 @@ impl Pile {
         let d0 = self.state.geometry.d0;
         let m0 = self.state.geometry.m0;
         let rows = self.state.info.iter().map(|p| p.row).max().unwrap_or(0) + 1;
-        let (g, k) = (self.field.g, self.field.law.k);
+        let (g, k) = (self.field.g, self.field.law.reference_stiffness());
         let column = rows as f64 * m0 * g / k / d0;
         let worst = contacts
             .iter()
@@ -279,131 +246,8 @@ impl Pile {
     }
 }
 
-fn set_inverse_masses(p: &mut Particles, state: &InitialState) {
-    for (i, inf) in state.info.iter().enumerate() {
-        if inf.fixed {
-            p.inv_mx[i] = 0.0;
-            p.inv_mz[i] = 0.0;
-        } else {
-            p.inv_mz[i] = 1.0 / p.mass[i];
-            p.inv_mx[i] = if inf.x_fixed { 0.0 } else { 1.0 / p.mass[i] };
-        }
-    }
-}
-
-/// Measures of one static check.
-#[derive(Debug, Clone, Copy)]
-struct Measures {
-    ke_over_pe: f64,
-    residual: f64,
-    stress_change: f64,
-}
-
-struct Detector {
-    thresholds: [f64; 3],
-    held_since: [Option<u64>; 3],
-    prev_sigma: Option<Vec<[f64; 3]>>,
-    last: Option<Measures>,
-}
-
-impl Detector {
-    fn new(scene: &Scene) -> Self {
-        let s = &scene.stop;
-        Detector {
-            thresholds: [s.ke_over_pe, s.residual, s.stress_change],
-            held_since: [None; 3],
-            prev_sigma: None,
-            last: None,
-        }
-    }
-
-    fn reset(&mut self) {
-        self.held_since = [None; 3];
-        self.prev_sigma = None;
-    }
-
-    /// Evaluate the criteria at the current state; true when all three hold.
-    fn check(&mut self, pile: &Pile, contacts: &[Contact], g: f64) -> bool {
-        let p = &pile.p;
-        let k = pile.field.law.k;
-        let pe: f64 = contacts
-            .iter()
-            .map(|c| 0.5 * k * c.overlap * c.overlap)
-            .sum();
-        let ke = p.kinetic_energy();
-        let (fx, fz) = observe::contact_force_sums(p.len(), contacts);
-        let mut residual: f64 = 0.0;
-        for i in p.first_mobile..p.len() {
-            let w = p.mass[i] * g;
-            // Side-wall reactions are in the contact sums, so x-held particles balance in x.
-            let rx = fx[i];
-            let rz = fz[i] - w;
-            residual = residual.max((rx * rx + rz * rz).sqrt() / w);
-        }
-        let d: Vec<f64> = p.radius.iter().map(|r| 2.0 * r).collect();
-        let sig = observe::sigma(&d, contacts);
-        let scale = sig
-            .iter()
-            .flat_map(|s| s.iter())
-            .map(|v| v.abs())
-            .fold(0.0, f64::max);
-        let change = match &self.prev_sigma {
-            Some(prev) if prev.len() == sig.len() && scale > 0.0 => {
-                sig.iter()
-                    .zip(prev)
-                    .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs()))
-                    .fold(0.0, f64::max)
-                    / scale
-            }
-            _ => f64::INFINITY,
-        };
-        self.prev_sigma = Some(sig);
-        let m = Measures {
-            ke_over_pe: if pe > 0.0 { ke / pe } else { f64::INFINITY },
-            residual,
-            stress_change: change,
-        };
-        self.last = Some(m);
-        let values = [m.ke_over_pe, m.residual, m.stress_change];
-        for ((value, threshold), held) in values
-            .iter()
-            .zip(self.thresholds)
-            .zip(self.held_since.iter_mut())
-        {
-            if *value < threshold {
-                held.get_or_insert(pile.step);
-            } else {
-                *held = None;
-            }
-        }
-        self.held_since.iter().all(|h| h.is_some())
-    }
-
-    fn criteria(&self) -> Vec<Criterion> {
-        let names = ["ke_over_pe", "residual", "stress_change"];
-        let m = self.last.unwrap_or(Measures {
-            ke_over_pe: f64::NAN,
-            residual: f64::NAN,
-            stress_change: f64::NAN,
-        });
-        let values = [m.ke_over_pe, m.residual, m.stress_change];
-        (0..3)
-            .map(|c| Criterion {
-                name: names[c].into(),
-                threshold: self.thresholds[c],
-                value: values[c],
-                held: self.held_since[c].is_some(),
-                held_since: self.held_since[c],
-            })
-            .collect()
-    }
-}
-
-/// Run a scene with the native engine to its static state.
-pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
-    if scene.protocol.method == crate::scene::Method::Static {
-        return crate::static_solver::run(scene, opts);
-    }
+/// Run a scene with MD to its static state (`run::run` chooses MD or static).
+pub fn run_md(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
     let t0 = Instant::now();
     let state = build::initial_state(scene)?;
     let mut pile = Pile::new(scene, state, opts.allow_unstable)?;
@@ -456,14 +300,7 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
                     pile.p.radius[i] = 0.5 * d;
                     pile.p.mass[i] = build::mass_of(d, d0, m0);
                 }
-                for i in pile.p.first_mobile..pile.p.len() {
-                    pile.p.inv_mz[i] = 1.0 / pile.p.mass[i];
-                    pile.p.inv_mx[i] = if pile.state.info[i].x_fixed {
-                        0.0
-                    } else {
-                        1.0 / pile.p.mass[i]
-                    };
-                }
+                pile.p.set_inverse_masses(&pile.state.info);
                 pile.integ.masses_changed(&pile.p);
                 pile.advance(pr.g);
                 if s.is_multiple_of(every) {
@@ -481,47 +318,23 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
 
     let contacts = pile.contacts();
     let records = pile.records(&contacts);
-    let mass: f64 = records.iter().filter(|r| !r.fixed).map(|r| r.mass).sum();
-    let geo = pile.state.geometry;
-    let scale = Scale {
-        l: geo.l,
-        x_left: geo.x_left,
-        mass,
-        g: pr.g,
-    };
-    let stress = observe::stress_records(&records, &contacts, &scale);
-    let inv = observe::invariants(&records, &contacts, pr.g);
     let criteria = det.criteria();
     let converged_by = crate::io::converged_by(&criteria, converged, pr.max_steps);
     let ke_over_pe = criteria[0].value;
-    let summary = Summary {
-        neighbor_builds: pile.field.neighbors.builds,
-        force_evaluations: pile.field.evaluations,
-        ..Summary::of_run(
-            scene,
-            &opts.scene_file,
-            &geo,
-            &records,
-            &contacts,
-            inv,
-            RunEnd::native(
-                pile.step,
-                converged,
-                converged_by,
-                criteria,
-                ke_over_pe,
-                t0.elapsed().as_secs_f64(),
-                notes,
-            ),
-        )
-    };
-    Ok(ResultSet {
-        particles: records,
-        contacts,
-        stress,
-        summary,
-        scene_toml: scene.to_toml(),
-    })
+    let end = RunEnd::native(
+        pile.step,
+        converged,
+        converged_by,
+        criteria,
+        ke_over_pe,
+        t0.elapsed().as_secs_f64(),
+        notes,
+    );
+    let geo = pile.state.geometry;
+    let mut res = ResultSet::assemble(scene, &opts.scene_file, &geo, records, contacts, end);
+    res.summary.neighbor_builds = pile.field.neighbors.builds;
+    res.summary.force_evaluations = pile.field.evaluations;
+    Ok(res)
 }
 
 /// Ramp gravity over `ramp` steps from the current step, then step until static or until
@@ -547,7 +360,7 @@ fn settle(
         if pile.step.is_multiple_of(every) {
             let contacts = pile.contacts();
             pile.check_sane(&contacts)?;
-            if n >= ramp && det.check(pile, &contacts, g) {
+            if n >= ramp && det.check(&pile.p, &pile.field.law, pile.step, &contacts, g) {
                 return Ok(true);
             }
             if let Some(m) = det.last {

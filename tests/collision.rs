@@ -21,11 +21,7 @@ const KINDS: [IntegratorKind; 3] = [
 
 fn setup() -> (Material, ContactLaw) {
     let m = Material::default();
-    let law = ContactLaw {
-        k: m.k(),
-        mu: m.mu(),
-        clip: false,
-    };
+    let law = ContactLaw::linear(m.k(), m.mu(), false);
     (m, law)
 }
 
@@ -46,7 +42,7 @@ fn check(partner_fixed: bool) {
     let (m, law) = setup();
     let v0 = 0.1;
     let m_ij = if partner_fixed { m.mass } else { 0.5 * m.mass };
-    let cf = closed_form(law.k, law.mu, m_ij, v0);
+    let cf = closed_form(m.k(), m.mu(), m_ij, v0);
     for kind in KINDS {
         let mut errs = Vec::new();
         for div in [100.0, 1000.0] {

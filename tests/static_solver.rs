@@ -186,7 +186,6 @@ fn fire_state(
     pilestress::static_solver::fire::FireResult,
     f64,
 ) {
-    use pilestress::model::ContactLaw;
     use pilestress::observe;
     use pilestress::static_solver::{fire, system_of};
     let scene = common::load(name, &["protocol.method=static"]);
@@ -194,12 +193,7 @@ fn fire_state(
     let t = Instant::now();
     let r = fire::relax(&mut sys, scene.protocol.g, 1e-9, 200_000);
     let secs = t.elapsed().as_secs_f64();
-    let law = ContactLaw {
-        k: sys.k,
-        mu: 0.0,
-        clip: false,
-    };
-    let c = observe::contacts(&sys.p, &sys.nl, &law, &sys.walls, &sys.info);
+    let c = observe::contacts(&sys.p, &sys.nl, &sys.law, &sys.walls, &sys.info);
     let d: Vec<f64> = sys.p.radius.iter().map(|r| 2.0 * r).collect();
     (observe::sigma(&d, &c), r, secs)
 }

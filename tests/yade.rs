@@ -264,11 +264,7 @@ fn yade_polydisperse_growth_agrees_with_native_leapfrog() {
 fn native_collision_e() -> f64 {
     let m = 1e-5;
     let d = 1.5e-3;
-    let law = ContactLaw {
-        k: 6.67e6 * m,
-        mu: 1.67e3 * m,
-        clip: false,
-    };
+    let law = ContactLaw::linear(6.67e6 * m, 1.67e3 * m, false);
     let v0 = 0.1;
     let mut p = Particles {
         x: vec![0.0, d + 1e-9],

@@ -31,7 +31,7 @@ use super::process;
 use super::{PeerOptions, PeerState};
 use crate::error::Result;
 use crate::observe::{self, Contact};
-use crate::scene::build::InitialState;
+use crate::scene::build::{self, InitialState};
 use crate::scene::Scene;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -137,7 +137,7 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
 
     let (_, kinds) = family::atom_types(init);
     let mat = &scene.material;
-    let (k, mu) = (mat.k(), mat.mu());
+    let law = build::contact_law(mat);
     let pr = &scene.protocol;
     let every = scene.stop.check_every;
     let c0 = family::first_check(scene);
@@ -145,14 +145,7 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     let zw = init.walls.bottom.unwrap_or(0.0);
     let has_fixed = init.info.iter().any(|p| p.fixed);
     let has_xheld = init.info.iter().any(|p| p.x_fixed);
-    let law = format!(
-        "hooke ${{k}} ${{mu}} tangential linear_nohistory 0 0 damping velocity{}",
-        if mat.clip_attractive {
-            " limit_damping"
-        } else {
-            ""
-        }
-    );
+    let granular = law.lammps_granular();
 
     let mut s = String::new();
     macro_rules! w { ($($t:tt)*) => { let _ = writeln!(s, $($t)*); } }
@@ -181,14 +174,10 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
         );
     }
     w!("");
-    w!(
-        "# Contact law: spring k = {} N/m and dashpot mu = {} kg/s",
-        num(k),
-        num(mu)
-    );
+    w!("# Contact law: {}", law.describe(num));
     family::law_variables(&mut s, scene);
     w!("pair_style      granular");
-    w!("pair_coeff      * * {law}");
+    w!("pair_coeff      * * {granular}");
     family::neighbors_integration_gravity(&mut s, &Lammps::ID, scene, init);
     if flat {
         w!(
@@ -196,7 +185,7 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
             num(zw)
         );
         w!(
-            "fix             base all wall/gran granular {law} yplane {} NULL",
+            "fix             base all wall/gran granular {granular} yplane {} NULL",
             num(zw)
         );
     }

@@ -12,7 +12,6 @@ use super::process::{self, Failure};
 use super::{Engine, ExtraFiles, PeerOptions, PeerState};
 use crate::error::{Error, Result};
 use crate::io::{Criterion, ResultSet};
-use crate::model::ContactLaw;
 use crate::observe::Contact;
 use crate::scene::build::{self, InitialState};
 use crate::scene::{IntegratorKind, Scene};
@@ -309,10 +308,14 @@ pub(super) fn set_masses(s: &mut String, kinds: &[(u8, f64, f64)]) {
     }
 }
 
-/// The variables k, mu and g of the contact law and gravity.
+/// The variables of the contact law (its deck's, e.g. k and mu) and g of gravity.
 pub(super) fn law_variables(s: &mut String, scene: &Scene) {
-    w!(s, "variable        k equal {}", num(scene.material.k()));
-    w!(s, "variable        mu equal {}", num(scene.material.mu()));
+    for (name, v) in crate::scene::build::contact_law(&scene.material)
+        .deck()
+        .variables
+    {
+        w!(s, "variable        {name} equal {}", num(v));
+    }
     w!(s, "variable        g equal {}", num(scene.protocol.g));
 }
 
@@ -619,11 +622,7 @@ fn add_bottom_wall_contacts(
     contacts: &mut Vec<Contact>,
 ) {
     if let Some(zw) = init.walls.bottom {
-        let law = ContactLaw {
-            k: scene.material.k(),
-            mu: scene.material.mu(),
-            clip: scene.material.clip_attractive,
-        };
+        let law = crate::scene::build::contact_law(&scene.material);
         for i in 0..init.len() {
             if init.info[i].fixed {
                 continue;

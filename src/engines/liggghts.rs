@@ -46,7 +46,7 @@ use super::process;
 use super::{PeerOptions, PeerState};
 use crate::error::Result;
 use crate::observe::Contact;
-use crate::scene::build::InitialState;
+use crate::scene::build::{self, InitialState};
 use crate::scene::Scene;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -215,7 +215,8 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     let (_, kinds) = family::atom_types(init);
     let nt = kinds.len();
     let mat = &scene.material;
-    let (k, mu) = (mat.k(), mat.mu());
+    let law = build::contact_law(mat);
+    let deck = law.deck();
     let pr = &scene.protocol;
     let every = scene.stop.check_every.max(1);
     let c0 = family::first_check(scene);
@@ -225,11 +226,8 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     let has_xheld = init.info.iter().any(|p| p.x_fixed);
     // Model keywords follow the model names in pair_style, but come after the wall style
     // and its arguments in fix wall/gran (the LIGGGHTS 3.8 parser insists on that order).
-    let model_names = "model hooke/stiffness tangential no_history";
-    let model_keywords = format!(
-        "absolute_damping on tangential_damping off limitForce {}",
-        if mat.clip_attractive { "on" } else { "off" }
-    );
+    let model_names = deck.liggghts_model;
+    let model_keywords = law.liggghts_keywords();
     let model = format!("{model_names} {model_keywords}");
     let pair_values = |v: &str| vec![v; nt * nt].join(" ");
 
@@ -262,32 +260,15 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
         );
     }
     w!("");
-    w!(
-        "# Contact law: spring k = {} N/m and dashpot mu = {} kg/s for every type pair",
-        num(k),
-        num(mu)
-    );
+    w!("# Contact law: {} for every type pair", law.describe(num));
     family::law_variables(&mut s, scene);
-    w!(
-        "fix             kn all property/global kn peratomtypepair {nt} {}",
-        pair_values(&num(k))
-    );
-    w!(
-        "fix             kt all property/global kt peratomtypepair {nt} {}",
-        pair_values("0")
-    );
-    w!(
-        "fix             gn all property/global gamman_abs peratomtypepair {nt} {}",
-        pair_values(&num(mu))
-    );
-    w!(
-        "fix             gt all property/global gammat_abs peratomtypepair {nt} {}",
-        pair_values("0")
-    );
-    w!(
-        "fix             cf all property/global coefficientFriction peratomtypepair {nt} {}",
-        pair_values("0")
-    );
+    for (id, property, value) in &deck.liggghts_properties {
+        let v = value.map_or_else(|| "0".to_string(), num);
+        w!(
+            "fix             {id} all property/global {property} peratomtypepair {nt} {}",
+            pair_values(&v)
+        );
+    }
     w!("pair_style      gran {model}");
     w!("pair_coeff      * *");
     family::neighbors_integration_gravity(&mut s, &Liggghts::ID, scene, init);

@@ -17,9 +17,9 @@ pub mod process;
 pub mod yade;
 
 use crate::error::{Error, Result};
-use crate::io::{Criterion, ResultSet, RunEnd, Summary};
+use crate::io::{Criterion, ResultSet, RunEnd};
 use crate::model::{ContactLaw, ParticleInfo};
-use crate::observe::{self, Contact, ParticleRecord, Scale};
+use crate::observe::{self, Contact, ParticleRecord};
 use crate::scene::build::InitialState;
 use crate::scene::Scene;
 use std::path::{Path, PathBuf};
@@ -205,42 +205,18 @@ pub fn assemble(
             fz: fz[i],
         })
         .collect();
-    let g = scene.protocol.g;
-    let mass: f64 = records.iter().filter(|r| !r.fixed).map(|r| r.mass).sum();
-    let scale = Scale {
-        l: init.geometry.l,
-        x_left: init.geometry.x_left,
-        mass,
-        g,
+    let end = RunEnd {
+        engine: engine.to_string(),
+        engine_version: st.engine_version,
+        steps: st.steps,
+        converged: st.converged,
+        converged_by: st.converged_by,
+        criteria: st.criteria,
+        ke_over_pe: st.ke_over_pe,
+        wall_seconds: st.wall_seconds,
+        notes: st.notes,
     };
-    let stress = observe::stress_records(&records, &contacts, &scale);
-    let inv = observe::invariants(&records, &contacts, g);
-    let summary = Summary::of_run(
-        scene,
-        scene_file,
-        &init.geometry,
-        &records,
-        &contacts,
-        inv,
-        RunEnd {
-            engine: engine.to_string(),
-            engine_version: st.engine_version,
-            steps: st.steps,
-            converged: st.converged,
-            converged_by: st.converged_by,
-            criteria: st.criteria,
-            ke_over_pe: st.ke_over_pe,
-            wall_seconds: st.wall_seconds,
-            notes: st.notes,
-        },
-    );
-    ResultSet {
-        particles: records,
-        contacts,
-        stress,
-        summary,
-        scene_toml: scene.to_toml(),
-    }
+    ResultSet::assemble(scene, scene_file, &init.geometry, records, contacts, end)
 }
 
 /// Contact of a particle with the flat bottom wall from its position and velocity, exactly

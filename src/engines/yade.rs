@@ -31,7 +31,7 @@ use super::{
 };
 use crate::error::{Error, Result};
 use crate::io::{write_file_atomic, Criterion, ResultSet};
-use crate::model::{ContactLaw, WALL_BOTTOM};
+use crate::model::WALL_BOTTOM;
 use crate::observe::{self, Contact};
 use crate::scene::build::{self, InitialState};
 use crate::scene::{IntegratorKind, Scene};
@@ -159,12 +159,9 @@ pub fn deck(scene: &Scene) -> Result<Vec<(&'static str, String)>> {
     }
     let _ = writeln!(py, "\n# --- parameters (SI units) ---");
     let _ = writeln!(py, "SCENE = {:?}", scene.display_name());
-    let _ = writeln!(
-        py,
-        "K = {}  # spring constant k = (k/m) m0 (N/m)",
-        num(mat.k())
-    );
-    let _ = writeln!(py, "MU = {}  # dashpot mu = gamma m0 (kg/s)", num(mat.mu()));
+    for (name, v, what) in build::contact_law(mat).deck().yade {
+        let _ = writeln!(py, "{name} = {}  # {what}", num(v));
+    }
     let _ = writeln!(py, "D0 = {}  # reference diameter (m)", num(mat.d0));
     let _ = writeln!(
         py,
@@ -457,11 +454,8 @@ pub fn parse_outputs(scene: &Scene, init: &InitialState, out: &Path) -> Result<O
             ));
         }
     }
-    let law = ContactLaw {
-        k: scene.material.k(),
-        mu: scene.material.mu(),
-        clip: false,
-    };
+    // Clipped scenes are refused above, so this is the unclipped law YADE ran.
+    let law = crate::scene::build::contact_law(&scene.material);
     let mut contacts = Vec::with_capacity(rows.len());
     let (mut off_plane, mut wall_dev, mut law_dev, mut fmax) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     for (k, c) in rows.iter().enumerate() {

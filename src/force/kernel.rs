@@ -13,7 +13,8 @@
 //! of `pair_force`, in the same order (no FMA, no reassociation), and pass 2 is shared, so
 //! every instruction set gives the same bits (`tests/determinism.rs`, `run --isa`).
 
-use crate::model::{ContactLaw, Particles};
+use crate::model::law::{ContactLaw, NormalLaw, Visit};
+use crate::model::Particles;
 use crate::neighbor::NeighborList;
 
 /// The instruction set the pair kernel runs on.
@@ -136,25 +137,12 @@ impl PairLoop {
             pi: nl.pi(),
             pj: nl.pj(),
             reach: nl.reach(),
-            k: law.k,
-            mu: law.mu,
         };
-        match (self.isa, law.clip) {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: `isa` is Avx2 only if the CPU has AVX2 (`detect`, `set_isa`).
-            (Isa::Avx2, false) => unsafe { avx2::pass::<false>(&a, &mut self.pf[..m]) },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: as above.
-            (Isa::Avx2, true) => unsafe { avx2::pass::<true>(&a, &mut self.pf[..m]) },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: `isa` is Avx512 only if the CPU has AVX-512F (`detect`, `set_isa`).
-            (Isa::Avx512, false) => unsafe { avx512::pass::<false>(&a, &mut self.pf[..m]) },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: as above.
-            (Isa::Avx512, true) => unsafe { avx512::pass::<true>(&a, &mut self.pf[..m]) },
-            (_, false) => scalar_pass::<false>(&a, 0, &mut self.pf[..m]),
-            (_, true) => scalar_pass::<true>(&a, 0, &mut self.pf[..m]),
-        }
+        law.visit(Pass1 {
+            isa: self.isa,
+            a: &a,
+            pf: &mut self.pf[..m],
+        });
         gather(nl, &self.pf, p, g);
     }
 }
@@ -166,14 +154,36 @@ struct Inputs<'a> {
     pj: &'a [u32],
     /// r_i + r_j of each pair.
     reach: &'a [f64],
-    k: f64,
-    mu: f64,
+}
+
+/// Pass 1 on the instruction set, for the concrete law: the one dispatch per evaluation.
+struct Pass1<'a, 'b> {
+    isa: Isa,
+    a: &'a Inputs<'a>,
+    pf: &'b mut [[f64; 2]],
+}
+
+impl Visit for Pass1<'_, '_> {
+    type Out = ();
+    #[inline]
+    fn visit<L: NormalLaw>(self, law: L) {
+        let Pass1 { isa, a, pf } = self;
+        match isa {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `isa` is Avx2 only if the CPU has AVX2 (`detect`, `set_isa`).
+            Isa::Avx2 => unsafe { avx2::pass(a, &law, pf) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `isa` is Avx512 only if the CPU has AVX-512F (`detect`, `set_isa`).
+            Isa::Avx512 => unsafe { avx512::pass(a, &law, pf) },
+            _ => scalar_pass(a, &law, 0, pf),
+        }
+    }
 }
 
 /// The contact force of one pair: (f n_x, f n_z), the force on j, n pointing from i to j.
 /// A pair not in contact gives −0.0, which leaves any sum unchanged, so pass 2 needs no test.
 #[inline(always)]
-fn pair_force<const CLIP: bool>(ri: &Rec, rj: &Rec, reach: f64, k: f64, mu: f64) -> (f64, f64) {
+fn pair_force<L: NormalLaw>(ri: &Rec, rj: &Rec, reach: f64, law: &L) -> (f64, f64) {
     let dx = rj.0[0] - ri.0[0];
     let dz = rj.0[1] - ri.0[1];
     let dvx = rj.0[2] - ri.0[2];
@@ -184,10 +194,7 @@ fn pair_force<const CLIP: bool>(ri: &Rec, rj: &Rec, reach: f64, k: f64, mu: f64)
     let nx = dx * inv;
     let nz = dz * inv;
     let vn = dvx * nx + dvz * nz;
-    let mut f = k * (reach - r) - mu * vn;
-    if CLIP {
-        f = f.max(0.0);
-    }
+    let f = law.force(reach - r, vn);
     if r2 < reach * reach {
         (f * nx, f * nz)
     } else {
@@ -196,10 +203,10 @@ fn pair_force<const CLIP: bool>(ri: &Rec, rj: &Rec, reach: f64, k: f64, mu: f64)
 }
 
 /// Pass 1 on pairs `from..`, one at a time.
-fn scalar_pass<const CLIP: bool>(a: &Inputs, from: usize, pf: &mut [[f64; 2]]) {
+fn scalar_pass<L: NormalLaw>(a: &Inputs, law: &L, from: usize, pf: &mut [[f64; 2]]) {
     let pairs = a.pi.iter().zip(a.pj).zip(a.reach);
     for (out, ((&i, &j), &reach)) in pf.iter_mut().zip(pairs).skip(from) {
-        let (fx, fz) = pair_force::<CLIP>(&a.rec[i as usize], &a.rec[j as usize], reach, a.k, a.mu);
+        let (fx, fz) = pair_force(&a.rec[i as usize], &a.rec[j as usize], reach, law);
         *out = [fx, fz];
     }
 }
@@ -207,6 +214,8 @@ fn scalar_pass<const CLIP: bool>(a: &Inputs, from: usize, pf: &mut [[f64; 2]]) {
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::{scalar_pass, Inputs};
+    use crate::model::law::lanes::F64x4;
+    use crate::model::law::NormalLaw;
     use std::arch::x86_64::*;
 
     /// Pass 1, four pairs per iteration; the remainder goes through the scalar formula.
@@ -215,17 +224,12 @@ mod avx2 {
     /// The CPU must have AVX2, every index of `a.pi`, `a.pj` must be below `a.rec.len()`, and
     /// `pf`, `a.reach` must be as long as `a.pi`.
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn pass<const CLIP: bool>(a: &Inputs, pf: &mut [[f64; 2]]) {
+    pub(super) unsafe fn pass<L: NormalLaw>(a: &Inputs, law: &L, pf: &mut [[f64; 2]]) {
         let m = a.pi.len();
         assert!(a.pj.len() == m && a.reach.len() == m && pf.len() == m);
         let n = a.rec.len();
         let rec = a.rec.as_ptr() as *const f64;
-        let (k, mu) = (_mm256_set1_pd(a.k), _mm256_set1_pd(a.mu));
-        let (one, zero, nothing) = (
-            _mm256_set1_pd(1.0),
-            _mm256_setzero_pd(),
-            _mm256_set1_pd(-0.0),
-        );
+        let (one, nothing) = (_mm256_set1_pd(1.0), _mm256_set1_pd(-0.0));
         // A macro, not a closure, so that the load is compiled with this function's AVX2.
         macro_rules! load {
             ($i:expr) => {{
@@ -260,15 +264,8 @@ mod avx2 {
             let nx = _mm256_mul_pd(dx, inv);
             let nz = _mm256_mul_pd(dz, inv);
             let vn = _mm256_add_pd(_mm256_mul_pd(dvx, nx), _mm256_mul_pd(dvz, nz));
-            let mut f = _mm256_sub_pd(
-                _mm256_mul_pd(k, _mm256_sub_pd(reach, r)),
-                _mm256_mul_pd(mu, vn),
-            );
-            if CLIP {
-                // maxpd returns its second operand when the first is NaN, as f64::max(f, 0)
-                // returns 0: same result as the scalar path.
-                f = _mm256_max_pd(f, zero);
-            }
+            // The law on lanes (a clip is maxpd, 0 on NaN like the scalar f64::max).
+            let f = law.force(F64x4(_mm256_sub_pd(reach, r)), F64x4(vn)).0;
             let touching = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(reach, reach));
             let fx = _mm256_blendv_pd(nothing, _mm256_mul_pd(f, nx), touching);
             let fz = _mm256_blendv_pd(nothing, _mm256_mul_pd(f, nz), touching);
@@ -284,13 +281,15 @@ mod avx2 {
                 _mm256_storeu_pd(out.add(4), p23);
             }
         }
-        scalar_pass::<CLIP>(a, 4 * blocks, pf);
+        scalar_pass(a, law, 4 * blocks, pf);
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
     use super::{scalar_pass, Inputs};
+    use crate::model::law::lanes::F64x8;
+    use crate::model::law::NormalLaw;
     use std::arch::x86_64::*;
 
     /// Pass 1, eight pairs per iteration (half the instructions per pair of AVX2, which
@@ -299,17 +298,12 @@ mod avx512 {
     /// # Safety
     /// As `avx2::pass`, with AVX-512F instead of AVX2.
     #[target_feature(enable = "avx512f")]
-    pub(super) unsafe fn pass<const CLIP: bool>(a: &Inputs, pf: &mut [[f64; 2]]) {
+    pub(super) unsafe fn pass<L: NormalLaw>(a: &Inputs, law: &L, pf: &mut [[f64; 2]]) {
         let m = a.pi.len();
         assert!(a.pj.len() == m && a.reach.len() == m && pf.len() == m);
         let n = a.rec.len();
         let rec = a.rec.as_ptr() as *const f64;
-        let (k, mu) = (_mm512_set1_pd(a.k), _mm512_set1_pd(a.mu));
-        let (one, zero, nothing) = (
-            _mm512_set1_pd(1.0),
-            _mm512_setzero_pd(),
-            _mm512_set1_pd(-0.0),
-        );
+        let (one, nothing) = (_mm512_set1_pd(1.0), _mm512_set1_pd(-0.0));
         // rec_j − rec_i of pair q, as four lanes.
         macro_rules! diff {
             ($q:expr) => {{
@@ -358,14 +352,8 @@ mod avx512 {
             let nx = _mm512_mul_pd(dx, inv);
             let nz = _mm512_mul_pd(dz, inv);
             let vn = _mm512_add_pd(_mm512_mul_pd(dvx, nx), _mm512_mul_pd(dvz, nz));
-            let mut f = _mm512_sub_pd(
-                _mm512_mul_pd(k, _mm512_sub_pd(reach, r)),
-                _mm512_mul_pd(mu, vn),
-            );
-            if CLIP {
-                // As in the AVX2 pass: max returns its second operand on NaN, like f64::max.
-                f = _mm512_max_pd(f, zero);
-            }
+            // The law on lanes (a clip is maxpd, 0 on NaN like the scalar f64::max).
+            let f = law.force(F64x8(_mm512_sub_pd(reach, r)), F64x8(vn)).0;
             let touching = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, _mm512_mul_pd(reach, reach));
             let fx = _mm512_mask_blend_pd(touching, nothing, _mm512_mul_pd(f, nx));
             let fz = _mm512_mask_blend_pd(touching, nothing, _mm512_mul_pd(f, nz));
@@ -378,7 +366,7 @@ mod avx512 {
                 _mm512_storeu_pd(out.add(8), _mm512_permutex2var_pd(lo, second, hi));
             }
         }
-        scalar_pass::<CLIP>(a, 8 * blocks, pf);
+        scalar_pass(a, law, 8 * blocks, pf);
     }
 }
 

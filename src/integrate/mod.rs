@@ -12,7 +12,7 @@ pub mod oscillator;
 pub mod verlet;
 
 use crate::force::ForceField;
-use crate::model::Particles;
+use crate::model::{ContactLaw, Particles};
 use crate::scene::IntegratorKind;
 
 pub trait Integrator: Send {
@@ -65,23 +65,16 @@ pub fn theoretical_limit(kind: IntegratorKind) -> Option<f64> {
     }
 }
 
-/// Largest stable time step for a pile with spring k, dashpot mu and lightest particle m_min.
+/// Largest stable time step for a pile with contact law `law` and lightest particle m_min.
 ///
 /// The dashpot matrix of a spring-dashpot network is mu/k times its stiffness matrix, so
 /// each normal mode ω is a damped oscillator with damping ratio ζ = mu ω / (2k). The
-/// stiffest mode (`omega_max`) therefore sets the limit, measured by bisection on that
-/// damped oscillator with the integrator's own code. Returns (dt_limit, omega_max).
-pub fn dt_limit(kind: IntegratorKind, k: f64, mu: f64, m_min: f64) -> (f64, f64) {
-    let w = omega_max(k, m_min);
-    let zeta = mu * w / (2.0 * k);
+/// stiffest mode (the law's `stiffest_mode`) therefore sets the limit, measured by
+/// bisection on that damped oscillator with the integrator's own code. Returns
+/// (dt_limit, omega_max).
+pub fn dt_limit(kind: IntegratorKind, law: &ContactLaw, m_min: f64) -> (f64, f64) {
+    let (w, zeta) = law.stiffest_mode(m_min);
     (oscillator::stable_limit(kind, zeta) / w, w)
-}
-
-/// Highest normal-mode angular frequency of a pile of linear springs k between particles of
-/// mass at least m_min: for the close-packed triangular lattice the dynamical matrix at the
-/// zone-boundary M point has eigenvalue 6 k/m, the largest of any mode (coordination 6).
-pub fn omega_max(k: f64, m_min: f64) -> f64 {
-    (6.0 * k / m_min).sqrt()
 }
 
 /// Spectral radius of one step of the scheme on the undamped oscillator at ω0·dt = h.

@@ -134,3 +134,4 @@ pub fn stable_limit_long(kind: IntegratorKind, zeta: f64, steps: usize) -> f64 {
     }
     lo
 }
+

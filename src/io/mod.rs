@@ -326,6 +326,40 @@ pub struct ResultSet {
     pub scene_toml: String,
 }
 
+impl ResultSet {
+    /// The result of a run of `scene` (any engine: MD, static, a peer) that ended in
+    /// `records` and `contacts`: stress, invariants and summary from the same observables
+    /// code. Engines that count more (native counters, the static solver's report) set
+    /// those summary fields on the returned set.
+    pub fn assemble(
+        scene: &crate::scene::Scene,
+        scene_file: &str,
+        geometry: &crate::scene::build::Geometry,
+        records: Vec<ParticleRecord>,
+        contacts: Vec<Contact>,
+        end: RunEnd,
+    ) -> ResultSet {
+        let g = scene.protocol.g;
+        let mass: f64 = records.iter().filter(|r| !r.fixed).map(|r| r.mass).sum();
+        let scale = crate::observe::Scale {
+            l: geometry.l,
+            x_left: geometry.x_left,
+            mass,
+            g,
+        };
+        let stress = crate::observe::stress_records(&records, &contacts, &scale);
+        let inv = crate::observe::invariants(&records, &contacts, g);
+        let summary = Summary::of_run(scene, scene_file, geometry, &records, &contacts, inv, end);
+        ResultSet {
+            particles: records,
+            contacts,
+            stress,
+            summary,
+            scene_toml: scene.to_toml(),
+        }
+    }
+}
+
 fn csv_bytes<T: Serialize>(rows: impl IntoIterator<Item = T>) -> Vec<u8> {
     let mut w = csv::Writer::from_writer(Vec::new());
     for r in rows {

@@ -66,6 +66,20 @@ impl Particles {
     pub fn is_empty(&self) -> bool {
         self.x.is_empty()
     }
+    /// Inverse masses from the masses and roles: zero for fixed particles, and along x for
+    /// particles held by a side wall.
+    pub fn set_inverse_masses(&mut self, info: &[ParticleInfo]) {
+        for (i, inf) in info.iter().enumerate() {
+            if inf.fixed {
+                self.inv_mx[i] = 0.0;
+                self.inv_mz[i] = 0.0;
+            } else {
+                self.inv_mz[i] = 1.0 / self.mass[i];
+                self.inv_mx[i] = if inf.x_fixed { 0.0 } else { 1.0 / self.mass[i] };
+            }
+        }
+    }
+
     /// Kinetic energy of the mobile particles (J).
     pub fn kinetic_energy(&self) -> f64 {
         (self.first_mobile..self.len())

@@ -128,15 +128,11 @@ fn run_native(scene: &Scene) -> Result<ResultSet> {
 /// integrator (tolerances as in tests/collision.rs: 0.6 dt/t_c for ε, one step for t_c).
 pub fn analytic_checks() -> Vec<AnalyticCheck> {
     let m = Material::default();
-    let law = ContactLaw {
-        k: m.k(),
-        mu: m.mu(),
-        clip: false,
-    };
+    let law = ContactLaw::linear(m.k(), m.mu(), false);
     let mut out = Vec::new();
     for fixed in [false, true] {
         let m_ij = if fixed { m.mass } else { 0.5 * m.mass };
-        let cf = analytic::closed_form(law.k, law.mu, m_ij, 0.1);
+        let cf = analytic::closed_form(m.k(), m.mu(), m_ij, 0.1);
         for kind in [
             IntegratorKind::Gear5,
             IntegratorKind::Verlet,

@@ -21,9 +21,9 @@
 //!
 //! Every engine starts from these positions (the peers read them from the exported decks).
 
-use super::{Base, Scene};
+use super::{Base, Material, Scene};
 use crate::error::{Error, Result};
-use crate::model::{ParticleInfo, Walls};
+use crate::model::{ContactLaw, ParticleInfo, Particles, Walls};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -68,6 +68,35 @@ impl InitialState {
     pub fn n_fixed(&self) -> usize {
         self.info.iter().filter(|p| p.fixed).count()
     }
+
+    /// The hot arrays of this state, at rest: the one place MD and the static solver get
+    /// their `Particles` from.
+    pub fn particles(&self) -> Particles {
+        let n = self.len();
+        let first_mobile = self.n_fixed();
+        debug_assert!(self.info[..first_mobile].iter().all(|p| p.fixed));
+        let mut p = Particles {
+            x: self.x.clone(),
+            z: self.z.clone(),
+            vx: vec![0.0; n],
+            vz: vec![0.0; n],
+            fx: vec![0.0; n],
+            fz: vec![0.0; n],
+            radius: self.diameter.iter().map(|d| 0.5 * d).collect(),
+            mass: self.mass.clone(),
+            inv_mx: vec![0.0; n],
+            inv_mz: vec![0.0; n],
+            first_mobile,
+        };
+        p.set_inverse_masses(&self.info);
+        p
+    }
+}
+
+/// The scene's contact law: the paper's linear law with the material's k and mu, clipped
+/// if the material says so. Every engine and measure takes the law from here.
+pub fn contact_law(mat: &Material) -> ContactLaw {
+    ContactLaw::linear(mat.k(), mat.mu(), mat.clip_attractive)
 }
 
 /// Mass rule: a disc of uniform areal density, m_i = m0 (d_i/d0)².

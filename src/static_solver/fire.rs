@@ -18,7 +18,7 @@ pub struct FireResult {
 pub fn relax(sys: &mut System, g: f64, tol: f64, max_iter: usize) -> FireResult {
     let m = sys.dof_masses();
     let m0 = m.iter().cloned().fold(f64::INFINITY, f64::min);
-    let tc = (m0 / sys.k).sqrt();
+    let tc = (m0 / sys.k_ref()).sqrt();
     let (dt_max, mut dt) = (0.5 * tc, 0.1 * tc);
     let (n_min, f_inc, f_dec, alpha0, f_alpha) = (5, 1.1, 0.5, 0.1, 0.99);
     let mut alpha = alpha0;

@@ -21,16 +21,16 @@
 
 pub mod eigen;
 pub mod fire;
+mod report;
 pub mod skyline;
 pub mod system;
 
 use crate::error::Result;
-use crate::io::{Criterion, ResultSet, RunEnd, StaticReport, Summary};
-use crate::model::{ContactLaw, Particles};
-use crate::observe::{self, Contact, ParticleRecord, Scale};
+use crate::io::{ResultSet, RunEnd, StaticReport};
+use crate::observe::{self, Contact};
+use crate::run::RunOptions;
 use crate::scene::build::{self, InitialState};
 use crate::scene::Scene;
-use crate::solver::RunOptions;
 use std::time::Instant;
 use system::{Eval, System};
 
@@ -82,76 +82,21 @@ struct Solve {
 pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
     let t0 = Instant::now();
     let state = build::initial_state(scene)?;
-    let mat = &scene.material;
-    let k = mat.k();
     let g = scene.protocol.g;
     let mut sys = make_system(scene, &state);
+    let k = sys.k_ref();
     let mut stats = Stats::default();
     let mut notes = Vec::new();
 
     let mut prev_set = sys.contact_set();
     let start_contacts = prev_set.len();
-    // Continuation in g with adaptive halving of a stage that does not converge.
-    let mut g_done = 0.0;
-    let mut step = g / scene.protocol.static_stages as f64;
-    let mut solve: Option<Solve> = None;
-    let mut converged = true;
-    while g_done < g {
-        let last = g_done + step >= g * (1.0 - 1e-12);
-        let g_try = if last { g } else { g_done + step };
-        let (x0, z0) = sys.positions();
-        let final_stage = last && state.target_diameter.is_none();
-        let s = newton(&mut sys, g_try, scene, final_stage, &mut stats);
-        if !s.converged {
-            if step > MIN_STAGE * g {
-                sys.set_positions(&x0, &z0);
-                step *= 0.5;
-                stats.halvings += 1;
-                continue;
-            }
-            converged = false;
-            solve = Some(s);
-            break;
-        }
-        stats.stages += 1;
-        record_changes(&sys, &mut prev_set, &mut stats, &format!("g={g_try:.4e}"));
-        // λ_min of every equilibrium on the path: it falls towards zero as g nears a
-        // buckling point of the branch.
-        if !last {
-            let lam = smallest_eigenvalue(&mut sys, g_try) / k;
-            stats.first_lambda.get_or_insert(lam);
-            if let Some(last) = stats.per_stage.last_mut() {
-                last.push_str(&format!(" λmin {lam:.3e} k"));
-            }
-            if stats.path_min.is_none_or(|(l, _)| lam < l) {
-                stats.path_min = Some((lam, g_try));
-            }
-        }
-        g_done = g_try;
-        solve = Some(s);
-    }
+    let (mut converged, mut solve, step) = ramp(&mut sys, scene, &state, &mut stats, &mut prev_set);
     if let (Some(target), true) = (&state.target_diameter, converged) {
         notes.push(format!(
             "monodisperse pile static after {} Newton iterations; diameters grown in {GROW_STAGES} stages",
             stats.newton
         ));
-        let d0 = mat.d0;
-        for s in 1..=GROW_STAGES {
-            let frac = s as f64 / GROW_STAGES as f64;
-            for (i, t) in target.iter().enumerate().skip(sys.p.first_mobile) {
-                let d = d0 + (t - d0) * frac;
-                sys.p.radius[i] = 0.5 * d;
-                sys.p.mass[i] = build::mass_of(d, d0, mat.mass);
-            }
-            let r = newton(&mut sys, g, scene, s == GROW_STAGES, &mut stats);
-            record_changes(&sys, &mut prev_set, &mut stats, &format!("grow {s}"));
-            let ok = r.converged;
-            solve = Some(r);
-            if !ok {
-                converged = false;
-                break;
-            }
-        }
+        (converged, solve) = grow(&mut sys, scene, target, &mut stats, &mut prev_set);
     }
     let solve = solve.unwrap_or(Solve {
         converged: false,
@@ -169,24 +114,9 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
     let near = path_min < NEAR_BUCKLING * first_lambda;
     let path_indefinite = stats.first_indefinite_g.is_some();
 
-    let law = ContactLaw {
-        k,
-        mu: mat.mu(),
-        clip: mat.clip_attractive,
-    };
-    let contacts = observe::contacts(&sys.p, &sys.nl, &law, &state.walls, &sys.info);
-    let records = records(&sys.p, &sys.info, &contacts);
-    let mass: f64 = records.iter().filter(|r| !r.fixed).map(|r| r.mass).sum();
-    let geo = state.geometry;
-    let scale = Scale {
-        l: geo.l,
-        x_left: geo.x_left,
-        mass,
-        g,
-    };
-    let stress = observe::stress_records(&records, &contacts, &scale);
-    let inv = observe::invariants(&records, &contacts, g);
-    let residual = observed_residual(&sys.p, &contacts, g);
+    let contacts = observe::contacts(&sys.p, &sys.nl, &sys.law, &state.walls, &sys.info);
+    let records = report::records(&sys.p, &sys.info, &contacts);
+    let residual = report::observed_residual(&sys.p, &contacts, g);
     let st = &scene.stop;
     let floor_ok = stats.rounding_floor.is_some() && residual < STAGE_RESIDUAL;
     if floor_ok {
@@ -196,59 +126,10 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
         ));
     }
     let iters = stats.newton as u64;
-    let criteria = vec![
-        Criterion {
-            name: "ke_over_pe".into(),
-            threshold: st.ke_over_pe,
-            value: 0.0,
-            held: true,
-            held_since: Some(0),
-        },
-        Criterion {
-            name: "residual".into(),
-            threshold: st.residual,
-            value: residual,
-            held: residual < st.residual || floor_ok,
-            held_since: if residual < st.residual || floor_ok {
-                solve.held_since[0]
-            } else {
-                None
-            },
-        },
-        Criterion {
-            name: "stress_change".into(),
-            threshold: st.stress_change,
-            value: solve.stress_change,
-            held: solve.stress_change < st.stress_change,
-            held_since: solve.held_since[1],
-        },
-    ];
+    let criteria = report::criteria(&scene.stop, residual, floor_ok, &solve);
     let converged = converged && solve.converged && criteria.iter().all(|c| c.held);
     let converged_by = if converged {
-        let floor = if floor_ok {
-            " (residual at the rounding floor, see notes)"
-        } else {
-            ""
-        };
-        criteria
-            .iter()
-            .map(|c| {
-                format!(
-                    "{} = {:.3e} {} {:.1e} since iteration {}",
-                    c.name,
-                    c.value,
-                    if c.value < c.threshold {
-                        "<"
-                    } else {
-                        "(rounding floor) >="
-                    },
-                    c.threshold,
-                    c.held_since.unwrap_or(0)
-                )
-            })
-            .collect::<Vec<_>>()
-            .join("; ")
-            + floor
+        report::converged_text(&criteria, floor_ok)
     } else {
         format!(
             "not converged: the quasi-static path stopped after {} Newton iterations (stage halved to {:.1e} g); {}",
@@ -267,71 +148,137 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
         start_contacts,
         stats.opened,
         stats.closed,
-        stage_list(&stats.per_stage)
+        report::stage_list(&stats.per_stage)
     ));
-    notes.push(format!(
-        "smallest eigenvalue of the stiffness: {:.6e} k in the final state, {:.6e} k at the first stage, {:.6e} k at least along the path (at g = {:.4e} m/s²){}",
-        lambda_over_k,
-        first_lambda,
-        path_min,
-        path_min_g,
-        if near {
-            format!("; below {NEAR_BUCKLING} of the first stage's: the path comes near a buckling point (near-zero eigenvalue), the static state is sensitive to the path")
-        } else {
-            String::new()
-        }
-    ));
-    if let Some(gi) = stats.first_indefinite_g {
-        notes.push(format!(
-            "buckling: the stiffness lost positive definiteness at g = {gi:.4e} m/s² on the path; {} negative-curvature steps left the unstable branch, so this state is one of several the ramp can reach (MD's depends on its ramp)",
-            stats.negative_curvature_steps
-        ));
-    }
-    let summary = Summary {
-        integrator: "static".into(),
-        dt: 0.0,
-        ramp_steps: stats.stages as u64,
-        neighbor_builds: sys.nl.builds,
-        force_evaluations: sys.evaluations,
-        static_solver: Some(StaticReport {
-            stages: stats.stages,
-            newton_iterations: stats.newton,
-            contacts_opened: stats.opened,
-            contacts_closed: stats.closed,
-            min_eigenvalue_over_k: lambda_over_k,
-            min_eigenvalue_path_over_k: path_min,
-            min_eigenvalue_path_g: path_min_g,
-            min_eigenvalue_first_stage_over_k: first_lambda,
-            near_buckling: near,
-            path_indefinite,
-            first_indefinite_g: stats.first_indefinite_g,
-            negative_curvature_steps: stats.negative_curvature_steps,
-        }),
-        ..Summary::of_run(
-            scene,
-            &opts.scene_file,
-            &geo,
-            &records,
-            &contacts,
-            inv,
-            RunEnd::native(
-                iters,
-                converged,
-                converged_by,
-                criteria,
-                0.0,
-                t0.elapsed().as_secs_f64(),
-                notes,
-            ),
-        )
-    };
-    Ok(ResultSet {
-        particles: records,
+    report::eigen_notes(
+        &mut notes,
+        &stats,
+        [lambda_over_k, first_lambda, path_min, path_min_g],
+    );
+    let end = RunEnd::native(
+        iters,
+        converged,
+        converged_by,
+        criteria,
+        0.0,
+        t0.elapsed().as_secs_f64(),
+        notes,
+    );
+    let mut res = ResultSet::assemble(
+        scene,
+        &opts.scene_file,
+        &state.geometry,
+        records,
         contacts,
-        stress,
-        summary,
-        scene_toml: scene.to_toml(),
-    })
+        end,
+    );
+    let summary = &mut res.summary;
+    summary.integrator = "static".into();
+    summary.dt = 0.0;
+    summary.ramp_steps = stats.stages as u64;
+    summary.neighbor_builds = sys.nl.builds;
+    summary.force_evaluations = sys.evaluations;
+    summary.static_solver = Some(StaticReport {
+        stages: stats.stages,
+        newton_iterations: stats.newton,
+        contacts_opened: stats.opened,
+        contacts_closed: stats.closed,
+        min_eigenvalue_over_k: lambda_over_k,
+        min_eigenvalue_path_over_k: path_min,
+        min_eigenvalue_path_g: path_min_g,
+        min_eigenvalue_first_stage_over_k: first_lambda,
+        near_buckling: near,
+        path_indefinite,
+        first_indefinite_g: stats.first_indefinite_g,
+        negative_curvature_steps: stats.negative_curvature_steps,
+    });
+    Ok(res)
+}
+
+/// Continuation in g with adaptive halving of a stage that does not converge; λ_min of
+/// every equilibrium on the path goes into `stats`. Returns (converged, the last solve,
+/// the last stage's size).
+fn ramp(
+    sys: &mut System,
+    scene: &Scene,
+    state: &InitialState,
+    stats: &mut Stats,
+    prev_set: &mut Vec<(i64, i64)>,
+) -> (bool, Option<Solve>, f64) {
+    let k = sys.k_ref();
+    // Continuation in g with adaptive halving of a stage that does not converge.
+    let g = scene.protocol.g;
+    let mut g_done = 0.0;
+    let mut step = g / scene.protocol.static_stages as f64;
+    let mut solve: Option<Solve> = None;
+    let mut converged = true;
+    while g_done < g {
+        let last = g_done + step >= g * (1.0 - 1e-12);
+        let g_try = if last { g } else { g_done + step };
+        let (x0, z0) = sys.positions();
+        let final_stage = last && state.target_diameter.is_none();
+        let s = newton(sys, g_try, scene, final_stage, stats);
+        if !s.converged {
+            if step > MIN_STAGE * g {
+                sys.set_positions(&x0, &z0);
+                step *= 0.5;
+                stats.halvings += 1;
+                continue;
+            }
+            converged = false;
+            solve = Some(s);
+            break;
+        }
+        stats.stages += 1;
+        record_changes(sys, prev_set, stats, &format!("g={g_try:.4e}"));
+        // λ_min of every equilibrium on the path: it falls towards zero as g nears a
+        // buckling point of the branch.
+        if !last {
+            let lam = smallest_eigenvalue(sys, g_try) / k;
+            stats.first_lambda.get_or_insert(lam);
+            if let Some(last) = stats.per_stage.last_mut() {
+                last.push_str(&format!(" λmin {lam:.3e} k"));
+            }
+            if stats.path_min.is_none_or(|(l, _)| lam < l) {
+                stats.path_min = Some((lam, g_try));
+            }
+        }
+        g_done = g_try;
+        solve = Some(s);
+    }
+    (converged, solve, step)
+}
+
+/// Grow the diameters of a polydisperse pile to `target` in `GROW_STAGES` stages, each
+/// solved at full gravity. Returns (converged, the last solve).
+fn grow(
+    sys: &mut System,
+    scene: &Scene,
+    target: &[f64],
+    stats: &mut Stats,
+    prev_set: &mut Vec<(i64, i64)>,
+) -> (bool, Option<Solve>) {
+    let (mat, g) = (&scene.material, scene.protocol.g);
+    let mut converged = true;
+    let mut solve = None;
+    let d0 = mat.d0;
+    for s in 1..=GROW_STAGES {
+        let frac = s as f64 / GROW_STAGES as f64;
+        for (i, t) in target.iter().enumerate().skip(sys.p.first_mobile) {
+            let d = d0 + (t - d0) * frac;
+            sys.p.radius[i] = 0.5 * d;
+            sys.p.mass[i] = build::mass_of(d, d0, mat.mass);
+        }
+        let r = newton(sys, g, scene, s == GROW_STAGES, stats);
+        record_changes(sys, prev_set, stats, &format!("grow {s}"));
+        let ok = r.converged;
+        solve = Some(r);
+        if !ok {
+            converged = false;
+            break;
+        }
+    }
+    (converged, solve)
 }
 
 /// Smallest eigenvalue of the stiffness of the current state (N/m). Newton returns with
@@ -348,26 +295,11 @@ pub fn system_of(scene: &Scene) -> Result<System> {
 }
 
 fn make_system(scene: &Scene, state: &InitialState) -> System {
-    let n = state.len();
-    let first_mobile = state.n_fixed();
-    let p = Particles {
-        x: state.x.clone(),
-        z: state.z.clone(),
-        vx: vec![0.0; n],
-        vz: vec![0.0; n],
-        fx: vec![0.0; n],
-        fz: vec![0.0; n],
-        radius: state.diameter.iter().map(|d| 0.5 * d).collect(),
-        mass: state.mass.clone(),
-        inv_mx: vec![0.0; n],
-        inv_mz: vec![0.0; n],
-        first_mobile,
-    };
     System::new(
-        p,
+        state.particles(),
         state.info.clone(),
         state.walls,
-        scene.material.k(),
+        build::contact_law(&scene.material),
         scene.neighbor.skin * scene.material.d0,
     )
 }
@@ -383,9 +315,9 @@ fn factor_shifted(sys: &mut System) -> (f64, bool) {
     // the largest overlap/d0 (≈ 1e-2) times k.
     // Start near the shift that worked last time (the spectrum moves little between
     // iterates): each failed try costs a partial factorisation.
-    let mut shift = (sys.last_shift * 0.01).max(1e-10 * sys.k);
+    let mut shift = (sys.last_shift * 0.01).max(1e-10 * sys.k_ref());
     loop {
-        if sys.factor_shift(shift) || shift > 1e6 * sys.k {
+        if sys.factor_shift(shift) || shift > 1e6 * sys.k_ref() {
             sys.last_shift = shift;
             return (shift, true);
         }
@@ -493,7 +425,7 @@ fn negative_direction(sys: &System, shift: f64) -> Option<Vec<f64>> {
     let mut kv = vec![0.0; v.len()];
     sys.a.matvec(&v, &mut kv);
     let rayleigh = skyline::dot(&v, &kv) / skyline::dot(&v, &v).max(f64::MIN_POSITIVE);
-    (lam < NEGATIVE * sys.k && rayleigh < NEGATIVE * sys.k).then_some(v)
+    (lam < NEGATIVE * sys.k_ref() && rayleigh < NEGATIVE * sys.k_ref()).then_some(v)
 }
 
 /// Pairs within this distance (in d0) of touching join a singular stiffness.
@@ -619,12 +551,8 @@ fn sigma_of(sys: &System) -> Vec<[f64; 3]> {
 /// Contacts of the current state without side-wall reactions (enough for the stress-change
 /// criterion, whose side-wall terms converge with the rest).
 fn pair_contacts(sys: &System) -> Vec<Contact> {
-    let law = ContactLaw {
-        k: sys.k,
-        mu: 0.0,
-        clip: false,
-    };
-    observe::contacts(&sys.p, &sys.nl, &law, &sys.walls, &sys.info)
+    // At rest (v = 0) the law's force is its elastic part, whatever its dashpot and clip.
+    observe::contacts(&sys.p, &sys.nl, &sys.law, &sys.walls, &sys.info)
 }
 
 fn change(prev: &[[f64; 3]], sig: &[[f64; 3]]) -> f64 {
@@ -641,20 +569,6 @@ fn change(prev: &[[f64; 3]], sig: &[[f64; 3]]) -> f64 {
         .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs()))
         .fold(0.0, f64::max)
         / scale
-}
-
-/// The per-stage log, shortened to its first and last 12 entries on long paths (the notes
-/// must stay readable at protocol.static_stages = 1000).
-fn stage_list(stages: &[String]) -> String {
-    if stages.len() <= 24 {
-        return stages.join(", ");
-    }
-    format!(
-        "{}, … {} stages …, {}",
-        stages[..12].join(", "),
-        stages.len() - 24,
-        stages[stages.len() - 12..].join(", ")
-    )
 }
 
 fn record_changes(sys: &System, prev: &mut Vec<(i64, i64)>, stats: &mut Stats, label: &str) {
@@ -679,41 +593,4 @@ fn record_changes(sys: &System, prev: &mut Vec<(i64, i64)>, stats: &mut Stats, l
         .per_stage
         .push(format!("{label}: {} (+{closed} −{opened})", now.len()));
     *prev = now;
-}
-
-/// The residual as MD's detector measures it, from the observed contacts (side-wall
-/// reactions included).
-fn observed_residual(p: &Particles, contacts: &[Contact], g: f64) -> f64 {
-    let (fx, fz) = observe::contact_force_sums(p.len(), contacts);
-    let mut residual: f64 = 0.0;
-    for i in p.first_mobile..p.len() {
-        let w = p.mass[i] * g;
-        let rz = fz[i] - w;
-        residual = residual.max((fx[i] * fx[i] + rz * rz).sqrt() / w);
-    }
-    residual
-}
-
-fn records(
-    p: &Particles,
-    info: &[crate::model::ParticleInfo],
-    contacts: &[Contact],
-) -> Vec<ParticleRecord> {
-    let (fx, fz) = observe::contact_force_sums(p.len(), contacts);
-    info.iter()
-        .enumerate()
-        .map(|(i, inf)| ParticleRecord {
-            id: inf.id,
-            row: inf.row,
-            index: inf.index,
-            x: p.x[i],
-            z: p.z[i],
-            d: 2.0 * p.radius[i],
-            mass: p.mass[i],
-            fixed: inf.fixed,
-            x_fixed: inf.x_fixed,
-            fx: fx[i],
-            fz: fz[i],
-        })
-        .collect()
 }

@@ -1,17 +1,19 @@
 //! The pile as an energy minimisation problem: degrees of freedom, energy, gradient and
 //! the stiffness (Hessian) in skyline storage.
 //!
-//! E = Σ_contacts ½ k δ² (δ > 0 only) + Σ_mobile m_i g (z_i − z_i⁰). In a static state the
-//! dashpot carries nothing (v = 0), so the force balance of the MD model is exactly ∇E = 0,
-//! and a state MD can settle into is a local minimum of E.
+//! E = Σ_contacts e(δ) (δ > 0 only) + Σ_mobile m_i g (z_i − z_i⁰), e the contact law's
+//! energy (½ k δ² for the linear law). In a static state the dashpot carries nothing
+//! (v = 0), so the force balance of the MD model is exactly ∇E = 0, and a state MD can
+//! settle into is a local minimum of E.
 //!
-//! The stiffness of a contact between i and j with unit normal n (i → j), centre distance r
-//! and force f = k δ is, on the relative displacement, K_c = k n nᵀ − (f/r)(I − n nᵀ): the
+//! The stiffness of a contact between i and j with unit normal n (i → j), centre distance r,
+//! force f(δ) and normal stiffness k = ∂f/∂δ (the law's) is, on the relative displacement,
+//! K_c = k n nᵀ − (f/r)(I − n nᵀ): the
 //! second term is the geometric (prestress) stiffness. It is negative for compressed
 //! contacts, which is what lets a frictionless pile buckle as g/k grows.
 
 use super::skyline::Skyline;
-use crate::model::{ParticleInfo, Particles, Walls};
+use crate::model::{ContactLaw, ParticleInfo, Particles, Walls};
 use crate::neighbor::NeighborList;
 
 const NONE: usize = usize::MAX;
@@ -36,7 +38,7 @@ pub struct System {
     pub p: Particles,
     pub info: Vec<ParticleInfo>,
     pub walls: Walls,
-    pub k: f64,
+    pub law: ContactLaw,
     /// Include the geometric stiffness (true for the physics; false only for experiments).
     pub geometric: bool,
     pub nl: NeighborList,
@@ -57,7 +59,13 @@ pub struct System {
 }
 
 impl System {
-    pub fn new(p: Particles, info: Vec<ParticleInfo>, walls: Walls, k: f64, skin: f64) -> System {
+    pub fn new(
+        p: Particles,
+        info: Vec<ParticleInfo>,
+        walls: Walls,
+        law: ContactLaw,
+        skin: f64,
+    ) -> System {
         let n = p.len();
         // Order the mobile particles by x, then z: every contact couples particles at most
         // about d0 apart in x, so the profile stays as narrow as the local pile height.
@@ -80,7 +88,7 @@ impl System {
             p,
             info,
             walls,
-            k,
+            law,
             geometric: true,
             nl,
             dof_x,
@@ -96,6 +104,11 @@ impl System {
         };
         s.rebuild_profile();
         s
+    }
+
+    /// The law's reference stiffness (N/m): the scale of eigenvalues, shifts and times.
+    pub fn k_ref(&self) -> f64 {
+        self.law.reference_stiffness()
     }
 
     fn dofs(&self, i: usize) -> [usize; 2] {
@@ -199,7 +212,7 @@ impl System {
     pub fn eval_near(&mut self, g: f64, hessian: bool, near: f64) -> Eval {
         self.evaluations += 1;
         self.refresh_neighbors();
-        let k = self.k;
+        let law = self.law;
         let mut grad = vec![0.0; self.ndof];
         let (mut e, mut escale) = (0.0, 0.0);
         let mut active = 0;
@@ -232,8 +245,9 @@ impl System {
             if overlapping {
                 active += 1;
             }
-            let f = k * delta;
-            let ei = 0.5 * k * delta * delta;
+            // At rest: the dashpot carries nothing.
+            let f = law.normal_force(delta, 0.0);
+            let ei = law.energy(delta);
             e += ei;
             escale +=
                 f * (self.p.x[i].abs() + self.p.z[i].abs() + self.p.x[j].abs() + self.p.z[j].abs());
@@ -249,6 +263,7 @@ impl System {
                 }
             }
             if hessian {
+                let k = law.stiffness(delta);
                 let gk = if geometric { f / r } else { 0.0 };
                 let nn = [nx, nz];
                 let mut h = [[0.0; 2]; 2];
@@ -268,13 +283,13 @@ impl System {
                 let pen = self.p.radius[i] - (self.p.z[i] - zw);
                 if pen > 0.0 {
                     active += 1;
-                    let ei = 0.5 * k * pen * pen;
-                    e += ei;
-                    escale += k * pen * self.p.z[i].abs();
+                    let f = law.normal_force(pen, 0.0);
+                    e += law.energy(pen);
+                    escale += f * self.p.z[i].abs();
                     let dz = self.dof_z[i];
-                    grad[dz] -= k * pen;
+                    grad[dz] -= f;
                     if hessian {
-                        self.a.add(dz, dz, k);
+                        self.a.add(dz, dz, law.stiffness(pen));
                     }
                 }
             }
@@ -342,3 +357,4 @@ impl System {
         out
     }
 }
+

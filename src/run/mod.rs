@@ -1,0 +1,30 @@
+//! A native run: the options, and the choice between MD (`solver`) and the quasi-static
+//! solver (`static_solver`), which share these options and the result assembly
+//! (`io::ResultSet::assemble`) but not each other.
+
+pub mod detect;
+
+use crate::error::Result;
+use crate::io::ResultSet;
+use crate::scene::{Method, Scene};
+
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Run even when dt exceeds the integrator's stability limit.
+    pub allow_unstable: bool,
+    /// Show a progress spinner on a terminal.
+    pub progress: bool,
+    /// Path of the scene file, recorded in the summary.
+    pub scene_file: String,
+    /// Instruction set of the pair kernel (None: the fastest this CPU has). Results are
+    /// bit-identical either way; the choice exists to show that, and for benchmarks.
+    pub isa: Option<crate::force::Isa>,
+}
+
+/// Run a scene with the native engine to its static state, by the scene's method.
+pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
+    match scene.protocol.method {
+        Method::Static => crate::static_solver::run(scene, opts),
+        Method::Md => crate::solver::run_md(scene, opts),
+    }
+}

@@ -1,0 +1,149 @@
+//! What the quasi-static solver reports: the static criteria of the final state, its
+//! particle records, and the notes on the path (stages, eigenvalues, buckling).
+
+use super::{Solve, Stats, NEAR_BUCKLING};
+use crate::io::Criterion;
+use crate::model::Particles;
+use crate::observe;
+use crate::observe::{Contact, ParticleRecord};
+
+/// Notes on the smallest eigenvalue along the path and on buckling; `lam` is λ_min/k in
+/// the final state, at the first stage, its least along the path and the g of that least.
+pub(super) fn eigen_notes(notes: &mut Vec<String>, stats: &Stats, lam: [f64; 4]) {
+    let [lambda_over_k, first_lambda, path_min, path_min_g] = lam;
+    let near = path_min < NEAR_BUCKLING * first_lambda;
+    notes.push(format!(
+        "smallest eigenvalue of the stiffness: {:.6e} k in the final state, {:.6e} k at the first stage, {:.6e} k at least along the path (at g = {:.4e} m/s²){}",
+        lambda_over_k,
+        first_lambda,
+        path_min,
+        path_min_g,
+        if near {
+            format!("; below {NEAR_BUCKLING} of the first stage's: the path comes near a buckling point (near-zero eigenvalue), the static state is sensitive to the path")
+        } else {
+            String::new()
+        }
+    ));
+    if let Some(gi) = stats.first_indefinite_g {
+        notes.push(format!(
+            "buckling: the stiffness lost positive definiteness at g = {gi:.4e} m/s² on the path; {} negative-curvature steps left the unstable branch, so this state is one of several the ramp can reach (MD's depends on its ramp)",
+            stats.negative_curvature_steps
+        ));
+    }
+}
+
+/// The three static criteria of the final state: KE/PE (zero, no velocities), the residual
+/// (accepted at the rounding floor), the stress change of the last Newton iterates.
+pub(super) fn criteria(
+    st: &crate::scene::StaticCriteria,
+    residual: f64,
+    floor_ok: bool,
+    solve: &Solve,
+) -> Vec<Criterion> {
+    vec![
+        Criterion {
+            name: "ke_over_pe".into(),
+            threshold: st.ke_over_pe,
+            value: 0.0,
+            held: true,
+            held_since: Some(0),
+        },
+        Criterion {
+            name: "residual".into(),
+            threshold: st.residual,
+            value: residual,
+            held: residual < st.residual || floor_ok,
+            held_since: if residual < st.residual || floor_ok {
+                solve.held_since[0]
+            } else {
+                None
+            },
+        },
+        Criterion {
+            name: "stress_change".into(),
+            threshold: st.stress_change,
+            value: solve.stress_change,
+            held: solve.stress_change < st.stress_change,
+            held_since: solve.held_since[1],
+        },
+    ]
+}
+
+/// "name = value < threshold since iteration n; ..." of converged criteria.
+pub(super) fn converged_text(criteria: &[Criterion], floor_ok: bool) -> String {
+    let floor = if floor_ok {
+        " (residual at the rounding floor, see notes)"
+    } else {
+        ""
+    };
+    criteria
+        .iter()
+        .map(|c| {
+            format!(
+                "{} = {:.3e} {} {:.1e} since iteration {}",
+                c.name,
+                c.value,
+                if c.value < c.threshold {
+                    "<"
+                } else {
+                    "(rounding floor) >="
+                },
+                c.threshold,
+                c.held_since.unwrap_or(0)
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
+        + floor
+}
+
+/// The per-stage log, shortened to its first and last 12 entries on long paths (the notes
+/// must stay readable at protocol.static_stages = 1000).
+pub(super) fn stage_list(stages: &[String]) -> String {
+    if stages.len() <= 24 {
+        return stages.join(", ");
+    }
+    format!(
+        "{}, … {} stages …, {}",
+        stages[..12].join(", "),
+        stages.len() - 24,
+        stages[stages.len() - 12..].join(", ")
+    )
+}
+
+/// The residual as MD's detector measures it, from the observed contacts (side-wall
+/// reactions included).
+pub(super) fn observed_residual(p: &Particles, contacts: &[Contact], g: f64) -> f64 {
+    let (fx, fz) = observe::contact_force_sums(p.len(), contacts);
+    let mut residual: f64 = 0.0;
+    for i in p.first_mobile..p.len() {
+        let w = p.mass[i] * g;
+        let rz = fz[i] - w;
+        residual = residual.max((fx[i] * fx[i] + rz * rz).sqrt() / w);
+    }
+    residual
+}
+
+pub(super) fn records(
+    p: &Particles,
+    info: &[crate::model::ParticleInfo],
+    contacts: &[Contact],
+) -> Vec<ParticleRecord> {
+    let (fx, fz) = observe::contact_force_sums(p.len(), contacts);
+    info.iter()
+        .enumerate()
+        .map(|(i, inf)| ParticleRecord {
+            id: inf.id,
+            row: inf.row,
+            index: inf.index,
+            x: p.x[i],
+            z: p.z[i],
+            d: 2.0 * p.radius[i],
+            mass: p.mass[i],
+            fixed: inf.fixed,
+            x_fixed: inf.x_fixed,
+            fx: fx[i],
+            fz: fz[i],
+        })
+        .collect()
+}
