@@ -26,5 +26,6 @@ pub mod io;
 pub mod observe;
 pub mod reference;
 pub mod report;
+pub mod run;
 pub mod solver;
 pub mod static_solver;

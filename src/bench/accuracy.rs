@@ -75,11 +75,7 @@ fn slope(points: &[(f64, f64)]) -> f64 {
 /// Collision accuracy against the closed forms over dt = t_c/10 … t_c/2000.
 pub fn collisions(quick: bool) -> (Vec<CollisionRow>, Vec<OrderRow>) {
     let mat = crate::scene::Material::default();
-    let law = ContactLaw {
-        k: mat.k(),
-        mu: mat.mu(),
-        clip: false,
-    };
+    let law = ContactLaw::linear(mat.k(), mat.mu(), false);
     let v0 = 0.1;
     let divs = log_sweep(10.0, 2000.0, if quick { 5 } else { 12 });
     let mut rows = Vec::new();
@@ -87,7 +83,7 @@ pub fn collisions(quick: bool) -> (Vec<CollisionRow>, Vec<OrderRow>) {
     for kind in IntegratorKind::ALL {
         for fixed in [false, true] {
             let m_ij = if fixed { mat.mass } else { 0.5 * mat.mass };
-            let cf: Collision = closed_form(law.k, law.mu, m_ij, v0);
+            let cf: Collision = closed_form(mat.k(), mat.mu(), m_ij, v0);
             let mut e_pts = Vec::new();
             for &div in &divs {
                 let dt = cf.t_c / div;

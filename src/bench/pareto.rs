@@ -6,6 +6,7 @@ use super::{stress_error, stress_scale, with};
 use crate::error::Result;
 use crate::integrate;
 use crate::io::ResultSet;
+use crate::scene::build::contact_law;
 use crate::scene::{IntegratorKind, Scene};
 use crate::solver::{self, RunOptions};
 use serde::Serialize;
@@ -78,7 +79,7 @@ pub fn pareto(name: &str, scene: &Scene, quick: bool) -> Vec<ParetoRow> {
         ));
     };
     for kind in IntegratorKind::ALL {
-        let (limit, _) = integrate::dt_limit(kind, mat.k(), mat.mu(), mat.mass);
+        let (limit, _) = integrate::dt_limit(kind, &contact_law(mat), mat.mass);
         for &frac in fracs {
             for &tol in tols {
                 let dt = frac * limit;

@@ -170,10 +170,14 @@ pub(crate) fn set_masses(s: &mut String, kinds: &[(u8, f64, f64)]) {
     }
 }
 
-/// The variables k, mu and g of the contact law and gravity.
+/// The variables of the contact law (its deck's, e.g. k and mu) and g of gravity.
 pub(crate) fn law_variables(s: &mut String, scene: &Scene) {
-    w!(s, "variable        k equal {}", num(scene.material.k()));
-    w!(s, "variable        mu equal {}", num(scene.material.mu()));
+    for (name, v) in crate::scene::build::contact_law(&scene.material)
+        .deck()
+        .variables
+    {
+        w!(s, "variable        {name} equal {}", num(v));
+    }
     w!(s, "variable        g equal {}", num(scene.protocol.g));
 }
 

@@ -8,7 +8,6 @@ use crate::engines::dump::{self, Frame};
 use crate::engines::{process, PeerOptions, PeerState};
 use crate::error::{Error, Result};
 use crate::io::Criterion;
-use crate::model::ContactLaw;
 use crate::observe::Contact;
 use crate::scene::build::InitialState;
 use crate::scene::Scene;
@@ -120,11 +119,7 @@ fn add_bottom_wall_contacts(
     contacts: &mut Vec<Contact>,
 ) {
     if let Some(zw) = init.walls.bottom {
-        let law = ContactLaw {
-            k: scene.material.k(),
-            mu: scene.material.mu(),
-            clip: scene.material.clip_attractive,
-        };
+        let law = crate::scene::build::contact_law(&scene.material);
         for i in 0..init.len() {
             if init.info[i].fixed {
                 continue;

@@ -89,12 +89,9 @@ pub fn params(scene: &Scene, init: &InitialState) -> String {
     header(&mut py, scene);
     let _ = writeln!(py, "\n# --- parameters (SI units) ---");
     let _ = writeln!(py, "SCENE = {:?}", scene.display_name());
-    let _ = writeln!(
-        py,
-        "K = {}  # spring constant k = (k/m) m0 (N/m)",
-        num(mat.k())
-    );
-    let _ = writeln!(py, "MU = {}  # dashpot mu = gamma m0 (kg/s)", num(mat.mu()));
+    for (name, v, what) in build::contact_law(mat).deck().yade {
+        let _ = writeln!(py, "{name} = {}  # {what}", num(v));
+    }
     let _ = writeln!(py, "D0 = {}  # reference diameter (m)", num(mat.d0));
     let _ = writeln!(
         py,

@@ -5,7 +5,7 @@
 use crate::engines::{bottom_wall_contact, PeerState};
 use crate::error::{Error, Result};
 use crate::io::Criterion;
-use crate::model::{ContactLaw, WALL_BOTTOM};
+use crate::model::WALL_BOTTOM;
 use crate::observe::{self, Contact};
 use crate::scene::build::InitialState;
 use crate::scene::Scene;
@@ -254,11 +254,8 @@ fn contacts_of(
     r: &Reader,
 ) -> Result<(Vec<Contact>, Deviations)> {
     let n = init.len();
-    let law = ContactLaw {
-        k: scene.material.k(),
-        mu: scene.material.mu(),
-        clip: false,
-    };
+    // Clipped scenes are refused before the run, so this is the unclipped law YADE ran.
+    let law = crate::scene::build::contact_law(&scene.material);
     let mut contacts = Vec::with_capacity(rows.len());
     let mut dev = Deviations::default();
     for (k, c) in rows.iter().enumerate() {

@@ -12,15 +12,11 @@ use crate::scene::{IntegratorKind, Material};
 /// integrator (tolerances as in tests/it/collision.rs: 0.6 dt/t_c for ε, one step for t_c).
 pub fn analytic_checks() -> Vec<AnalyticCheck> {
     let m = Material::default();
-    let law = ContactLaw {
-        k: m.k(),
-        mu: m.mu(),
-        clip: false,
-    };
+    let law = ContactLaw::linear(m.k(), m.mu(), false);
     let mut out = Vec::new();
     for fixed in [false, true] {
         let m_ij = if fixed { m.mass } else { 0.5 * m.mass };
-        let cf = analytic::closed_form(law.k, law.mu, m_ij, 0.1);
+        let cf = analytic::closed_form(m.k(), m.mu(), m_ij, 0.1);
         for kind in IntegratorKind::ALL {
             let dt = cf.t_c / 100.0;
             let c = analytic::simulate(kind, dt, law, m.mass, m.d0, 0.1, fixed);
