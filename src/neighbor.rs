@@ -352,3 +352,115 @@ fn same_bits(a: &[f64], b: &[f64]) -> bool {
             == 0
 }
 
+#[cfg(test)]
+mod tests {
+    //! The list against brute force on random polydisperse configurations.
+
+    use super::NeighborList;
+    use crate::model::Particles;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+    use std::collections::BTreeSet;
+
+    /// `n` discs of diameters in [0.8, 1.2] at random in a box of about 0.8 discs per unit
+    /// area (dense enough that most have neighbours), the first `fixed` immobile.
+    fn random_discs(rng: &mut ChaCha8Rng, n: usize, fixed: usize) -> Particles {
+        let side = (n as f64 / 0.8).sqrt();
+        let mut p = Particles {
+            first_mobile: fixed,
+            ..Particles::default()
+        };
+        for _ in 0..n {
+            p.x.push(rng.gen_range(0.0..side));
+            p.z.push(rng.gen_range(0.0..side));
+            p.radius.push(0.5 * rng.gen_range(0.8..1.2));
+        }
+        p
+    }
+
+    /// Pairs i < j, not both fixed, with centres closer than r_i + r_j + extra.
+    fn brute(p: &Particles, extra: f64) -> BTreeSet<(usize, usize)> {
+        let mut out = BTreeSet::new();
+        for i in 0..p.len() {
+            for j in i + 1..p.len() {
+                if j < p.first_mobile {
+                    continue;
+                }
+                let (dx, dz) = (p.x[j] - p.x[i], p.z[j] - p.z[i]);
+                let reach = p.radius[i] + p.radius[j] + extra;
+                if dx * dx + dz * dz < reach * reach {
+                    out.insert((i, j));
+                }
+            }
+        }
+        out
+    }
+
+    fn listed(nl: &NeighborList) -> BTreeSet<(usize, usize)> {
+        nl.pairs().collect()
+    }
+
+    /// Move every mobile particle by a random displacement of length below `amp`.
+    fn shake(rng: &mut ChaCha8Rng, p: &mut Particles, amp: f64) {
+        for i in p.first_mobile..p.len() {
+            let (a, r) = (
+                rng.gen_range(0.0..std::f64::consts::TAU),
+                rng.gen_range(0.0..amp),
+            );
+            p.x[i] += r * a.cos();
+            p.z[i] += r * a.sin();
+        }
+    }
+
+    #[test]
+    fn build_lists_exactly_the_pairs_within_reach_plus_skin() {
+        let mut rng = ChaCha8Rng::seed_from_u64(12);
+        for (n, fixed) in [(2, 0), (50, 5), (400, 40), (1500, 0)] {
+            let p = random_discs(&mut rng, n, fixed);
+            let skin = 0.2;
+            let mut nl = NeighborList::new(skin);
+            nl.build(&p);
+            assert_eq!(listed(&nl), brute(&p, skin), "n = {n}");
+            // The pair arrays agree with `pairs` and carry r_i + r_j.
+            for (q, (i, j)) in nl.pairs().enumerate() {
+                assert_eq!(nl.reach()[q], p.radius[i] + p.radius[j]);
+            }
+        }
+    }
+
+    #[test]
+    fn contacts_are_listed_until_a_rebuild_is_due_and_after_it() {
+        let mut rng = ChaCha8Rng::seed_from_u64(16);
+        let skin = 0.2;
+        let mut p = random_discs(&mut rng, 600, 30);
+        let mut nl = NeighborList::new(skin);
+        nl.prepare(&p);
+        let (mut kept, mut rebuilt) = (0, 0);
+        for round in 0..40 {
+            // Small moves (below skin/2 in total between builds, mostly) keep the list; a
+            // large one every tenth round forces a rebuild.
+            let amp = if round % 10 == 9 { 0.5 } else { 0.03 };
+            shake(&mut rng, &mut p, amp);
+            let builds = nl.builds;
+            let due = nl.needs_rebuild(&p);
+            nl.prepare(&p);
+            assert_eq!(nl.builds > builds, due, "round {round}");
+            if due {
+                rebuilt += 1;
+                assert_eq!(listed(&nl), brute(&p, skin), "round {round}");
+            } else {
+                kept += 1;
+                // Every contact (and every gap that is still below the skin minus the
+                // moves) is in the kept list; nothing in it is farther than it could be.
+                let have = listed(&nl);
+                let contacts = brute(&p, 0.0);
+                assert!(contacts.is_subset(&have), "round {round}: contact missing");
+                assert!(
+                    have.is_subset(&brute(&p, 2.0 * skin)),
+                    "round {round}: extra"
+                );
+            }
+        }
+        assert!(kept > 10 && rebuilt >= 4, "kept {kept}, rebuilt {rebuilt}");
+    }
+}

@@ -135,3 +135,63 @@ pub fn stable_limit_long(kind: IntegratorKind, zeta: f64, steps: usize) -> f64 {
     lo
 }
 
+#[cfg(test)]
+mod tests {
+    //! Each scheme on the undamped unit oscillator x(t) = cos t against the exact solution:
+    //! the error at a fixed time falls as dt^p, p the scheme's order, so halving dt divides
+    //! it by 2^p.
+
+    use super::*;
+    use approx::assert_relative_eq;
+
+    /// Largest |x_n − cos t_n| and |E_n − E_0| / E_0 over two periods at step `dt`.
+    fn errors(kind: IntegratorKind, dt: f64) -> (f64, f64) {
+        let (mut field, mut p, mut integ) = start(kind, dt, 0.0);
+        let steps = (4.0 * std::f64::consts::PI / dt).round() as usize;
+        let (mut ex, mut ee) = (0.0f64, 0.0f64);
+        for n in 1..=steps {
+            integ.step(&mut p, &mut field, dt);
+            let t = n as f64 * dt;
+            ex = ex.max((p.x[0] - t.cos()).abs());
+            // E = (x² + v²)/2, E_0 = 1/2. Leapfrog's v is at the half step: the energy of
+            // (x_n, v_{n−1/2}) differs from E by O(dt), as measured below.
+            ee = ee.max((p.x[0] * p.x[0] + p.vx[0] * p.vx[0] - 1.0).abs());
+        }
+        (ex, ee)
+    }
+
+    /// log2 of the error ratio between dt and dt/2, for positions and energy.
+    fn orders(kind: IntegratorKind, dt: f64) -> (f64, f64) {
+        let (x1, e1) = errors(kind, dt);
+        let (x2, e2) = errors(kind, 0.5 * dt);
+        ((x1 / x2).log2(), (e1 / e2).log2())
+    }
+
+    #[test]
+    fn verlet_is_second_order() {
+        let (px, pe) = orders(IntegratorKind::Verlet, 0.01);
+        // Phase error ω³dt²t/24 and energy error (ω dt)²/4: both dt². 5 % covers the
+        // O(dt⁴) terms at dt = 0.01.
+        assert_relative_eq!(px, 2.0, max_relative = 0.05);
+        assert_relative_eq!(pe, 2.0, max_relative = 0.05);
+    }
+
+    #[test]
+    fn leapfrog_is_first_order_from_its_start() {
+        // Started as YADE is, with v(0) taken as v(−dt/2): the start is off by ω² x dt/2 in
+        // velocity, which shifts the whole orbit by O(dt); the scheme itself is Störmer's.
+        let (px, pe) = orders(IntegratorKind::Leapfrog, 0.01);
+        assert_relative_eq!(px, 1.0, max_relative = 0.05);
+        assert_relative_eq!(pe, 1.0, max_relative = 0.05);
+    }
+
+    #[test]
+    fn gear5_is_fourth_order() {
+        // The six-value corrector on a second-order equation: fourth order in the global
+        // error (measured 4.3 for the positions and 4.0 for the energy at dt = 0.02); a
+        // scheme of order 3 or less would give at most 3.
+        let (px, pe) = orders(IntegratorKind::Gear5, 0.02);
+        assert!((3.5..5.0).contains(&px), "position order {px}");
+        assert_relative_eq!(pe, 4.0, max_relative = 0.05);
+    }
+}
