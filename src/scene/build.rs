@@ -104,14 +104,18 @@ pub fn mass_of(d: f64, d0: f64, m0: f64) -> f64 {
     m0 * (d / d0) * (d / d0)
 }
 
-/// Build the initial state of a validated scene. `origin` names the scene in messages.
-pub fn build(scene: &Scene) -> Result<InitialState> {
-    let origin: &str = &scene.origin;
-    let mat = &scene.material;
-    let pile = &scene.pile;
-    let d0 = mat.d0;
-    let rows = scene.rows();
+/// The lattice before vacancies: x and diameter of every site, row by row, and the preload
+/// of the flat base's row-0 contacts.
+struct Lattice {
+    row_x: Vec<Vec<f64>>,
+    row_d: Vec<Vec<f64>>,
+    preload: f64,
+}
 
+fn lattice(scene: &Scene) -> Lattice {
+    let pile = &scene.pile;
+    let d0 = scene.material.d0;
+    let rows = scene.rows();
     // Per-row nominal x positions and diameters, before vacancies.
     let s0 = match pile.base {
         Base::Bumpy => d0 * (1.0 + pile.spacing_c),
@@ -170,6 +174,16 @@ pub fn build(scene: &Scene) -> Result<InitialState> {
         row_d.push(ds);
     }
 
+    Lattice {
+        row_x,
+        row_d,
+        preload,
+    }
+}
+
+/// Heights: of every row-0 site, and of each row above.
+fn heights(scene: &Scene, row_x: &[Vec<f64>], row_d: &[Vec<f64>]) -> Result<(Vec<f64>, Vec<f64>)> {
+    let (pile, d0, rows) = (&scene.pile, scene.material.d0, scene.rows());
     // Heights: row 0 on the wall (flat) or at d0/2 (bumpy); each row above at the lowest
     // common height free of overlaps with the row below.
     let mut row_z = vec![0.0; rows];
@@ -194,13 +208,22 @@ pub fn build(scene: &Scene) -> Result<InitialState> {
         }
         if !h.is_finite() {
             return Err(Error::InitialState {
-                path: origin.into(),
+                path: scene.origin.to_string(),
                 message: format!("row {m} has no support in row {}", m - 1),
             });
         }
         row_z[m] = h;
     }
+    Ok((row_z, row0_z))
+}
 
+/// The particles of the lattice minus the vacancies, with their ids, positions and masses.
+type Sites = (Vec<ParticleInfo>, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+
+fn sites(scene: &Scene, lat: &Lattice, row_z: &[f64], row0_z: &[f64]) -> Sites {
+    let (pile, mat, rows) = (&scene.pile, &scene.material, scene.rows());
+    let d0 = mat.d0;
+    let (row_x, row_d) = (&lat.row_x, &lat.row_d);
     // Vacancies, then ids.
     let mut info = Vec::new();
     let (mut x, mut z, mut diameter, mut mass) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
@@ -230,6 +253,22 @@ pub fn build(scene: &Scene) -> Result<InitialState> {
             mass.push(mass_of(row_d[m][j], d0, mat.mass));
         }
     }
+    (info, x, z, diameter, mass)
+}
+
+/// Build the initial state of a validated scene: lattice, heights, sites, then the walls,
+/// the length scale and the polydisperse target diameters.
+pub fn build(scene: &Scene) -> Result<InitialState> {
+    let origin: &str = &scene.origin;
+    let mat = &scene.material;
+    let pile = &scene.pile;
+    let d0 = mat.d0;
+
+    let lat = lattice(scene);
+    let (row_z, row0_z) = heights(scene, &lat.row_x, &lat.row_d)?;
+    let (info, x, z, diameter, mass) = sites(scene, &lat, &row_z, &row0_z);
+    let (row_x, row_d, preload) = (&lat.row_x, &lat.row_d, lat.preload);
+    let l0 = pile.l0;
 
     let lowest = match pile.base {
         Base::Bumpy => 1,

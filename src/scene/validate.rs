@@ -71,15 +71,8 @@ impl Scene {
         Ok(())
     }
 
-    /// Every check of a loaded scene, each error naming its key.
-    pub(super) fn validate(&self) -> Result<()> {
-        let origin: &str = &self.origin;
-        let bad = |key: &str, message: String| Error::SceneKey {
-            path: origin.to_string(),
-            key: key.to_string(),
-            message,
-        };
-        check_name(&bad, &self.scene.name)?;
+    /// Slope, size, spacings and bases of `[pile]`.
+    fn check_pile(&self, bad: &dyn Fn(&str, String) -> Error) -> Result<()> {
         let p = &self.pile;
         if !SLOPES.contains(&p.slope) {
             return Err(bad(
@@ -97,8 +90,8 @@ impl Scene {
                 ),
             ));
         }
-        finite_in(&bad, "pile.spacing_c", p.spacing_c, -0.5, 1.0)?;
-        finite_in(&bad, "pile.boundary_c", p.boundary_c, -0.5, 1.0)?;
+        finite_in(bad, "pile.spacing_c", p.spacing_c, -0.5, 1.0)?;
+        finite_in(bad, "pile.boundary_c", p.boundary_c, -0.5, 1.0)?;
         match p.base {
             Base::Bumpy if p.boundary_c != 0.0 => {
                 return Err(bad(
@@ -114,6 +107,12 @@ impl Scene {
             }
             _ => {}
         }
+        Ok(())
+    }
+
+    /// `pile.vacancies` name existing, distinct, mobile particles; a polydispersity changes some diameter.
+    fn check_vacancies_and_sizes(&self, bad: &dyn Fn(&str, String) -> Error) -> Result<()> {
+        let p = &self.pile;
         for (n, v) in p.vacancies.iter().enumerate() {
             let key = format!("pile.vacancies[{n}]");
             if v.row >= self.rows() {
@@ -138,7 +137,7 @@ impl Scene {
             }
         }
         if let Some(poly) = &p.polydispersity {
-            finite_in(&bad, "pile.polydispersity.r", poly.r, 0.0, 0.5)?;
+            finite_in(bad, "pile.polydispersity.r", poly.r, 0.0, 0.5)?;
             // A size spread that rounds away (d0 (1 ± r/2) == d0 in f64) or a growth of
             // zero steps would leave the pile monodisperse while the scene says otherwise.
             let d = self.material.d0;
@@ -158,10 +157,15 @@ impl Scene {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// `[material]`: positive scales, an underdamped contact.
+    fn check_material(&self, bad: &dyn Fn(&str, String) -> Error) -> Result<()> {
         let m = &self.material;
-        positive(&bad, "material.d0", m.d0)?;
-        positive(&bad, "material.k_over_m", m.k_over_m)?;
-        positive(&bad, "material.mass", m.mass)?;
+        positive(bad, "material.d0", m.d0)?;
+        positive(bad, "material.k_over_m", m.k_over_m)?;
+        positive(bad, "material.mass", m.mass)?;
         if !(m.gamma.is_finite() && m.gamma >= 0.0) {
             return Err(bad(
                 "material.gamma",
@@ -181,6 +185,12 @@ impl Scene {
                 ),
             ));
         }
+        Ok(())
+    }
+
+    /// `[protocol]`: gravity, time step, ramp and step limits, jitter, static stages.
+    fn check_protocol(&self, bad: &dyn Fn(&str, String) -> Error) -> Result<()> {
+        let m = &self.material;
         let pr = &self.protocol;
         if !(pr.g.is_finite() && pr.g > 0.0) {
             return Err(bad(
@@ -188,7 +198,7 @@ impl Scene {
                 format!("must be a finite number > 0, got {}", pr.g),
             ));
         }
-        positive(&bad, "protocol.dt", pr.dt)?;
+        positive(bad, "protocol.dt", pr.dt)?;
         if pr.max_steps == 0 {
             return Err(bad("protocol.max_steps", "must be at least 1".into()));
         }
@@ -213,10 +223,16 @@ impl Scene {
                 format!("must be between 1 and 100000, got {}", pr.static_stages),
             ));
         }
+        Ok(())
+    }
+
+    /// `[static]`: positive thresholds, a first check before the step limit.
+    fn check_stop(&self, bad: &dyn Fn(&str, String) -> Error) -> Result<()> {
+        let pr = &self.protocol;
         let s = &self.stop;
-        positive(&bad, "static.ke_over_pe", s.ke_over_pe)?;
-        positive(&bad, "static.residual", s.residual)?;
-        positive(&bad, "static.stress_change", s.stress_change)?;
+        positive(bad, "static.ke_over_pe", s.ke_over_pe)?;
+        positive(bad, "static.residual", s.residual)?;
+        positive(bad, "static.stress_change", s.stress_change)?;
         if s.check_every == 0 {
             return Err(bad("static.check_every", "must be at least 1".into()));
         }
@@ -229,6 +245,23 @@ impl Scene {
                 ),
             ));
         }
+        Ok(())
+    }
+
+    /// Every check of a loaded scene, each error naming its key.
+    pub(super) fn validate(&self) -> Result<()> {
+        let origin: &str = &self.origin;
+        let bad = |key: &str, message: String| Error::SceneKey {
+            path: origin.to_string(),
+            key: key.to_string(),
+            message,
+        };
+        check_name(&bad, &self.scene.name)?;
+        self.check_pile(&bad)?;
+        self.check_vacancies_and_sizes(&bad)?;
+        self.check_material(&bad)?;
+        self.check_protocol(&bad)?;
+        self.check_stop(&bad)?;
         if !self.compare.tolerance.is_empty()
             && !crate::compare::tolerance::NAMES.contains(&self.compare.tolerance.as_str())
         {
