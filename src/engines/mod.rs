@@ -21,7 +21,7 @@ pub mod yade;
 
 use crate::error::{Error, Result};
 use crate::io::{Criterion, ResultSet, RunEnd};
-use crate::model::{ContactLaw, ParticleInfo};
+use crate::model::ParticleInfo;
 use crate::observe::{self, Contact, ParticleRecord};
 use crate::scene::build::InitialState;
 use crate::scene::Scene;
@@ -274,34 +274,7 @@ pub fn assemble(
     ResultSet::assemble(scene, scene_file, &init.geometry, records, contacts, end)
 }
 
-/// Contact of a particle with the flat bottom wall from its position and velocity, exactly
-/// as the native force loop computes it (for peers whose dumps do not list wall contacts).
-pub fn bottom_wall_contact(
-    i: usize,
-    z: f64,
-    vz: f64,
-    radius: f64,
-    z_wall: f64,
-    law: &ContactLaw,
-) -> Option<Contact> {
-    let pen = radius - (z - z_wall);
-    if pen > 0.0 {
-        let f = law.normal_force(pen, vz);
-        Some(Contact {
-            i,
-            j: crate::model::WALL_BOTTOM,
-            nx: 0.0,
-            nz: -1.0,
-            overlap: pen,
-            fn_: f,
-            fx: 0.0,
-            fz: f,
-        })
-    } else {
-        None
-    }
-}
-
+pub use crate::observe::bottom_wall_contact;
 pub use process::tail_lines;
 
 #[cfg(test)]

@@ -144,19 +144,8 @@ pub fn contacts(
     }
     if let Some(zw) = walls.bottom {
         for i in p.first_mobile..p.len() {
-            let pen = p.radius[i] - (p.z[i] - zw);
-            if pen > 0.0 {
-                let f = law.normal_force(pen, p.vz[i]);
-                out.push(Contact {
-                    i,
-                    j: WALL_BOTTOM,
-                    nx: 0.0,
-                    nz: -1.0,
-                    overlap: pen,
-                    fn_: f,
-                    fx: 0.0,
-                    fz: f,
-                });
+            if let Some(c) = bottom_wall_contact(i, p.z[i], p.vz[i], p.radius[i], zw, law) {
+                out.push(c);
             }
         }
     }
@@ -390,5 +379,34 @@ pub fn contact_key(c: &Contact) -> (i64, i64) {
         (a.min(b), a.max(b))
     } else {
         (c.i as i64, c.j)
+    }
+}
+
+/// Contact of a particle with the flat bottom wall from its position and velocity, exactly
+/// as the native force loop computes it (the native observables, and peers whose dumps do not
+/// list wall contacts).
+pub fn bottom_wall_contact(
+    i: usize,
+    z: f64,
+    vz: f64,
+    radius: f64,
+    z_wall: f64,
+    law: &ContactLaw,
+) -> Option<Contact> {
+    let pen = radius - (z - z_wall);
+    if pen > 0.0 {
+        let f = law.normal_force(pen, vz);
+        Some(Contact {
+            i,
+            j: crate::model::WALL_BOTTOM,
+            nx: 0.0,
+            nz: -1.0,
+            overlap: pen,
+            fn_: f,
+            fx: 0.0,
+            fz: f,
+        })
+    } else {
+        None
     }
 }
