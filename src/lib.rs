@@ -2,9 +2,11 @@
 //! (S. Luding, Phys. Rev. E 55, 4720 (1997)), with a harness that runs the same pile in
 //! LAMMPS, LIGGGHTS and YADE and asserts agreement.
 //!
-//! Data flow: `scene` (TOML → typed scene → initial state) → `solver` (per step: `neighbor`
-//! → `model::law` via `force` → `integrate`; static detection) → `observe` (contacts, stress,
-//! network, profiles) → `io` (result directories) → `compare` / `report`.
+//! Data flow: `scene` (TOML → typed scene → initial state) → `run` (MD in `solver`: per step
+//! `neighbor` → `model::law` via `force` → `integrate`; or the quasi-static `static_solver`;
+//! static detection in `run::detect`) → `observe` (contacts, stress, network, profiles) → `io`
+//! (result directories) → `compare` / `report` / `figures`, drawn by `draw`. The peers
+//! (`engines`) write the same `io` results from their dumps.
 
 pub mod error;
 pub mod force;

@@ -11,7 +11,7 @@
 //!
 //! Bit-identity: the SIMD and the scalar paths do, for each pair, exactly the IEEE operations
 //! of `pair_force`, in the same order (no FMA, no reassociation), and pass 2 is shared, so
-//! every instruction set gives the same bits (`tests/determinism.rs`, `run --isa`).
+//! every instruction set gives the same bits (`tests/it/determinism.rs`, `run --isa`).
 
 use crate::model::law::{ContactLaw, NormalLaw, Visit};
 use crate::model::Particles;

@@ -1,7 +1,7 @@
 //! FIRE minimisation (Bitzek et al. 2006, semi-implicit Euler as in FIRE 2.0) of the same
 //! energy, kept as the measured alternative to Newton: `pilestress` uses Newton because
 //! FIRE needs thousands of force evaluations where Newton needs tens of factorisations
-//! (see `tests/static_solver.rs`, `speed_up_on_the_1717_particle_pile`).
+//! (see `tests/it/static_solver.rs`, `speed_up_on_the_1717_particle_pile`).
 
 use super::system::System;
 
