@@ -251,6 +251,7 @@ pub fn run_md(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
     let t0 = Instant::now();
     let state = build::initial_state(scene)?;
     let mut pile = Pile::new(scene, state, opts.allow_unstable)?;
+    pile.field.pairs.set_threads(opts.threads);
     if let Some(isa) = opts.isa {
         if !pile.field.pairs.set_isa(isa) {
             return Err(Error::Other(format!(

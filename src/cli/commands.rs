@@ -22,6 +22,7 @@ pub fn run(a: RunArgs) -> Result<i32> {
         progress: true,
         scene_file: a.scene.display().to_string(),
         isa: a.isa,
+        threads: a.threads as usize,
     };
     let res = solver::run(&sc, &opts)?;
     res.write_out(&target)?;

@@ -81,6 +81,7 @@ fn run_native(scene: &Scene) -> Result<crate::io::ResultSet> {
             progress: false,
             scene_file: origin.to_string(),
             isa: None,
+            threads: 1,
         },
     )?;
     if !r.summary.converged {

@@ -34,6 +34,7 @@ impl Engine for Native {
                 progress: false,
                 scene_file: opts.scene_file.clone(),
                 isa: None,
+                threads: 1,
             },
         )
     }

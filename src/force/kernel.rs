@@ -73,9 +73,14 @@ impl std::str::FromStr for Isa {
 pub struct Rec([f64; 4]);
 
 /// The pair loop's buffers and its instruction set.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct PairLoop {
     isa: Isa,
+    /// Threads of both passes (1: the calling thread only). Each pair and each particle is
+    /// computed by exactly one thread with the same operations, so the bits do not depend on it.
+    threads: usize,
+    /// The second thread, started at the first evaluation that uses it.
+    team: Option<super::team::Team>,
     rec: Vec<Rec>,
     /// Force on j of each pair, [f n_x, f n_z]: interleaved so pass 2 reads one 16-byte
     /// value per slot.
@@ -86,8 +91,23 @@ impl Default for PairLoop {
     fn default() -> Self {
         PairLoop {
             isa: Isa::detect(),
+            threads: 1,
+            team: None,
             rec: Vec::new(),
             pf: Vec::new(),
+        }
+    }
+}
+
+impl Clone for PairLoop {
+    /// A copy with its own helper thread (started when first needed): two loops never share one.
+    fn clone(&self) -> Self {
+        PairLoop {
+            isa: self.isa,
+            threads: self.threads,
+            team: None,
+            rec: self.rec.clone(),
+            pf: self.pf.clone(),
         }
     }
 }
@@ -101,6 +121,11 @@ impl PairLoop {
         } else {
             false
         }
+    }
+
+    /// Split both passes over `threads` threads (at most 2 halves are used; 0 counts as 1).
+    pub fn set_threads(&mut self, threads: usize) {
+        self.threads = threads.max(1);
     }
 
     /// Bytes held by the buffers.
@@ -138,14 +163,85 @@ impl PairLoop {
             pj: nl.pj(),
             reach: nl.reach(),
         };
-        law.visit(Pass1 {
-            isa: self.isa,
-            a: &a,
-            pf: &mut self.pf[..m],
-        });
-        gather(nl, &self.pf, p, g);
+        if self.threads > 1 && m >= PARALLEL_MIN_PAIRS {
+            // Two halves of the pairs, split at a multiple of 8 so that each half runs the same
+            // SIMD blocks and scalar tail it would alone; the halves write disjoint slots.
+            let h = (m / 2) & !7;
+            let (a0, a1) = (a.range(0, h), a.range(h, m));
+            let (pf0, pf1) = self.pf[..m].split_at_mut(h);
+            let isa = self.isa;
+            let team = self.team.get_or_insert_with(super::team::Team::new);
+            let mut pf1 = Some(pf1);
+            team.run(
+                || {
+                    law.visit(Pass1 {
+                        isa,
+                        a: &a0,
+                        pf: pf0,
+                    })
+                },
+                &mut || {
+                    if let Some(pf) = pf1.take() {
+                        law.visit(Pass1 { isa, a: &a1, pf })
+                    }
+                },
+            );
+            let n = p.len();
+            let half = n / 2;
+            let first = p.first_mobile;
+            let (fx0, fx1) = p.fx[..n].split_at_mut(half);
+            let (fz0, fz1) = p.fz[..n].split_at_mut(half);
+            let (pf, mass) = (&self.pf[..], &p.mass[..n]);
+            let mut second = Some(Rows {
+                lo: half,
+                fx: fx1,
+                fz: fz1,
+                mass,
+                first,
+            });
+            team.run(
+                || {
+                    gather(
+                        nl,
+                        pf,
+                        Rows {
+                            lo: 0,
+                            fx: fx0,
+                            fz: fz0,
+                            mass,
+                            first,
+                        },
+                        g,
+                    )
+                },
+                &mut || {
+                    if let Some(rows) = second.take() {
+                        gather(nl, pf, rows, g)
+                    }
+                },
+            );
+        } else {
+            law.visit(Pass1 {
+                isa: self.isa,
+                a: &a,
+                pf: &mut self.pf[..m],
+            });
+            let n = p.len();
+            let first = p.first_mobile;
+            let rows = Rows {
+                lo: 0,
+                fx: &mut p.fx[..n],
+                fz: &mut p.fz[..n],
+                mass: &p.mass[..n],
+                first,
+            };
+            gather(nl, &self.pf, rows, g);
+        }
     }
 }
+
+/// Below this many pairs a second thread costs more than it saves (the hand-off is a few µs).
+const PARALLEL_MIN_PAIRS: usize = 4096;
 
 /// What pass 1 reads.
 struct Inputs<'a> {
@@ -154,6 +250,28 @@ struct Inputs<'a> {
     pj: &'a [u32],
     /// r_i + r_j of each pair.
     reach: &'a [f64],
+}
+
+impl<'a> Inputs<'a> {
+    /// The pairs `from..to` (every particle record stays visible).
+    fn range(&self, from: usize, to: usize) -> Inputs<'a> {
+        Inputs {
+            rec: self.rec,
+            pi: &self.pi[from..to],
+            pj: &self.pj[from..to],
+            reach: &self.reach[from..to],
+        }
+    }
+}
+
+/// The particles `lo..lo + fx.len()` whose forces pass 2 writes.
+struct Rows<'a> {
+    lo: usize,
+    fx: &'a mut [f64],
+    fz: &'a mut [f64],
+    /// Masses of all particles.
+    mass: &'a [f64],
+    first: usize,
 }
 
 /// Pass 1 on the instruction set, for the concrete law: the one dispatch per evaluation.
@@ -374,7 +492,7 @@ mod avx512 {
 /// memory, which made a scatter latency-bound). Per particle: gravity, then the pairs where
 /// it is second in list order, then the sum over its own pairs (first index), subtracted.
 /// Padding slots add −0.0, which changes nothing.
-fn gather(nl: &NeighborList, pf: &[[f64; 2]], p: &mut Particles, g: f64) {
+fn gather(nl: &NeighborList, pf: &[[f64; 2]], p: Rows, g: f64) {
     // The common widths get loops of a compile-time trip count (unrolled); the rest the
     // same code with a run-time count. Same operations, same order, same bits.
     match (nl.in_slots().1, nl.out_slots().1) {
@@ -391,16 +509,24 @@ fn gather(nl: &NeighborList, pf: &[[f64; 2]], p: &mut Particles, g: f64) {
 fn gather_rows<const WI: usize, const WO: usize>(
     nl: &NeighborList,
     pf: &[[f64; 2]],
-    p: &mut Particles,
+    p: Rows,
     g: f64,
 ) {
-    let n = p.len();
-    let first = p.first_mobile;
-    let (fx, fz, mass) = (&mut p.fx[..n], &mut p.fz[..n], &p.mass[..n]);
+    let Rows {
+        lo,
+        fx,
+        fz,
+        mass,
+        first,
+    } = p;
+    let n = mass.len();
     let ((ins, wi), (outs, wo)) = (nl.in_slots(), nl.out_slots());
     let wi = if WI > 0 { WI } else { wi };
     let wo = if WO > 0 { WO } else { wo };
     assert!(ins.len() == n * wi && outs.len() == n * wo);
+    let hi = lo + fx.len();
+    assert!(fz.len() == fx.len() && hi <= n);
+    let (ins, outs) = (&ins[lo * wi..hi * wi], &outs[lo * wo..hi * wo]);
     // Slots hold pair indices or the padding index m, never more (`NeighborList`, whose
     // slot rows are private to it), and pf has m + 1 entries.
     assert!(pf.len() == nl.pi().len() + 1);
@@ -408,7 +534,8 @@ fn gather_rows<const WI: usize, const WO: usize>(
         // SAFETY: q <= m < pf.len(), as above.
         V2::load(unsafe { pf.get_unchecked(q as usize) })
     };
-    for (i, (row_in, row_out)) in ins.chunks_exact(wi).zip(outs.chunks_exact(wo)).enumerate() {
+    for (k, (row_in, row_out)) in ins.chunks_exact(wi).zip(outs.chunks_exact(wo)).enumerate() {
+        let i = lo + k;
         let mut s = V2::new(0.0, if i < first { 0.0 } else { -mass[i] * g });
         for &q in row_in {
             s = s.add(at(q));
@@ -417,7 +544,7 @@ fn gather_rows<const WI: usize, const WO: usize>(
         for &q in row_out {
             a = a.sub(at(q));
         }
-        (fx[i], fz[i]) = s.add(a).get();
+        (fx[k], fz[k]) = s.add(a).get();
     }
 }
 

@@ -4,6 +4,7 @@
 //! and on the analytic test oscillators (`integrate::oscillator`).
 
 mod kernel;
+mod team;
 
 use crate::model::{ContactLaw, Particles, Walls};
 use crate::neighbor::NeighborList;

@@ -108,6 +108,56 @@ fn every_instruction_set_gives_the_same_bits() {
     }
 }
 
+/// `--threads 2` splits both passes of the pair loop between two threads; each pair and each
+/// particle is still computed by one thread with the same operations, so the bits must not
+/// change. The 1717-particle pile lists about 5100 pairs, above the 4096 from which the loop
+/// uses the second thread (its wall time changes with `--threads`, so the split path runs);
+/// the clipped law and the flat base's wall force are covered by the second scene.
+#[test]
+fn two_threads_give_the_same_bits() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (scene, extra) in [
+        ("fig1b_bumpy30_L1_97", vec![]),
+        (
+            "fig2b_flat30_L0_100",
+            vec![
+                "protocol.method=md",
+                "material.clip_attractive=true",
+                "protocol.max_steps=30000",
+            ],
+        ),
+    ] {
+        let mut outs = Vec::new();
+        for threads in ["1", "2"] {
+            let out = tmp.path().join(format!("{scene}-{threads}"));
+            let mut args = vec![
+                "run".to_string(),
+                common::scene_path(scene).display().to_string(),
+                "--out".into(),
+                out.display().to_string(),
+                "--threads".into(),
+                threads.into(),
+            ];
+            for e in &extra {
+                args.extend(["--set".to_string(), e.to_string()]);
+            }
+            let st = Command::new(common::bin()).args(&args).output().unwrap();
+            // A run cut short by max_steps exits 2 and still writes its result.
+            assert!(
+                matches!(st.status.code(), Some(0) | Some(2)),
+                "{scene} --threads {threads}: {}",
+                String::from_utf8_lossy(&st.stderr)
+            );
+            outs.push(out);
+        }
+        for f in ["particles.csv", "contacts.csv", "stress.csv"] {
+            let a = std::fs::read(outs[0].join(f)).unwrap();
+            let b = std::fs::read(outs[1].join(f)).unwrap();
+            assert!(a == b, "{scene}: {f} differs between --threads 1 and 2");
+        }
+    }
+}
+
 #[test]
 fn an_instruction_set_the_cpu_lacks_is_refused_by_name() {
     let tmp = tempfile::tempdir().unwrap();
