@@ -163,6 +163,14 @@ impl PairLoop {
             pj: nl.pj(),
             reach: nl.reach(),
         };
+        let n = p.len();
+        let rows = Rows {
+            lo: 0,
+            fx: &mut p.fx[..n],
+            fz: &mut p.fz[..n],
+            mass: &p.mass[..n],
+            first: p.first_mobile,
+        };
         if self.threads > 1 && m >= PARALLEL_MIN_PAIRS {
             // Two halves of the pairs, split at a multiple of 8 so that each half runs the same
             // SIMD blocks and scalar tail it would alone; the halves write disjoint slots.
@@ -186,55 +194,21 @@ impl PairLoop {
                     }
                 },
             );
-            let n = p.len();
-            let half = n / 2;
-            let first = p.first_mobile;
-            let (fx0, fx1) = p.fx[..n].split_at_mut(half);
-            let (fz0, fz1) = p.fz[..n].split_at_mut(half);
-            let (pf, mass) = (&self.pf[..], &p.mass[..n]);
-            let mut second = Some(Rows {
-                lo: half,
-                fx: fx1,
-                fz: fz1,
-                mass,
-                first,
+            // Then the particles in two halves, each row written by one thread.
+            let pf = &self.pf[..];
+            let (rows0, rows1) = rows.split(n / 2);
+            let mut rows1 = Some(rows1);
+            team.run(|| gather(nl, pf, rows0, g), &mut || {
+                if let Some(r) = rows1.take() {
+                    gather(nl, pf, r, g)
+                }
             });
-            team.run(
-                || {
-                    gather(
-                        nl,
-                        pf,
-                        Rows {
-                            lo: 0,
-                            fx: fx0,
-                            fz: fz0,
-                            mass,
-                            first,
-                        },
-                        g,
-                    )
-                },
-                &mut || {
-                    if let Some(rows) = second.take() {
-                        gather(nl, pf, rows, g)
-                    }
-                },
-            );
         } else {
             law.visit(Pass1 {
                 isa: self.isa,
                 a: &a,
                 pf: &mut self.pf[..m],
             });
-            let n = p.len();
-            let first = p.first_mobile;
-            let rows = Rows {
-                lo: 0,
-                fx: &mut p.fx[..n],
-                fz: &mut p.fz[..n],
-                mass: &p.mass[..n],
-                first,
-            };
             gather(nl, &self.pf, rows, g);
         }
     }
@@ -272,6 +246,31 @@ struct Rows<'a> {
     /// Masses of all particles.
     mass: &'a [f64],
     first: usize,
+}
+
+impl<'a> Rows<'a> {
+    /// The rows before and from `at` (relative to `lo`).
+    fn split(self, at: usize) -> (Rows<'a>, Rows<'a>) {
+        let (fx0, fx1) = self.fx.split_at_mut(at);
+        let (fz0, fz1) = self.fz.split_at_mut(at);
+        let (lo, mass, first) = (self.lo, self.mass, self.first);
+        (
+            Rows {
+                lo,
+                fx: fx0,
+                fz: fz0,
+                mass,
+                first,
+            },
+            Rows {
+                lo: lo + at,
+                fx: fx1,
+                fz: fz1,
+                mass,
+                first,
+            },
+        )
+    }
 }
 
 /// Pass 1 on the instruction set, for the concrete law: the one dispatch per evaluation.

@@ -52,13 +52,30 @@ impl ForceField for PileField {
         // Gravity on mobile particles only; fixed ones carry no force of their own.
         self.pairs.forces(p, &self.neighbors, &self.law, self.g);
         if let Some(zw) = self.walls.bottom {
-            let law = self.law;
-            for i in first..n {
-                let pen = p.radius[i] - (p.z[i] - zw);
-                if pen > 0.0 {
-                    // Normal from the particle to the wall is (0, −1); v_n = v_z of the particle.
-                    p.fz[i] += law.normal_force(pen, p.vz[i]);
-                }
+            // The concrete law is chosen once for the wall, as for the pairs.
+            self.law.visit(BottomWall { p, first, n, zw });
+        }
+    }
+}
+
+/// The flat bottom wall's force on the mobile particles `first..n` touching it at height `zw`.
+struct BottomWall<'a> {
+    p: &'a mut Particles,
+    first: usize,
+    n: usize,
+    zw: f64,
+}
+
+impl crate::model::law::Visit for BottomWall<'_> {
+    type Out = ();
+    #[inline]
+    fn visit<L: crate::model::law::NormalLaw>(self, law: L) {
+        let BottomWall { p, first, n, zw } = self;
+        for i in first..n {
+            let pen = p.radius[i] - (p.z[i] - zw);
+            if pen > 0.0 {
+                // Normal from the particle to the wall is (0, −1); v_n = v_z of the particle.
+                p.fz[i] += law.force(pen, p.vz[i]);
             }
         }
     }
