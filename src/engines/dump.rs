@@ -466,6 +466,8 @@ pub fn pair_contact(
         fn_,
         fx: sign * force_on_a.0,
         fz: sign * force_on_a.1,
+        ft: 0.0,
+        sliding: false,
     }))
 }
 

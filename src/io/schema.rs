@@ -301,6 +301,8 @@ impl From<&ContactRow> for Contact {
             fn_: c.fn_,
             fx: c.fx,
             fz: c.fz,
+            ft: 0.0,
+            sliding: false,
         }
     }
 }

@@ -33,9 +33,13 @@ pub struct Contact {
     pub overlap: f64,
     /// Normal force (N), positive repulsive, dashpot included.
     pub fn_: f64,
-    /// Force on i (N).
+    /// Force on i (N), normal and tangential.
     pub fx: f64,
     pub fz: f64,
+    /// Tangential force on i (N) along t = (−nz, nx); 0 without friction.
+    pub ft: f64,
+    /// The contact slides: |ft| = mu·fn (Coulomb limit); false without friction.
+    pub sliding: bool,
 }
 
 impl Contact {
@@ -131,6 +135,8 @@ pub fn contacts(
             fn_: f,
             fx: -f * nx,
             fz: -f * nz,
+            ft: 0.0,
+            sliding: false,
         });
     };
     if nl.needs_rebuild(p) {
@@ -184,6 +190,8 @@ pub fn add_side_wall_reactions(
             fn_: -reaction * nx,
             fx: reaction,
             fz: 0.0,
+            ft: 0.0,
+            sliding: false,
         });
     }
 }
@@ -405,6 +413,8 @@ pub fn bottom_wall_contact(
             fn_: f,
             fx: 0.0,
             fz: f,
+            ft: 0.0,
+            sliding: false,
         })
     } else {
         None

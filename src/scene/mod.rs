@@ -32,6 +32,10 @@ pub struct Scene {
     pub neighbor: Neighbor,
     #[serde(default)]
     pub compare: CompareMeta,
+    /// Solid friction; absent (mu = 0) for the paper's frictionless piles, and then not
+    /// written back, so that their outputs keep their bytes.
+    #[serde(default, skip_serializing_if = "Friction::is_off")]
+    pub friction: Friction,
     /// Where the scene came from (a file path, or what stands for one), for messages.
     #[serde(skip)]
     pub origin: Origin,
@@ -150,6 +154,95 @@ pub struct Material {
     /// LAMMPS's `limit_damping`. The paper does not clip.
     #[serde(default)]
     pub clip_attractive: bool,
+    /// The normal law: `linear` (the paper's, the default) or `hertz` (LAMMPS's
+    /// `granular hertz`, with the dashpot mu of `gamma`). Written back only when not linear.
+    #[serde(default, skip_serializing_if = "LawKind::is_linear")]
+    pub law: LawKind,
+    /// Hertz constant KN (Pa) of f = KN·sqrt(R_eff δ)·δ − mu v_n, as LAMMPS's `pair_coeff * *
+    /// hertz KN ETA ... damping velocity`; used when `law = "hertz"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hertz_kn: Option<f64>,
+}
+
+/// Which normal force law `[material]` names.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum LawKind {
+    #[default]
+    Linear,
+    Hertz,
+}
+
+impl LawKind {
+    pub fn is_linear(&self) -> bool {
+        *self == LawKind::Linear
+    }
+}
+
+/// `[friction]`: Coulomb friction with a tangential spring and dashpot, exactly LAMMPS's
+/// `tangential linear_history KT XGAMMAT MU` (rolling and twisting off).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Friction {
+    /// Coulomb coefficient; 0 (the default) is frictionless and models no rotation.
+    #[serde(default)]
+    pub mu: f64,
+    /// Tangential spring (N/m); default 2/7 of the normal k (equal normal and tangential
+    /// periods for solid spheres).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kt: Option<f64>,
+    /// Tangential dashpot as a fraction of the normal one (LAMMPS's x_gamma_t); default 1.
+    #[serde(default = "d_gamma_t_ratio")]
+    pub gamma_t_ratio: f64,
+    /// Rotational inertia of a particle: a disc's I = m d²/8 (LAMMPS `fix nve/sphere disc`)
+    /// or a sphere's I = m d²/10. Part of the model: never swapped silently.
+    #[serde(default)]
+    pub inertia: Inertia,
+}
+
+fn d_gamma_t_ratio() -> f64 {
+    1.0
+}
+
+impl Default for Friction {
+    fn default() -> Self {
+        Friction {
+            mu: 0.0,
+            kt: None,
+            gamma_t_ratio: d_gamma_t_ratio(),
+            inertia: Inertia::Disc,
+        }
+    }
+}
+
+impl Friction {
+    /// No friction: the frictionless kernel, no rotation, no tangential state.
+    pub fn is_off(&self) -> bool {
+        self.mu == 0.0
+    }
+    /// The tangential spring (N/m) for a material of normal stiffness `k`.
+    pub fn kt(&self, k: f64) -> f64 {
+        self.kt.unwrap_or(2.0 / 7.0 * k)
+    }
+}
+
+/// Rotational inertia of the particles of a frictional scene.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Inertia {
+    #[default]
+    Disc,
+    Sphere,
+}
+
+impl Inertia {
+    /// I / (m d²): 1/8 for a disc, 1/10 for a sphere.
+    pub fn factor(&self) -> f64 {
+        match self {
+            Inertia::Disc => 0.125,
+            Inertia::Sphere => 0.1,
+        }
+    }
 }
 
 fn d_d0() -> f64 {
@@ -173,6 +266,8 @@ impl Default for Material {
             gamma: d_gamma(),
             mass: d_mass(),
             clip_attractive: false,
+            law: LawKind::Linear,
+            hertz_kn: None,
         }
     }
 }

@@ -1,7 +1,7 @@
 //! Validation of a loaded scene: ranges, consistency and what can never work (a pile that
 //! cannot fit in memory, constants that overflow f64), each error naming its key.
 
-use super::{Base, Method, Scene, SLOPES};
+use super::{Base, LawKind, Method, Scene, SLOPES};
 use crate::error::{Error, Result};
 
 impl Scene {
@@ -172,6 +172,12 @@ impl Scene {
                 format!("must be a finite number >= 0, got {}", m.gamma),
             ));
         }
+        if m.law == LawKind::Hertz {
+            return Err(bad(
+                "material.law",
+                "\"hertz\" is not implemented yet; use \"linear\"".into(),
+            ));
+        }
         // Against an immobile partner the contact is an oscillator with omega0² = k/m and
         // damping gamma/2; two mobile particles have omega0² = 2k/m and damping gamma. The
         // collision must be underdamped in both cases, or t_c and ε do not exist.
@@ -183,6 +189,34 @@ impl Scene {
                     m.gamma,
                     2.0 * m.k_over_m
                 ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// `[friction]`: a coefficient and constants that make a contact law.
+    fn check_friction(&self, bad: &dyn Fn(&str, String) -> Error) -> Result<()> {
+        let f = &self.friction;
+        if !(f.mu.is_finite() && f.mu >= 0.0) {
+            return Err(bad(
+                "friction.mu",
+                format!("must be a finite number >= 0, got {}", f.mu),
+            ));
+        }
+        // Until the frictional model lands in every engine (issue "Beyond the paper's law").
+        if f.mu > 0.0 {
+            return Err(bad(
+                "friction.mu",
+                "friction is not implemented yet; use 0 (frictionless)".into(),
+            ));
+        }
+        if let Some(kt) = f.kt {
+            positive(bad, "friction.kt", kt)?;
+        }
+        if !(f.gamma_t_ratio.is_finite() && f.gamma_t_ratio >= 0.0) {
+            return Err(bad(
+                "friction.gamma_t_ratio",
+                format!("must be a finite number >= 0, got {}", f.gamma_t_ratio),
             ));
         }
         Ok(())
@@ -260,6 +294,7 @@ impl Scene {
         self.check_pile(&bad)?;
         self.check_vacancies_and_sizes(&bad)?;
         self.check_material(&bad)?;
+        self.check_friction(&bad)?;
         self.check_protocol(&bad)?;
         self.check_stop(&bad)?;
         if !self.compare.tolerance.is_empty()

@@ -289,6 +289,8 @@ fn exactly_touching_pairs_are_below_the_threshold() {
             fn_: 1.5e-17,
             fx: -1.5e-17,
             fz: 0.0,
+            ft: 0.0,
+            sliding: false,
         });
     }
     let d: Vec<f64> = b.particles.iter().map(|p| p.d).collect();

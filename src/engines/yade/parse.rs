@@ -308,6 +308,8 @@ fn contacts_of(
                 fn_: c.fz,
                 fx: 0.0,
                 fz: c.fz,
+                ft: 0.0,
+                sliding: false,
             });
         } else {
             let (i, j) = (c.id1, c.id2 as usize);
@@ -325,6 +327,8 @@ fn contacts_of(
                 fn_,
                 fx: c.fx,
                 fz: c.fz,
+                ft: 0.0,
+                sliding: false,
             });
         }
     }
