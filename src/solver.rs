@@ -53,7 +53,10 @@ impl Pile {
                 m_min = m_min.min(build::mass_of(*d, mat.d0, mat.mass).min(p.mass[i]));
             }
         }
-        let (limit, omega) = integrate::dt_limit(kind, &law, m_min);
+        let (limit, omega) = match crate::force::friction::of_scene(scene, n) {
+            Some(f) => integrate::rotation::dt_limit(kind, &f.modes(&law, mat.mu()), m_min),
+            None => integrate::dt_limit(kind, &law, m_min),
+        };
         if dt > limit && !allow_unstable {
             return Err(Error::UnstableDt {
                 path: origin.to_string(),
@@ -64,8 +67,15 @@ impl Pile {
             });
         }
         let mut field = PileField::new(law, state.walls, scene.neighbor.skin * mat.d0);
+        if let Some(f) = crate::force::friction::of_scene(scene, n) {
+            field = field.with_friction(f);
+        }
         field.g = 0.0;
         field.compute_forces(&mut p);
+        // The set-up evaluation leaves the history as it is (LAMMPS's setup); steps advance it.
+        if let Some(f) = &mut field.friction {
+            f.dt = dt;
+        }
         let mut integ = integrate::make(kind, n);
         integ.init(&p, dt);
         Ok(Pile {
@@ -105,13 +115,7 @@ impl Pile {
 
     /// Contacts of the current state (positive overlap), side-wall reactions included.
     pub fn contacts(&self) -> Vec<Contact> {
-        observe::contacts(
-            &self.p,
-            &self.field.neighbors,
-            &self.field.law,
-            &self.state.walls,
-            &self.state.info,
-        )
+        self.field.contacts(&self.p, &self.state.info)
     }
 
     /// Particle records of the current state with their contact-force sums.
@@ -361,7 +365,7 @@ fn settle(
         if pile.step.is_multiple_of(every) {
             let contacts = pile.contacts();
             pile.check_sane(&contacts)?;
-            if n >= ramp && det.check(&pile.p, &pile.field.law, pile.step, &contacts, g) {
+            if n >= ramp && det.check(&pile.p, &pile.field, pile.step, &contacts, g) {
                 return Ok(true);
             }
             if let Some(m) = det.last {

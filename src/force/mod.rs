@@ -2,17 +2,27 @@
 //!
 //! The integrators see only the `ForceField` trait, so the same scheme code runs on a pile
 //! and on the analytic test oscillators (`integrate::oscillator`).
+//!
+//! A frictionless scene runs the SIMD pair kernel (`kernel`) and has no rotation; a
+//! frictional one (mu > 0) runs `friction`, scalar and serial, with spins and history.
 
+pub mod friction;
 mod kernel;
 mod team;
 
-use crate::model::{ContactLaw, Particles, Walls};
+use crate::integrate::rotation::Spin;
+use crate::model::{ContactLaw, ParticleInfo, Particles, Walls};
 use crate::neighbor::NeighborList;
+use crate::observe::Contact;
 pub use kernel::Isa;
 
 /// Something that fills `p.fx`, `p.fz` from the current positions and velocities.
 pub trait ForceField {
     fn compute_forces(&mut self, p: &mut Particles);
+    /// The rotation the integrator advances with v, if the field has one (friction).
+    fn spin(&mut self) -> Option<&mut Spin> {
+        None
+    }
 }
 
 /// The pile's force field: pair contacts from the Verlet list, the flat bottom wall, gravity.
@@ -28,6 +38,8 @@ pub struct PileField {
     pub evaluations: u64,
     /// The pair loop and its buffers (kept between steps: no allocation in the step).
     pub pairs: kernel::PairLoop,
+    /// Friction and rotation (None: the frictionless kernel).
+    pub friction: Option<Box<friction::Friction>>,
 }
 
 impl PileField {
@@ -39,6 +51,22 @@ impl PileField {
             neighbors: NeighborList::new(skin),
             evaluations: 0,
             pairs: kernel::PairLoop::default(),
+            friction: None,
+        }
+    }
+
+    /// With friction: the frictional pair pass replaces the kernel.
+    pub fn with_friction(mut self, f: friction::Friction) -> Self {
+        self.friction = Some(Box::new(f));
+        self
+    }
+
+    /// Contacts of the current state (positive overlap), side-wall reactions included,
+    /// with the tangential forces of a frictional field.
+    pub fn contacts(&self, p: &Particles, info: &[ParticleInfo]) -> Vec<Contact> {
+        match &self.friction {
+            Some(f) => f.contacts(p, &self.neighbors, &self.law, &self.walls, info),
+            None => crate::observe::contacts(p, &self.neighbors, &self.law, &self.walls, info),
         }
     }
 }
@@ -47,6 +75,10 @@ impl ForceField for PileField {
     fn compute_forces(&mut self, p: &mut Particles) {
         self.evaluations += 1;
         self.neighbors.prepare(p);
+        if let Some(f) = &mut self.friction {
+            f.forces(p, &self.neighbors, &self.law, &self.walls, self.g);
+            return;
+        }
         let n = p.len();
         let first = p.first_mobile;
         // Gravity on mobile particles only; fixed ones carry no force of their own.
@@ -55,6 +87,10 @@ impl ForceField for PileField {
             // The concrete law is chosen once for the wall, as for the pairs.
             self.law.visit(BottomWall { p, first, n, zw });
         }
+    }
+
+    fn spin(&mut self) -> Option<&mut Spin> {
+        self.friction.as_mut().map(|f| &mut f.spin)
     }
 }
 

@@ -15,5 +15,8 @@ impl Integrator for Leapfrog {
     fn step(&mut self, p: &mut Particles, field: &mut dyn ForceField, dt: f64) {
         field.compute_forces(p);
         kick_drift(p, dt, dt);
+        if let Some(s) = field.spin() {
+            s.kick(p, dt);
+        }
     }
 }

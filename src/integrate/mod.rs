@@ -5,10 +5,14 @@
 //!   the half-step velocity, half kick). Time-reversible and symplectic without damping.
 //! - `Leapfrog`: YADE's NewtonIntegrator: v += dt F(x, v)/m, then x += dt v.
 //! - `Gear5`: the paper's fifth-order (six-value) Gear predictor-corrector.
+//!
+//! A frictional field has a `Spin` (`ForceField::spin`): Verlet and leapfrog advance ω with
+//! the torque exactly as v with the force; Gear is refused for friction (scene validation).
 
 pub mod gear5;
 pub mod leapfrog;
 pub mod oscillator;
+pub mod rotation;
 pub mod verlet;
 
 use crate::force::ForceField;

@@ -1,4 +1,5 @@
-//! Velocity Verlet, as LAMMPS `fix nve`: the force of step n+1 sees the half-step velocity.
+//! Velocity Verlet, as LAMMPS `fix nve` (and `fix nve/sphere` for ω): the force of step
+//! n+1 sees the half-step velocity and spin.
 
 use super::{kick_drift, Integrator};
 use crate::force::ForceField;
@@ -29,7 +30,13 @@ impl Integrator for Verlet {
     fn init(&mut self, _p: &Particles, _dt: f64) {}
     fn step(&mut self, p: &mut Particles, field: &mut dyn ForceField, dt: f64) {
         kick_drift(p, 0.5 * dt, dt);
+        if let Some(s) = field.spin() {
+            s.kick(p, 0.5 * dt);
+        }
         field.compute_forces(p);
         half_kick(p, 0.5 * dt);
+        if let Some(s) = field.spin() {
+            s.kick(p, 0.5 * dt);
+        }
     }
 }

@@ -1,7 +1,7 @@
 //! Reading and writing result directories: every number checked finite on the way out,
 //! every file named with its line on the way in, the directory swapped in atomically.
 
-use super::{formats, ContactRow, Kind, Out, ResultSet, Summary};
+use super::{formats, ContactRow, FrictionContactRow, Kind, Out, ResultSet, Summary};
 use crate::error::{Error, Result};
 use crate::observe::{Contact, ParticleRecord, StressRecord};
 use serde::{Deserialize, Serialize};
@@ -87,12 +87,15 @@ impl ResultSet {
                 ),
             });
         }
+        // A frictionless result keeps the paper's columns, byte for byte.
+        let contacts = if self.frictional {
+            csv_bytes(self.contacts.iter().map(FrictionContactRow::from))
+        } else {
+            csv_bytes(self.contacts.iter().map(ContactRow::from))
+        };
         let files = vec![
             ("particles.csv", csv_bytes(&self.particles)),
-            (
-                "contacts.csv",
-                csv_bytes(self.contacts.iter().map(ContactRow::from)),
-            ),
+            ("contacts.csv", contacts),
             ("stress.csv", csv_bytes(&self.stress)),
             ("summary.json", summary),
             ("scene.toml", self.scene_toml.clone().into_bytes()),
@@ -140,7 +143,8 @@ impl ResultSet {
         let cp = dir.join("contacts.csv");
         let spath = dir.join("stress.csv");
         let particles: Vec<ParticleRecord> = read_csv(&pp)?;
-        let rows: Vec<ContactRow> = read_csv(&cp)?;
+        let rows: Vec<FrictionContactRow> = read_csv(&cp)?;
+        let frictional = csv_has_column(&cp, "ft")?;
         let stress: Vec<StressRecord> = read_csv(&spath)?;
         let sp = dir.join("summary.json");
         let bytes = std::fs::read(&sp).map_err(|source| Error::Read {
@@ -186,7 +190,7 @@ impl ResultSet {
                     ),
                 ));
             }
-            if ![c.nx, c.nz, c.overlap, c.fn_, c.fx, c.fz]
+            if ![c.nx, c.nz, c.overlap, c.fn_, c.fx, c.fz, c.ft]
                 .iter()
                 .all(|v| v.is_finite())
             {
@@ -244,6 +248,7 @@ impl ResultSet {
             stress,
             summary,
             scene_toml,
+            frictional,
         })
     }
 }
@@ -263,6 +268,21 @@ pub fn read_text(path: &Path) -> Result<String> {
             message: format!("not UTF-8 text (byte {at} of the file)"),
         }
     })
+}
+
+/// Whether the header of the CSV file `path` names `column`.
+fn csv_has_column(path: &Path, column: &str) -> Result<bool> {
+    let file = std::fs::File::open(path).map_err(|source| Error::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut r = csv::Reader::from_reader(file);
+    let header = r.headers().map_err(|e| Error::Parse {
+        path: path.to_path_buf(),
+        line: 1,
+        message: e.to_string(),
+    })?;
+    Ok(header.iter().any(|h| h == column))
 }
 
 /// Read a CSV file of records; errors name the file and the line.

@@ -270,6 +270,63 @@ pub struct ContactRow {
     pub kind: String,
 }
 
+/// A row of `contacts.csv` of a frictional scene: `ContactRow`'s columns, then the
+/// tangential force on i along t = (−n_z, n_x) and whether the contact is at the Coulomb
+/// limit. Reading accepts both forms (the two columns default to 0 and false).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrictionContactRow {
+    pub i: usize,
+    pub j: i64,
+    pub nx: f64,
+    pub nz: f64,
+    pub overlap: f64,
+    #[serde(rename = "fn")]
+    pub fn_: f64,
+    pub fx: f64,
+    pub fz: f64,
+    pub kind: String,
+    #[serde(default)]
+    pub ft: f64,
+    #[serde(default)]
+    pub sliding: bool,
+}
+
+impl From<&Contact> for FrictionContactRow {
+    fn from(c: &Contact) -> Self {
+        let r = ContactRow::from(c);
+        FrictionContactRow {
+            i: r.i,
+            j: r.j,
+            nx: r.nx,
+            nz: r.nz,
+            overlap: r.overlap,
+            fn_: r.fn_,
+            fx: r.fx,
+            fz: r.fz,
+            kind: r.kind,
+            ft: c.ft,
+            sliding: c.sliding,
+        }
+    }
+}
+
+impl From<&FrictionContactRow> for Contact {
+    fn from(c: &FrictionContactRow) -> Self {
+        Contact {
+            i: c.i,
+            j: c.j,
+            nx: c.nx,
+            nz: c.nz,
+            overlap: c.overlap,
+            fn_: c.fn_,
+            fx: c.fx,
+            fz: c.fz,
+            ft: c.ft,
+            sliding: c.sliding,
+        }
+    }
+}
+
 impl From<&Contact> for ContactRow {
     fn from(c: &Contact) -> Self {
         ContactRow {
@@ -290,23 +347,6 @@ impl From<&Contact> for ContactRow {
     }
 }
 
-impl From<&ContactRow> for Contact {
-    fn from(c: &ContactRow) -> Self {
-        Contact {
-            i: c.i,
-            j: c.j,
-            nx: c.nx,
-            nz: c.nz,
-            overlap: c.overlap,
-            fn_: c.fn_,
-            fx: c.fx,
-            fz: c.fz,
-            ft: 0.0,
-            sliding: false,
-        }
-    }
-}
-
 /// Everything in a result directory.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ResultSet {
@@ -315,6 +355,8 @@ pub struct ResultSet {
     pub stress: Vec<StressRecord>,
     pub summary: Summary,
     pub scene_toml: String,
+    /// The scene has friction: contacts.csv carries `ft` and `sliding`.
+    pub frictional: bool,
 }
 
 impl ResultSet {
@@ -347,6 +389,7 @@ impl ResultSet {
             stress,
             summary,
             scene_toml: scene.to_toml(),
+            frictional: !scene.friction.is_off(),
         }
     }
 }

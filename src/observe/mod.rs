@@ -139,15 +139,7 @@ pub fn contacts(
             sliding: false,
         });
     };
-    if nl.needs_rebuild(p) {
-        // Observation must not depend on when the list was last rebuilt: fall back to a
-        // fresh list (identical pairs in contact).
-        let mut fresh = NeighborList::new(nl.skin());
-        fresh.build(p);
-        fresh.pairs().for_each(|(i, j)| push_pair(i, j));
-    } else {
-        nl.pairs().for_each(|(i, j)| push_pair(i, j));
-    }
+    candidate_pairs(p, nl, &mut push_pair);
     if let Some(zw) = walls.bottom {
         for i in p.first_mobile..p.len() {
             if let Some(c) = bottom_wall_contact(i, p.z[i], p.vz[i], p.radius[i], zw, law) {
@@ -157,6 +149,19 @@ pub fn contacts(
     }
     add_side_wall_reactions(&mut out, info, p.len(), walls);
     out
+}
+
+/// Every pair of the list `nl`, in list order, or of a fresh list if `nl` would need a
+/// rebuild: observation must not depend on when the list was last rebuilt (a stale list
+/// may miss a new contact; a fresh one has the same pairs in contact).
+pub fn candidate_pairs(p: &Particles, nl: &NeighborList, f: &mut dyn FnMut(usize, usize)) {
+    if nl.needs_rebuild(p) {
+        let mut fresh = NeighborList::new(nl.skin());
+        fresh.build(p);
+        fresh.pairs().for_each(|(i, j)| f(i, j));
+    } else {
+        nl.pairs().for_each(|(i, j)| f(i, j));
+    }
 }
 
 /// A side wall holds its particle in x: in the static state its reaction balances the x
@@ -208,6 +213,22 @@ pub fn contact_force_sums(n: usize, contacts: &[Contact]) -> (Vec<f64>, Vec<f64>
         }
     }
     (fx, fz)
+}
+
+/// Torque of the contacts on each particle (N m, counter-clockwise): f_t times the lever,
+/// r − δ/2 at a particle contact (both partners turn the same way) and the full radius at
+/// the bottom wall (LAMMPS's `fix wall/gran`, see `force::friction`); 0 without friction.
+pub fn torque_sums(radius: &[f64], contacts: &[Contact]) -> Vec<f64> {
+    let mut t = vec![0.0; radius.len()];
+    for c in contacts {
+        if c.j >= 0 {
+            t[c.i] += (radius[c.i] - 0.5 * c.overlap) * c.ft;
+            t[c.j as usize] += (radius[c.j as usize] - 0.5 * c.overlap) * c.ft;
+        } else if c.j == WALL_BOTTOM {
+            t[c.i] += radius[c.i] * c.ft;
+        }
+    }
+    t
 }
 
 /// Cell area V_i of a disc of diameter d (m²): (√3/2) d².

@@ -3,10 +3,16 @@
 //! (3) the largest change of a per-particle stress component since the previous check over
 //! the largest stress component, are all below their thresholds, and have been since they
 //! first were. KE alone can pass at the turning point of an oscillation; the force and
-//! stress tests cannot. The elastic energy is the contact law's.
+//! stress tests cannot. The elastic energy is the contact law's (normal springs, as the
+//! peers' decks count it).
+//!
+//! A frictional scene counts the rotational kinetic energy ½ I ω² in KE, and its residual
+//! is the larger of the force residual and the torque residual |τ_i| / (m_i g r_i), τ_i the
+//! torque of the contacts (`observe::torque_sums`): a spinning or twisted disc is not static.
 
+use crate::force::PileField;
 use crate::io::Criterion;
-use crate::model::{ContactLaw, Particles};
+use crate::model::Particles;
 use crate::observe::{self, Contact};
 use crate::scene::Scene;
 
@@ -45,13 +51,14 @@ impl Detector {
     pub fn check(
         &mut self,
         p: &Particles,
-        law: &ContactLaw,
+        field: &PileField,
         step: u64,
         contacts: &[Contact],
         g: f64,
     ) -> bool {
+        let law = &field.law;
         let pe: f64 = contacts.iter().map(|c| law.energy(c.overlap)).sum();
-        let ke = p.kinetic_energy();
+        let mut ke = p.kinetic_energy();
         let (fx, fz) = observe::contact_force_sums(p.len(), contacts);
         let mut residual: f64 = 0.0;
         for i in p.first_mobile..p.len() {
@@ -60,6 +67,14 @@ impl Detector {
             let rx = fx[i];
             let rz = fz[i] - w;
             residual = residual.max((rx * rx + rz * rz).sqrt() / w);
+        }
+        if let Some(f) = &field.friction {
+            ke += f.spin.kinetic_energy(p);
+            let tau = observe::torque_sums(&p.radius, contacts);
+            let f = p.first_mobile;
+            for (t, (m, r)) in tau[f..].iter().zip(p.mass[f..].iter().zip(&p.radius[f..])) {
+                residual = residual.max(t.abs() / (m * g * r));
+            }
         }
         let d: Vec<f64> = p.radius.iter().map(|r| 2.0 * r).collect();
         let sig = observe::sigma(&d, contacts);

@@ -1,7 +1,7 @@
 //! Validation of a loaded scene: ranges, consistency and what can never work (a pile that
 //! cannot fit in memory, constants that overflow f64), each error naming its key.
 
-use super::{Base, LawKind, Method, Scene, SLOPES};
+use super::{Base, IntegratorKind, LawKind, Method, Scene, SLOPES};
 use crate::error::{Error, Result};
 
 impl Scene {
@@ -203,12 +203,21 @@ impl Scene {
                 format!("must be a finite number >= 0, got {}", f.mu),
             ));
         }
-        // Until the frictional model lands in every engine (issue "Beyond the paper's law").
         if f.mu > 0.0 {
-            return Err(bad(
-                "friction.mu",
-                "friction is not implemented yet; use 0 (frictionless)".into(),
-            ));
+            // Friction is path-dependent: the static state depends on how the contacts were
+            // loaded (the history), and no energy exists to minimise.
+            if self.protocol.method == Method::Static {
+                return Err(bad(
+                    "protocol.method",
+                    "\"static\" cannot run a frictional scene (friction.mu > 0): the tangential forces depend on the loading path, which only MD follows; use \"md\"".into(),
+                ));
+            }
+            if self.protocol.integrator == IntegratorKind::Gear5 {
+                return Err(bad(
+                    "protocol.integrator",
+                    "\"gear5\" does not integrate the rotation of a frictional scene (friction.mu > 0); use \"verlet\" (LAMMPS's nve/sphere) or \"leapfrog\" (YADE's)".into(),
+                ));
+            }
         }
         if let Some(kt) = f.kt {
             positive(bad, "friction.kt", kt)?;
