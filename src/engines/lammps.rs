@@ -88,16 +88,27 @@ impl Dialect for Lammps {
             "c_pp[1]", "c_pp[2]", "c_pl[1]", "c_pl[2]", "c_pl[3]", "c_pl[4]",
         ])?;
         dump::check_unique_pairs(cont, (cc[0], cc[1]))?;
+        // A frictional deck adds the tangential force on the first atom (p1, p2).
+        let tangential = if cont.columns.iter().any(|c| c == "c_pl[6]") {
+            Some(cont.columns_of(&["c_pl[6]", "c_pl[7]"])?)
+        } else {
+            None
+        };
         let mut contacts = Vec::new();
         for (k, r) in cont.rows.iter().enumerate() {
             // LAMMPS gives the distance; the overlap follows from the diameters.
             let dist = r[cc[2]];
             let d = &arr.diameter;
+            // (frictionless: the normal force as read, no `+ 0.0` that would turn -0 into 0)
+            let force = match &tangential {
+                Some(t) => (r[cc[4]] + r[t[0]], r[cc[5]] + r[t[1]]),
+                None => (r[cc[4]], r[cc[5]]),
+            };
             if let Some(c) = dump::pair_contact(
                 cont,
                 k,
                 (r[cc[0]], r[cc[1]]),
-                (r[cc[4]], r[cc[5]]),
+                force,
                 r[cc[3]],
                 |i, j| 0.5 * (d[i] + d[j]) - dist,
                 arr,
@@ -148,7 +159,8 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     let zw = init.walls.bottom.unwrap_or(0.0);
     let has_fixed = init.info.iter().any(|p| p.fixed);
     let has_xheld = init.info.iter().any(|p| p.x_fixed);
-    let granular = law.lammps_granular();
+    let granular = family::friction::lammps_granular(scene)?;
+    let friction = family::friction::of(scene).is_some();
 
     let mut s = String::new();
     macro_rules! w { ($($t:tt)*) => { let _ = writeln!(s, $($t)*); } }
@@ -181,14 +193,17 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     family::law_variables(&mut s, scene);
     w!("pair_style      granular");
     w!("pair_coeff      * * {granular}");
-    family::neighbors_integration_gravity(&mut s, &Lammps::ID, scene, init);
+    let fix = family::friction::lammps_integrate_fix(scene);
+    family::neighbors_integration_gravity(&mut s, &Lammps::ID, scene, init, fix);
     if flat {
         w!(
             "# Flat base: a plane at y = {} with the same spring and dashpot (infinite mass).",
             num(zw)
         );
+        // With friction `contacts` keeps the wall's force per atom (its tangential part).
+        let contacts = if friction { " contacts" } else { "" };
         w!(
-            "fix             base all wall/gran granular {granular} yplane {} NULL",
+            "fix             base all wall/gran granular {granular} yplane {} NULL{contacts}",
             num(zw)
         );
     }
@@ -197,7 +212,9 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     w!("compute         ke mobile ke");
     w!("# (atom-style variables cannot read the radius directly)");
     w!("compute         rad all property/atom radius");
-    w!("compute         pl all pair/local dist force fx fy fz cutoff radius");
+    // fx fy fz are the normal part; p1 p2 p3 p4 the tangential force on the first atom.
+    let tangential = if friction { " p1 p2 p3 p4" } else { "" };
+    w!("compute         pl all pair/local dist force fx fy fz{tangential} cutoff radius");
     w!("compute         pp all property/local patom1 patom2 cutoff radius");
     w!("compute         fn2 all reduce sumsq c_pl[2]");
     if flat {
@@ -208,6 +225,7 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     }
     family::residual_and_stress(
         &mut s,
+        scene,
         flat,
         [
             "# -stress/atom (pair part) / V, plus the bottom-wall contact for a flat base.",
@@ -225,17 +243,31 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     w!("# at most protocol.max_steps = {} steps", pr.max_steps);
     w!("run             {} upto", pr.max_steps);
     w!("");
+    final_state(&mut s, friction, flat);
+    Ok(Deck { input: s, data })
+}
+
+/// After the halt: the final dumps (with friction the spin, the wall fix's per-atom force
+/// and the tangential pair forces) and a `run 0` that evaluates the forces at the final
+/// positions and full-step velocities.
+fn final_state(s: &mut String, friction: bool, flat: bool) {
+    macro_rules! w { ($($t:tt)*) => { let _ = writeln!(s, $($t)*); } }
     w!("# ---- final state: forces at the final positions and full-step velocities ----");
-    w!("dump            atoms all custom 1 {ATOMS_DUMP} id type x y vx vy fx fy radius mass c_S[1] c_S[2] c_S[4]");
+    let extra = match (friction, flat) {
+        (false, _) => "",
+        (true, false) => " omegaz",
+        (true, true) => " omegaz f_base[1] f_base[2] f_base[3]",
+    };
+    w!("dump            atoms all custom 1 {ATOMS_DUMP} id type x y vx vy fx fy radius mass c_S[1] c_S[2] c_S[4]{extra}");
     w!("dump_modify     atoms format float %.17g sort id");
-    w!("dump            contacts all local 1 {CONTACTS_DUMP} c_pp[1] c_pp[2] c_pl[1] c_pl[2] c_pl[3] c_pl[4]");
+    let extra = if friction { " c_pl[6] c_pl[7]" } else { "" };
+    w!("dump            contacts all local 1 {CONTACTS_DUMP} c_pp[1] c_pp[2] c_pl[1] c_pl[2] c_pl[3] c_pl[4]{extra}");
     w!("dump_modify     contacts format float %.17g");
     w!("unfix           halt");
     w!("unfix           checks");
     w!("unfix           prev");
     w!("thermo_style    custom step c_ke v_pe");
     w!("run             0 post no");
-    Ok(Deck { input: s, data })
 }
 
 /// Version line of the `lmp -h` banner, e.g. "LAMMPS 29 Sep 2021 - Update 2".
@@ -262,15 +294,20 @@ fn stress_atom_discrepancy(atoms: &Frame, st: &PeerState) -> Result<(f64, f64, u
     let pairs: Vec<Contact> = st.contacts.iter().filter(|c| c.j >= 0).cloned().collect();
     let radius: Vec<f64> = st.diameter.iter().map(|d| 0.5 * d).collect();
     let ours = observe::moment_sums(&radius, &pairs);
+    // LAMMPS's xy is Σ del_x f_y / 2, not symmetrised: with tangential forces the moment
+    // is not symmetric, so the frictional comparison takes the x-branch, z-force part
+    // (frictionless: the symmetric part, as always, same bytes in the note).
+    let friction = pairs.iter().any(|c| c.ft != 0.0);
     let mut half = vec![[0.0f64; 3]; n];
     for c in &pairs {
         let j = c.j as usize;
         let h = 0.5 * (radius[c.i] + radius[j] - c.overlap);
-        let t = [
-            h * c.nx * c.fx,
-            h * c.nz * c.fz,
-            0.5 * h * (c.nx * c.fz + c.nz * c.fx),
-        ];
+        let xz = if friction {
+            h * c.nx * c.fz
+        } else {
+            0.5 * h * (c.nx * c.fz + c.nz * c.fx)
+        };
+        let t = [h * c.nx * c.fx, h * c.nz * c.fz, xz];
         for k in 0..3 {
             half[c.i][k] += t[k];
             half[j][k] += t[k];
@@ -289,7 +326,11 @@ fn stress_atom_discrepancy(atoms: &Frame, st: &PeerState) -> Result<(f64, f64, u
             continue;
         }
         let m = &ours[i];
-        let o = [m[0], m[1], 0.5 * (m[2] + m[3])];
+        let o = [
+            m[0],
+            m[1],
+            if friction { m[2] } else { 0.5 * (m[2] + m[3]) },
+        ];
         for c in 0..3 {
             let l = r[cols[c + 1]];
             worst_half = worst_half.max((half[i][c] - l).abs());

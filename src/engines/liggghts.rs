@@ -84,6 +84,9 @@ impl Dialect for Liggghts {
     fn version_of(binary: &Path, limit: Duration) -> Result<Option<String>> {
         version_of(binary, limit)
     }
+    fn check_scene(scene: &Scene) -> Result<()> {
+        family::friction::liggghts_check(scene)
+    }
     fn check_options(opts: &PeerOptions) -> Result<()> {
         if opts.mpi.is_some_and(|n| n > 1) {
             return Err(family::engine_err(
@@ -198,7 +201,8 @@ impl Dialect for Liggghts {
 
 /// Refuse what the deck cannot reproduce, before anything runs.
 pub fn check_supported(scene: &Scene) -> Result<()> {
-    family::check_supported(&Liggghts::ID, scene)
+    family::check_supported(&Liggghts::ID, scene)?;
+    family::friction::liggghts_check(scene)
 }
 
 /// Build the deck for a scene (positions after `build` and `jitter`).
@@ -219,7 +223,8 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     let nt = kinds.len();
     let mat = &scene.material;
     let law = build::contact_law(mat);
-    let deck = law.deck();
+    let mut deck = law.deck();
+    family::friction::liggghts_properties(scene, &mut deck.liggghts_properties);
     let every = scene.stop.check_every.max(1);
     let c0 = family::first_check(scene);
     let flat = init.walls.bottom.is_some();
@@ -228,8 +233,8 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     let has_xheld = init.info.iter().any(|p| p.x_fixed);
     // Model keywords follow the model names in pair_style, but come after the wall style
     // and its arguments in fix wall/gran (the LIGGGHTS 3.8 parser insists on that order).
-    let model_names = deck.liggghts_model;
-    let model_keywords = law.liggghts_keywords();
+    let (model_names, model_keywords) =
+        family::friction::liggghts_model(scene, deck.liggghts_model, &law.liggghts_keywords());
     let model = format!("{model_names} {model_keywords}");
     let pair_values = |v: &str| vec![v; nt * nt].join(" ");
 
@@ -273,7 +278,7 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     }
     w!("pair_style      gran {model}");
     w!("pair_coeff      * *");
-    family::neighbors_integration_gravity(&mut s, &Liggghts::ID, scene, init);
+    family::neighbors_integration_gravity(&mut s, &Liggghts::ID, scene, init, "nve/sphere");
     if flat {
         w!(
             "# Flat base: a plane at y = {} with the same model (the wall has material type 1;",
@@ -314,6 +319,7 @@ fn criteria(s: &mut String, scene: &Scene, init: &InitialState, every: u64, c0: 
     }
     family::residual_and_stress(
         s,
+        scene,
         flat,
         [
             "# -stress/atom (pair part; LIGGGHTS order xx yy zz xy xz yz) / V, plus the wall contact.",

@@ -25,6 +25,15 @@ pub struct RunOptions {
 
 /// Run a scene with the native engine to its static state, by the scene's method.
 pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
+    // The peers run friction; the native model lands separately (never run frictionless
+    // in its place).
+    if !scene.friction.is_off() {
+        return Err(crate::error::Error::SceneKey {
+            path: scene.origin.to_string(),
+            key: "friction.mu".into(),
+            message: "the native solver does not model friction yet (the peers lammps, liggghts and yade do)".into(),
+        });
+    }
     match scene.protocol.method {
         Method::Static => crate::static_solver::run(scene, opts),
         Method::Md => crate::solver::run_md(scene, opts),

@@ -203,13 +203,6 @@ impl Scene {
                 format!("must be a finite number >= 0, got {}", f.mu),
             ));
         }
-        // Until the frictional model lands in every engine (issue "Beyond the paper's law").
-        if f.mu > 0.0 {
-            return Err(bad(
-                "friction.mu",
-                "friction is not implemented yet; use 0 (frictionless)".into(),
-            ));
-        }
         if let Some(kt) = f.kt {
             positive(bad, "friction.kt", kt)?;
         }

@@ -129,10 +129,22 @@ pub(crate) fn preamble(
         s,
         "# It starts from the positions pilestress builds ({DATA}) and applies the native"
     );
-    w!(
-        s,
-        "# solver's physics: F_n = k delta - mu v_n, no tangential force, velocity Verlet,"
-    );
+    if scene.friction.is_off() {
+        w!(
+            s,
+            "# solver's physics: F_n = k delta - mu v_n, no tangential force, velocity Verlet,"
+        );
+    } else {
+        w!(
+            s,
+            "# solver's physics: F_n = k delta - mu v_n, Coulomb friction with a tangential spring"
+        );
+        w!(
+            s,
+            "# and dashpot (friction.mu = {}), velocity Verlet with rotation,",
+            num(scene.friction.mu)
+        );
+    }
     w!(
         s,
         "# gravity ramped over {} steps, and the same three-part stopping rule.",
@@ -178,6 +190,7 @@ pub(crate) fn law_variables(s: &mut String, scene: &Scene) {
     {
         w!(s, "variable        {name} equal {}", num(v));
     }
+    super::friction::variables(s, scene);
     w!(s, "variable        g equal {}", num(scene.protocol.g));
 }
 
@@ -188,6 +201,7 @@ pub(crate) fn neighbors_integration_gravity(
     id: &Identity,
     scene: &Scene,
     init: &InitialState,
+    integrate_fix: &str,
 ) {
     let pr = &scene.protocol;
     w!(
@@ -209,7 +223,7 @@ pub(crate) fn neighbors_integration_gravity(
         s,
         "# Velocity Verlet on mobile particles; immobile ones are in no integrating fix."
     );
-    w!(s, "fix             integrate mobile {}", id.integrate_fix);
+    w!(s, "fix             integrate mobile {integrate_fix}");
     w!(
         s,
         "# Gravity g*min(step/N, 1), N = {} (no two-argument min() in {}).",
@@ -264,10 +278,28 @@ pub(crate) fn wall_energy(s: &mut String, zw: f64) {
 
 /// Criteria (2) and the per-particle stress of (3): the largest net force over m g, and
 /// sxx, syy, sxy from `compute S` (`stress` is its comment line and command).
-pub(crate) fn residual_and_stress(s: &mut String, flat: bool, stress: [&str; 2]) {
+pub(crate) fn residual_and_stress(s: &mut String, scene: &Scene, flat: bool, stress: [&str; 2]) {
+    let ke = match super::friction::of(scene) {
+        None => "c_ke",
+        Some(f) => {
+            w!(
+                s,
+                "# with friction KE counts the rotation: I = {} m d^2",
+                num(f.inertia.factor())
+            );
+            w!(s, "compute         om all property/atom omegaz");
+            w!(
+                s,
+                "variable        erot atom 0.5*{}*mass*(2*c_rad)^2*c_om^2",
+                num(f.inertia.factor())
+            );
+            w!(s, "compute         erot mobile reduce sum v_erot");
+            "(c_ke+c_erot)"
+        }
+    };
     w!(
         s,
-        "variable        kepe equal (v_pe>0)*c_ke/(v_pe+(v_pe<=0))+(v_pe<=0)*1e300"
+        "variable        kepe equal (v_pe>0)*{ke}/(v_pe+(v_pe<=0))+(v_pe<=0)*1e300"
     );
     w!(
         s,
@@ -293,7 +325,18 @@ pub(crate) fn residual_and_stress(s: &mut String, flat: bool, stress: [&str; 2])
     } else {
         w!(s, "variable        syy atom -c_S[2]/v_area");
     }
-    w!(s, "variable        sxy atom -c_S[4]/v_area");
+    if flat && !scene.friction.is_off() {
+        w!(
+            s,
+            "# the wall's tangential force (fix base ... contacts) in the xy moment"
+        );
+        w!(
+            s,
+            "variable        sxy atom (-c_S[4]+0.5*(c_rad-0.5*v_pen)*f_base[2]*(v_pen>0))/v_area"
+        );
+    } else {
+        w!(s, "variable        sxy atom -c_S[4]/v_area");
+    }
 }
 
 /// Criterion (3) against the previous check's stress `f_prev` (`prev` says when its fix

@@ -8,6 +8,7 @@
 //! third peer of the family is still one file.
 
 mod deck;
+pub(crate) mod friction;
 mod parse;
 
 pub(crate) use deck::*;
@@ -58,6 +59,10 @@ pub(crate) trait Dialect {
     /// Version from the binary's banner (Ok(None): no banner), the probe killed after
     /// `limit` (an error naming the probe and the limit).
     fn version_of(binary: &Path, limit: Duration) -> Result<Option<String>>;
+    /// Refuse what this peer's deck cannot reproduce beyond the family's common limits.
+    fn check_scene(_scene: &Scene) -> Result<()> {
+        Ok(())
+    }
     /// Refuse run options the peer cannot honour, before anything runs.
     fn check_options(_opts: &PeerOptions) -> Result<()> {
         Ok(())
@@ -189,7 +194,8 @@ fn run_with_log<D: Dialect>(scene: &Scene, opts: &PeerOptions) -> Result<(Result
 /// Every peer of the family is an engine: the same deck export and run, its own dialect.
 impl<D: Dialect> Engine for D {
     fn supports(&self, scene: &Scene) -> Result<()> {
-        check_supported(&D::ID, scene)
+        check_supported(&D::ID, scene)?;
+        D::check_scene(scene)
     }
     fn name(&self) -> &'static str {
         D::ID.bin.engine

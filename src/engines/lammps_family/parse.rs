@@ -138,6 +138,34 @@ fn add_bottom_wall_contacts(
     }
 }
 
+/// With friction the bottom wall's force has a tangential part that the positions do not
+/// give: a frictional deck dumps the wall fix's per-atom force (`f_base[2]`, `f_base[3]`,
+/// flag `f_base[1]`), which replaces the rebuilt one.
+fn wall_tangential(init: &InitialState, atoms: &Frame, contacts: &mut [Contact]) -> Result<()> {
+    if init.walls.bottom.is_none() {
+        return Ok(());
+    }
+    let cols = atoms.columns_of(&["id", "f_base[1]", "f_base[2]", "f_base[3]"])?;
+    let mut wall = vec![None; init.len()];
+    for (k, r) in atoms.rows.iter().enumerate() {
+        let id = dump::as_index(r[cols[0]], atoms, k, "atom id")?;
+        if r[cols[1]] != 0.0 && (1..=init.len()).contains(&id) {
+            wall[id - 1] = Some((r[cols[2]], r[cols[3]]));
+        }
+    }
+    for c in contacts
+        .iter_mut()
+        .filter(|c| c.j == crate::model::WALL_BOTTOM)
+    {
+        if let Some((fx, fz)) = wall[c.i] {
+            c.fx = fx;
+            c.fz = fz;
+            c.fn_ = fz;
+        }
+    }
+    Ok(())
+}
+
 /// Parse the final dumps into a peer state: the dialect's pair contacts, each pair once
 /// (a pair listed twice is an error: `dump::check_unique_pairs`), the contact dump of the
 /// atom dump's step, and the bottom wall contacts rebuilt from the positions.
@@ -177,6 +205,12 @@ pub(crate) fn parse_state<D: Dialect>(
         });
     }
     add_bottom_wall_contacts(scene, init, &arr, &mut contacts);
+    if let Some(f) = super::friction::of(scene) {
+        wall_tangential(init, &atoms, &mut contacts)?;
+        for c in contacts.iter_mut() {
+            super::friction::set_tangential(c, f.mu);
+        }
+    }
     if let Some(c) = contacts
         .iter()
         .find(|c| !(c.fn_.is_finite() && c.overlap.is_finite()))
