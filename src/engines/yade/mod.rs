@@ -99,6 +99,17 @@ pub fn check_exportable(scene: &Scene) -> Result<()> {
                     .into(),
         });
     }
+    if !scene.friction.is_off() {
+        return Err(Error::SceneKey {
+            path: origin.into(),
+            key: "friction.mu".into(),
+            message: "is not supported by the YADE adapter yet: its law (Law2_ScGeom_LudingPhys_Basic) carries \
+                      friction with its own tangential model (an incremental shear force, not LAMMPS's \
+                      linear_history displacement), which has not been measured against it, and the driver's \
+                      flat floor and static test are frictionless; compare friction in lammps and liggghts"
+                .into(),
+        });
+    }
     Ok(())
 }
 
