@@ -31,7 +31,9 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
         return Err(crate::error::Error::SceneKey {
             path: scene.origin.to_string(),
             key: "friction.mu".into(),
-            message: "the native solver does not model friction yet (the peers lammps, liggghts and yade do)".into(),
+            message:
+                "the native solver does not model friction yet (the peers lammps and liggghts do)"
+                    .into(),
         });
     }
     match scene.protocol.method {
