@@ -263,14 +263,22 @@ fn oblique_disc_wall_impacts_match_the_analytic_results_in_lammps_and_liggghts()
             vn_s,
         ));
     }
-    // LIGGGHTS: the same impact on its `wall/gran primitive yplane` (liggghts_impact) gives
-    // the measured normal restitution but Δv_t = 1.99 × (−mu (1 + e_n) v_n) and a spin 0.80
-    // of the rigid lever's for that Δv_t — not yet explained, so not asserted here (the
-    // frictional pile test compares LIGGGHTS with LAMMPS on particle contacts instead).
+    // LIGGGHTS: the same impact on its `wall/gran primitive yplane` gives the same normal
+    // restitution but about twice the sliding impulse. Its Coulomb test is on the spring
+    // alone and the dashpot is added below the limit: while F_n grows, kt |ξ| (truncated to
+    // mu F_n at the previous step) falls below the new mu F_n, and that step adds γ_t v_t,rel
+    // (here 5e-3 N, ~40 mu F_n). Measured: 1.99 × (−mu (1 + e_n) v_n); with
+    // `tangential_damping off` 0.988 (by hand). Asserted in that form: it differs by ~2x
+    // because of where LIGGGHTS puts the tangential dashpot.
     if let Some(b) = &lig {
         let sc = scene("bumpy", 4, &friction(mu, "sphere", 1.67e3, true));
         let r = liggghts_impact(b, &sc, vt, vn);
-        println!("LIGGGHTS sphere, wall impact (reported, not asserted): vx {:.6e}, vy {:.6e}, wz {:.6e}; LAMMPS: {:?}", r[0], r[1], r[2], slide.first());
+        let ratio = (r[0] - vt) / (-mu * (1.0 + r[1] / vn) * vn);
+        println!("LIGGGHTS sphere, wall impact: e_n = {:.6}, Δv_t/(−mu(1+e_n)v_n) = {ratio:.4} (LAMMPS: 1)", r[1] / vn);
+        assert!(
+            ratio > 1.5 && ratio < 2.5,
+            "LIGGGHTS sliding impulse ratio {ratio}"
+        );
     }
     let _ = &stick;
 }
