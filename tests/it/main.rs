@@ -12,6 +12,7 @@ mod fields;
 mod figures;
 mod formats;
 mod friction;
+mod friction_peers;
 mod impossible_data;
 mod interrupt;
 mod lammps;
