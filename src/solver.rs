@@ -41,7 +41,7 @@ impl Pile {
         let mut p = state.particles();
         let first_mobile = p.first_mobile;
         let mat = &scene.material;
-        let law = build::contact_law(mat);
+        let law = build::contact_law(scene);
         let dt = scene.protocol.dt;
         let kind = scene.protocol.integrator;
         let mut m_min = p.mass[first_mobile..]

@@ -16,6 +16,14 @@
 #   the plastic offset it implies is ~1e-17 delta here), kc = 0, PhiF = 1; ks > 0 with
 #   frictionAngle = 0 makes the tangential force exactly zero. Equal materials: the
 #   per-contact mixing 2 a1 a2 / (a1 + a2) returns the material values k and mu.
+# - Hertz scenes (params.py defines KN instead of K): FrictMat + Ip2_FrictMat_FrictMat_MindlinPhys
+#   + Law2_ScGeom_MindlinPhys_Mindlin. Its spring is exactly KN sqrt(R delta) delta: kno =
+#   4/3 E* sqrt(R), R = r1 r2/(r1 + r2), E* = Y/2 for equal materials with poisson 0, so
+#   young = 1.5 KN; frictionAngle = 0 zeroes the shear force, betas = 0 its dashpot. Its
+#   dashpot is NOT pilestress's constant mu: c_n = 2 BETAN sqrt(m_bar k_n), k_n = 1.5 kno
+#   sqrt(delta), grows as delta^(1/4); BETAN makes c_n = mu at the reference overlap. So a
+#   Hertz run is compared on its static state only (which the dashpot does not change).
+#   The floor (Python) has the exact law, KN sqrt(r pen) pen - mu v_z.
 # - The flat bottom wall is applied here in Python (floor_forces), F = k pen - mu v_z, not
 #   as a YADE Wall body: with a non-sphere partner the Luding law divides by a zero radius
 #   (DeltPMax = 0) and loses its spring force.
@@ -61,10 +69,30 @@ TARGET_D = [float(r["target_d"]) if r["target_d"] else None for r in rows]
 MOBILE = [i for i in range(N) if not FIXED[i]]
 R = [0.5 * float(r["d"]) for r in rows]  # current radii (they change during growth)
 
+HERTZ = "KN" in globals()
+
+
+def normal_force(pen, vn, reff):
+    """pilestress's normal law (positive repels), vn the normal approach velocity < 0."""
+    if HERTZ:
+        return KN * math.sqrt(reff * pen) * pen - MU * vn
+    return K * pen - MU * vn
+
+
+def elastic_energy(pen, reff):
+    if HERTZ:
+        return 0.4 * KN * math.sqrt(reff * pen) * pen * pen
+    return 0.5 * K * pen * pen
+
+
 EPS_KP = 1e-6
-mat = O.materials.append(
-    LudingMat(k1=K, kp=K * (1.0 + EPS_KP), kc=0.0, ks=K, PhiF=1.0, G0=MU,
-              frictionAngle=0.0, density=1.0, label="pile"))
+if HERTZ:
+    mat = O.materials.append(
+        FrictMat(young=1.5 * KN, poisson=0.0, frictionAngle=0.0, density=1.0, label="pile"))
+else:
+    mat = O.materials.append(
+        LudingMat(k1=K, kp=K * (1.0 + EPS_KP), kc=0.0, ks=K, PhiF=1.0, G0=MU,
+                  frictionAngle=0.0, density=1.0, label="pile"))
 for i, r in enumerate(rows):
     b = sphere((float(r["x"]), 0.0, float(r["z"])), R[i], material=mat, fixed=FIXED[i])
     bid = O.bodies.append(b)
@@ -81,12 +109,15 @@ if GROW_STEPS:
     # Growing radii are not displacements: enlarge the bounding boxes so that every pair
     # that can touch after growth is already a potential interaction.
     collider.verletDist = 0.25 * D0
+if HERTZ:
+    laws = ([Ip2_FrictMat_FrictMat_MindlinPhys(betan=BETAN, betas=0.0)],
+            [Law2_ScGeom_MindlinPhys_Mindlin()])
+else:
+    laws = ([Ip2_LudingMat_LudingMat_LudingPhys()], [Law2_ScGeom_LudingPhys_Basic()])
 engines = [
     ForceResetter(),
     collider,
-    InteractionLoop([Ig2_Sphere_Sphere_ScGeom()],
-                    [Ip2_LudingMat_LudingMat_LudingPhys()],
-                    [Law2_ScGeom_LudingPhys_Basic()]),
+    InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], laws[0], laws[1]),
 ]
 FLOOR_REFRESH = 100
 floor_ids = []
@@ -116,7 +147,7 @@ def floor_forces():
         s = O.bodies[i].state
         pen = R[i] - (s.pos[2] - FLOOR_Z)
         if pen > 0.0:
-            O.forces.addF(i, Vector3(0.0, 0.0, K * pen - MU * s.vel[2]))
+            O.forces.addF(i, Vector3(0.0, 0.0, normal_force(pen, s.vel[2], R[i])))
 
 
 if FLOOR_Z is not None:
@@ -146,7 +177,7 @@ def current_contacts():
         r = math.sqrt(r2)
         nx, nz = dx / r, dz / r
         vn = (b.vel[0] - a.vel[0]) * nx + (b.vel[2] - a.vel[2]) * nz
-        f = K * (reach - r) - MU * vn
+        f = normal_force(reach - r, vn, R[i] * R[j] / reach)
         out.append((i, j, nx, 0.0, nz, reach - r, -f * nx, 0.0, -f * nz))
     return out + floor_contacts()
 
@@ -158,7 +189,7 @@ def floor_contacts():
             s = O.bodies[i].state
             pen = R[i] - (s.pos[2] - FLOOR_Z)
             if pen > 0.0:
-                out.append((i, -1, 0.0, 0.0, -1.0, pen, 0.0, 0.0, K * pen - MU * s.vel[2]))
+                out.append((i, -1, 0.0, 0.0, -1.0, pen, 0.0, 0.0, normal_force(pen, s.vel[2], R[i])))
     return out
 
 
@@ -258,7 +289,8 @@ class Detector:
 
     def check(self, contacts, step):
         c2 = with_side_walls(contacts)
-        pe = sum(0.5 * K * c[4] * c[4] for c in c2)
+        pe = sum(elastic_energy(c[4], R[c[0]] if c[1] < 0 else R[c[0]] * R[c[1]] / (R[c[0]] + R[c[1]]))
+                 for c in c2)
         ke = 0.0
         for i in MOBILE:
             s = O.bodies[i].state

@@ -79,7 +79,7 @@ pub fn pareto(name: &str, scene: &Scene, quick: bool) -> Vec<ParetoRow> {
         ));
     };
     for kind in IntegratorKind::ALL {
-        let (limit, _) = integrate::dt_limit(kind, &contact_law(mat), mat.mass);
+        let (limit, _) = integrate::dt_limit(kind, &contact_law(scene), mat.mass);
         for &frac in fracs {
             for &tol in tols {
                 let dt = frac * limit;

@@ -37,14 +37,14 @@ pub struct StabilityRow {
 /// Stability limits: oscillators by bisection, and a pile by bisection on dt.
 pub fn stability(scene: &Scene, quick: bool) -> Vec<StabilityRow> {
     let mat = &scene.material;
-    let (w, zeta) = contact_law(mat).stiffest_mode(mat.mass);
+    let (w, zeta) = contact_law(scene).stiffest_mode(mat.mass);
     IntegratorKind::ALL
         .iter()
         .map(|&kind| {
             let undamped = oscillator::stable_limit_long(kind, 0.0, 1_000_000);
             let undamped_20k = oscillator::stable_limit(kind, 0.0);
             let damped = oscillator::stable_limit(kind, zeta);
-            let (enforced, _) = integrate::dt_limit(kind, &contact_law(mat), mat.mass);
+            let (enforced, _) = integrate::dt_limit(kind, &contact_law(scene), mat.mass);
             let pile = pile_limit(scene, kind, if quick { 2000 } else { 20_000 }) * w;
             StabilityRow {
                 integrator: kind.name().into(),
@@ -64,7 +64,7 @@ pub fn stability(scene: &Scene, quick: bool) -> Vec<StabilityRow> {
 
 /// Largest dt at which the pile runs `steps` steps without blowing up (bisection, 2 %).
 fn pile_limit(scene: &Scene, kind: IntegratorKind, steps: u64) -> f64 {
-    let (w, _) = contact_law(&scene.material).stiffest_mode(scene.material.mass);
+    let (w, _) = contact_law(scene).stiffest_mode(scene.material.mass);
     let stable = |dt: f64| {
         let s = with(scene, |s| {
             s.protocol.integrator = kind;

@@ -59,6 +59,7 @@ impl Dialect for Lammps {
         log: LOG,
         log_name: "the log",
         variables: "LAMMPS variables",
+        no_hertz: None,
     };
     fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
         deck(scene, init)
@@ -139,8 +140,8 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     );
 
     let (_, kinds) = family::atom_types(init);
-    let mat = &scene.material;
-    let law = build::contact_law(mat);
+    let law = build::contact_law(scene);
+    let (pe_comment, pe) = law.deck().lammps_pair_pe;
     let pr = &scene.protocol;
     let every = scene.stop.check_every;
     let c0 = family::first_check(scene);
@@ -193,21 +194,27 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
         );
     }
     family::side_walls_and_rule_heading(&mut s, init, every, c0);
-    w!("# (1) kinetic / elastic energy; pair PE as sum f_n^2/(2k) (no overlap per contact in LAMMPS)");
+    w!("# (1) kinetic / elastic energy; {pe_comment}");
     w!("compute         ke mobile ke");
     w!("# (atom-style variables cannot read the radius directly)");
     w!("compute         rad all property/atom radius");
     w!("compute         pl all pair/local dist force fx fy fz cutoff radius");
     w!("compute         pp all property/local patom1 patom2 cutoff radius");
-    w!("compute         fn2 all reduce sumsq c_pl[2]");
-    if flat {
-        family::wall_energy(&mut s, zw);
-        w!("variable        pe equal c_fn2/(2*v_k)+c_pew");
+    if law.uses_reff() {
+        w!("compute         fsum all reduce sum c_pl[2]");
+        w!("compute         fave all reduce ave c_pl[2]");
     } else {
-        w!("variable        pe equal c_fn2/(2*v_k)");
+        w!("compute         fn2 all reduce sumsq c_pl[2]");
+    }
+    if flat {
+        family::wall_energy(&mut s, scene, zw);
+        w!("variable        pe equal {pe}+c_pew");
+    } else {
+        w!("variable        pe equal {pe}");
     }
     family::residual_and_stress(
         &mut s,
+        scene,
         flat,
         [
             "# -stress/atom (pair part) / V, plus the bottom-wall contact for a flat base.",

@@ -77,6 +77,9 @@ impl Dialect for Liggghts {
         log: SCREEN,
         log_name: "the screen output",
         variables: "variables",
+        // normal_model_hertz*.h: `hertz/stiffness` damps with gamma_n meff sqrt(R delta),
+        // `hertz` with 2 sqrt(5/6) beta sqrt(2 Y sqrt(R delta) meff).
+        no_hertz: Some("LIGGGHTS 3.8's Hertz models (hertz, hertz/stiffness) have no constant dashpot: theirs grows with the overlap as sqrt(R delta) or (R delta)^(1/4), not the constant mu of LAMMPS's `damping velocity`"),
     };
     fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
         deck(scene, init)
@@ -217,8 +220,7 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
 
     let (_, kinds) = family::atom_types(init);
     let nt = kinds.len();
-    let mat = &scene.material;
-    let law = build::contact_law(mat);
+    let law = build::contact_law(scene);
     let deck = law.deck();
     let every = scene.stop.check_every.max(1);
     let c0 = family::first_check(scene);
@@ -300,20 +302,21 @@ fn criteria(s: &mut String, scene: &Scene, init: &InitialState, every: u64, c0: 
     w!("# Contacts (defined before the first run): x1 y1 z1 x2 y2 z2 id1 id2 periodic fx fy fz delta");
     w!("compute         pg all pair/gran/local pos id force delta");
     w!("# (1) kinetic / elastic energy. compute reduce has no sumsq in LIGGGHTS 3.8 and pair gran");
-    w!("# tallies no energy, so the pair PE is the lower bound k (sum delta)(mean delta)/2 <= sum k delta^2/2");
-    w!("# (Cauchy-Schwarz): KE/PE is overestimated, the criterion is stricter, never looser.");
+    let (pe_comment, pe) = build::contact_law(scene).deck().liggghts_pair_pe;
+    w!("{pe_comment}");
     w!("compute         ke mobile ke");
     w!("compute         rad all property/atom radius");
     w!("compute         dsum all reduce sum c_pg[13]");
     w!("compute         dave all reduce ave c_pg[13]");
     if flat {
-        family::wall_energy(s, zw);
-        w!("variable        pe equal 0.5*v_k*c_dsum*c_dave+c_pew");
+        family::wall_energy(s, scene, zw);
+        w!("variable        pe equal {pe}+c_pew");
     } else {
-        w!("variable        pe equal 0.5*v_k*c_dsum*c_dave");
+        w!("variable        pe equal {pe}");
     }
     family::residual_and_stress(
         s,
+        scene,
         flat,
         [
             "# -stress/atom (pair part; LIGGGHTS order xx yy zz xy xz yz) / V, plus the wall contact.",

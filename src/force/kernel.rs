@@ -85,6 +85,9 @@ pub struct PairLoop {
     /// Force on j of each pair, [f n_x, f n_z]: interleaved so pass 2 reads one 16-byte
     /// value per slot.
     pf: Vec<[f64; 2]>,
+    /// Effective radius r_i r_j/(r_i + r_j) of each pair, filled only for a law that reads
+    /// it (Hertz); zeros otherwise, never read (the linear kernel's loads of it are dead).
+    reff: Vec<f64>,
 }
 
 impl Default for PairLoop {
@@ -95,6 +98,7 @@ impl Default for PairLoop {
             team: None,
             rec: Vec::new(),
             pf: Vec::new(),
+            reff: Vec::new(),
         }
     }
 }
@@ -108,6 +112,7 @@ impl Clone for PairLoop {
             team: None,
             rec: self.rec.clone(),
             pf: self.pf.clone(),
+            reff: self.reff.clone(),
         }
     }
 }
@@ -130,7 +135,7 @@ impl PairLoop {
 
     /// Bytes held by the buffers.
     pub fn memory_bytes(&self) -> usize {
-        32 * self.rec.capacity() + 16 * self.pf.capacity()
+        32 * self.rec.capacity() + 16 * self.pf.capacity() + 8 * self.reff.capacity()
     }
 
     /// Sets `p.fx`, `p.fz` to gravity (`g` on the mobile particles) plus every pair contact
@@ -157,11 +162,19 @@ impl PairLoop {
         // changes no sum).
         self.pf.resize(m + 1, [0.0; 2]);
         self.pf[m] = [-0.0; 2];
+        self.reff.resize(m, 0.0);
+        if law.uses_reff() {
+            let pairs = nl.pi().iter().zip(nl.pj());
+            for (r, (&i, &j)) in self.reff.iter_mut().zip(pairs) {
+                *r = crate::model::law::reff(p.radius[i as usize], p.radius[j as usize]);
+            }
+        }
         let a = Inputs {
             rec: &self.rec,
             pi: nl.pi(),
             pj: nl.pj(),
             reach: nl.reach(),
+            reff: &self.reff,
         };
         let n = p.len();
         let rows = Rows {
@@ -224,6 +237,8 @@ struct Inputs<'a> {
     pj: &'a [u32],
     /// r_i + r_j of each pair.
     reach: &'a [f64],
+    /// Effective radius of each pair (see `PairLoop::reff`).
+    reff: &'a [f64],
 }
 
 impl<'a> Inputs<'a> {
@@ -234,6 +249,7 @@ impl<'a> Inputs<'a> {
             pi: &self.pi[from..to],
             pj: &self.pj[from..to],
             reach: &self.reach[from..to],
+            reff: &self.reff[from..to],
         }
     }
 }
@@ -300,7 +316,7 @@ impl Visit for Pass1<'_, '_> {
 /// The contact force of one pair: (f n_x, f n_z), the force on j, n pointing from i to j.
 /// A pair not in contact gives −0.0, which leaves any sum unchanged, so pass 2 needs no test.
 #[inline(always)]
-fn pair_force<L: NormalLaw>(ri: &Rec, rj: &Rec, reach: f64, law: &L) -> (f64, f64) {
+fn pair_force<L: NormalLaw>(ri: &Rec, rj: &Rec, reach: f64, reff: f64, law: &L) -> (f64, f64) {
     let dx = rj.0[0] - ri.0[0];
     let dz = rj.0[1] - ri.0[1];
     let dvx = rj.0[2] - ri.0[2];
@@ -311,7 +327,7 @@ fn pair_force<L: NormalLaw>(ri: &Rec, rj: &Rec, reach: f64, law: &L) -> (f64, f6
     let nx = dx * inv;
     let nz = dz * inv;
     let vn = dvx * nx + dvz * nz;
-    let f = law.force(reach - r, vn);
+    let f = law.force(reach - r, vn, reff);
     if r2 < reach * reach {
         (f * nx, f * nz)
     } else {
@@ -321,9 +337,9 @@ fn pair_force<L: NormalLaw>(ri: &Rec, rj: &Rec, reach: f64, law: &L) -> (f64, f6
 
 /// Pass 1 on pairs `from..`, one at a time.
 fn scalar_pass<L: NormalLaw>(a: &Inputs, law: &L, from: usize, pf: &mut [[f64; 2]]) {
-    let pairs = a.pi.iter().zip(a.pj).zip(a.reach);
-    for (out, ((&i, &j), &reach)) in pf.iter_mut().zip(pairs).skip(from) {
-        let (fx, fz) = pair_force(&a.rec[i as usize], &a.rec[j as usize], reach, law);
+    let pairs = a.pi.iter().zip(a.pj).zip(a.reach).zip(a.reff);
+    for (out, (((&i, &j), &reach), &reff)) in pf.iter_mut().zip(pairs).skip(from) {
+        let (fx, fz) = pair_force(&a.rec[i as usize], &a.rec[j as usize], reach, reff, law);
         *out = [fx, fz];
     }
 }
@@ -343,7 +359,7 @@ mod avx2 {
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn pass<L: NormalLaw>(a: &Inputs, law: &L, pf: &mut [[f64; 2]]) {
         let m = a.pi.len();
-        assert!(a.pj.len() == m && a.reach.len() == m && pf.len() == m);
+        assert!(a.pj.len() == m && a.reach.len() == m && a.reff.len() == m && pf.len() == m);
         let n = a.rec.len();
         let rec = a.rec.as_ptr() as *const f64;
         let (one, nothing) = (_mm256_set1_pd(1.0), _mm256_set1_pd(-0.0));
@@ -382,7 +398,9 @@ mod avx2 {
             let nz = _mm256_mul_pd(dz, inv);
             let vn = _mm256_add_pd(_mm256_mul_pd(dvx, nx), _mm256_mul_pd(dvz, nz));
             // The law on lanes (a clip is maxpd, 0 on NaN like the scalar f64::max).
-            let f = law.force(F64x4(_mm256_sub_pd(reach, r)), F64x4(vn)).0;
+            // SAFETY: as for `reach` (unused, and not loaded, by a law without radii).
+            let reff = F64x4(unsafe { _mm256_loadu_pd(a.reff.as_ptr().add(q)) });
+            let f = law.force(F64x4(_mm256_sub_pd(reach, r)), F64x4(vn), reff).0;
             let touching = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(reach, reach));
             let fx = _mm256_blendv_pd(nothing, _mm256_mul_pd(f, nx), touching);
             let fz = _mm256_blendv_pd(nothing, _mm256_mul_pd(f, nz), touching);
@@ -417,7 +435,7 @@ mod avx512 {
     #[target_feature(enable = "avx512f")]
     pub(super) unsafe fn pass<L: NormalLaw>(a: &Inputs, law: &L, pf: &mut [[f64; 2]]) {
         let m = a.pi.len();
-        assert!(a.pj.len() == m && a.reach.len() == m && pf.len() == m);
+        assert!(a.pj.len() == m && a.reach.len() == m && a.reff.len() == m && pf.len() == m);
         let n = a.rec.len();
         let rec = a.rec.as_ptr() as *const f64;
         let (one, nothing) = (_mm512_set1_pd(1.0), _mm512_set1_pd(-0.0));
@@ -470,7 +488,9 @@ mod avx512 {
             let nz = _mm512_mul_pd(dz, inv);
             let vn = _mm512_add_pd(_mm512_mul_pd(dvx, nx), _mm512_mul_pd(dvz, nz));
             // The law on lanes (a clip is maxpd, 0 on NaN like the scalar f64::max).
-            let f = law.force(F64x8(_mm512_sub_pd(reach, r)), F64x8(vn)).0;
+            // SAFETY: as for `reach` (unused, and not loaded, by a law without radii).
+            let reff = F64x8(unsafe { _mm512_loadu_pd(a.reff.as_ptr().add(q)) });
+            let f = law.force(F64x8(_mm512_sub_pd(reach, r)), F64x8(vn), reff).0;
             let touching = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, _mm512_mul_pd(reach, reach));
             let fx = _mm512_mask_blend_pd(touching, nothing, _mm512_mul_pd(f, nx));
             let fz = _mm512_mask_blend_pd(touching, nothing, _mm512_mul_pd(f, nz));

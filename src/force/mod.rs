@@ -75,7 +75,8 @@ impl crate::model::law::Visit for BottomWall<'_> {
             let pen = p.radius[i] - (p.z[i] - zw);
             if pen > 0.0 {
                 // Normal from the particle to the wall is (0, −1); v_n = v_z of the particle.
-                p.fz[i] += law.force(pen, p.vz[i]);
+                let reff = crate::model::law::reff_wall(p.radius[i]);
+                p.fz[i] += law.force(pen, p.vz[i], reff);
             }
         }
     }

@@ -125,7 +125,8 @@ pub fn contacts(
         let r = r2.sqrt();
         let (nx, nz) = (dx / r, dz / r);
         let vn = (p.vx[j] - p.vx[i]) * nx + (p.vz[j] - p.vz[i]) * nz;
-        let f = law.normal_force(reach - r, vn);
+        let reff = crate::model::law::reff(p.radius[i], p.radius[j]);
+        let f = law.normal_force(reach - r, vn, reff);
         out.push(Contact {
             i,
             j: j as i64,
@@ -380,6 +381,16 @@ pub fn invariants(particles: &[ParticleRecord], contacts: &[Contact], g: f64) ->
     }
 }
 
+/// Effective radius of a contact (a wall's partner is the particle alone), for laws that
+/// depend on it.
+pub fn contact_reff(radius: &[f64], c: &Contact) -> f64 {
+    if c.j >= 0 {
+        crate::model::law::reff(radius[c.i], radius[c.j as usize])
+    } else {
+        crate::model::law::reff_wall(radius[c.i])
+    }
+}
+
 /// Contact key for network comparison: (min, max) for pairs, (i, wall code) for walls.
 pub fn contact_key(c: &Contact) -> (i64, i64) {
     if c.j >= 0 {
@@ -403,7 +414,7 @@ pub fn bottom_wall_contact(
 ) -> Option<Contact> {
     let pen = radius - (z - z_wall);
     if pen > 0.0 {
-        let f = law.normal_force(pen, vz);
+        let f = law.normal_force(pen, vz, crate::model::law::reff_wall(radius));
         Some(Contact {
             i,
             j: crate::model::WALL_BOTTOM,

@@ -50,7 +50,10 @@ impl Detector {
         contacts: &[Contact],
         g: f64,
     ) -> bool {
-        let pe: f64 = contacts.iter().map(|c| law.energy(c.overlap)).sum();
+        let pe: f64 = contacts
+            .iter()
+            .map(|c| law.energy(c.overlap, observe::contact_reff(&p.radius, c)))
+            .sum();
         let ke = p.kinetic_energy();
         let (fx, fz) = observe::contact_force_sums(p.len(), contacts);
         let mut residual: f64 = 0.0;

@@ -21,9 +21,9 @@
 //!
 //! Every engine starts from these positions (the peers read them from the exported decks).
 
-use super::{Base, Material, Scene};
+use super::{Base, LawKind, Scene};
 use crate::error::{Error, Result};
-use crate::model::{ContactLaw, ParticleInfo, Particles, Walls};
+use crate::model::{law, ContactLaw, ParticleInfo, Particles, Walls};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -93,10 +93,54 @@ impl InitialState {
     }
 }
 
-/// The scene's contact law: the paper's linear law with the material's k and mu, clipped
-/// if the material says so. Every engine and measure takes the law from here.
-pub fn contact_law(mat: &Material) -> ContactLaw {
-    ContactLaw::linear(mat.k(), mat.mu(), mat.clip_attractive)
+/// The scene's contact law: the material's law (the paper's linear one with k and mu, or
+/// Hertz with KN and mu), clipped if the material says so. Every engine and measure takes
+/// the law from here.
+///
+/// A Hertz contact has no stiffness of its own, so the law carries two overlaps of this
+/// scene (at the largest effective radius: the particle's own against a flat base, half
+/// of it between two particles): `delta_ref` carries the weight of the tallest column
+/// (rows · m_max g), the scale of the stiff contacts near the base; `delta_max` carries
+/// twice the weight of the whole pile, which no contact of a pile settling under a slow
+/// ramp reaches (a contact's vertical component is at most the weight it holds up, the side
+/// walls' thrust is below the weight, and 2 leaves room for the ramp's overshoot). The
+/// time-step check uses `delta_max` (`Hertz::stiffest_mode`), so it stays an upper bound;
+/// ω grows only as f^(1/6), so the margin costs little in dt.
+pub fn contact_law(scene: &Scene) -> ContactLaw {
+    let mat = &scene.material;
+    match mat.law {
+        LawKind::Linear => ContactLaw::linear(mat.k(), mat.mu(), mat.clip_attractive),
+        LawKind::Hertz => {
+            // Validation refuses a Hertz scene without a positive hertz_kn.
+            let kn = mat.hertz_kn.unwrap_or(f64::NAN);
+            let pile = &scene.pile;
+            let mut d_max: f64 = 1.0;
+            let flat = pile.base == Base::Flat;
+            if flat {
+                d_max = d_max.max(1.0 + pile.boundary_c);
+            }
+            if let Some(poly) = &pile.polydispersity {
+                d_max = d_max.max(1.0 + 0.5 * poly.r);
+            }
+            let r_max = 0.5 * d_max * mat.d0;
+            let r_bound = if flat {
+                law::reff_wall(r_max)
+            } else {
+                law::reff(r_max, r_max)
+            };
+            let w = mass_of(d_max * mat.d0, mat.d0, mat.mass) * scene.protocol.g;
+            let f_ref = scene.rows() as f64 * w;
+            let f_max = 2.0 * scene.particle_count() as f64 * w;
+            let h = law::Hertz {
+                kn,
+                mu: mat.mu(),
+                r_bound,
+                delta_ref: law::Hertz::overlap_at(kn, r_bound, f_ref),
+                delta_max: law::Hertz::overlap_at(kn, r_bound, f_max),
+            };
+            ContactLaw::hertz(h, mat.clip_attractive)
+        }
+    }
 }
 
 /// Mass rule: a disc of uniform areal density, m_i = m0 (d_i/d0)².

@@ -172,11 +172,25 @@ impl Scene {
                 format!("must be a finite number >= 0, got {}", m.gamma),
             ));
         }
-        if m.law == LawKind::Hertz {
-            return Err(bad(
-                "material.law",
-                "\"hertz\" is not implemented yet; use \"linear\"".into(),
-            ));
+        // A hertz_kn on a linear scene would be silently unused: an error, so that a
+        // script that forgot `law = "hertz"` never reports a linear pile as Hertzian.
+        match (m.law, m.hertz_kn) {
+            (LawKind::Hertz, None) => {
+                return Err(bad(
+                    "material.hertz_kn",
+                    "is required with law = \"hertz\" (KN of f = KN sqrt(R_eff delta) delta, Pa)"
+                        .into(),
+                ))
+            }
+            (LawKind::Hertz, Some(kn)) => positive(bad, "material.hertz_kn", kn)?,
+            (LawKind::Linear, Some(_)) => {
+                return Err(bad(
+                    "material.hertz_kn",
+                    "is used only with law = \"hertz\"; set material.law = \"hertz\" or remove it"
+                        .into(),
+                ))
+            }
+            (LawKind::Linear, None) => {}
         }
         // Against an immobile partner the contact is an oscillator with omega0² = k/m and
         // damping gamma/2; two mobile particles have omega0² = 2k/m and damping gamma. The

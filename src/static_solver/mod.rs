@@ -299,7 +299,7 @@ fn make_system(scene: &Scene, state: &InitialState) -> System {
         state.particles(),
         state.info.clone(),
         state.walls,
-        build::contact_law(&scene.material),
+        build::contact_law(scene),
         scene.neighbor.skin * scene.material.d0,
     )
 }

@@ -246,8 +246,9 @@ impl System {
                 active += 1;
             }
             // At rest: the dashpot carries nothing.
-            let f = law.normal_force(delta, 0.0);
-            let ei = law.energy(delta);
+            let reff = crate::model::law::reff(self.p.radius[i], self.p.radius[j]);
+            let f = law.normal_force(delta, 0.0, reff);
+            let ei = law.energy(delta, reff);
             e += ei;
             escale +=
                 f * (self.p.x[i].abs() + self.p.z[i].abs() + self.p.x[j].abs() + self.p.z[j].abs());
@@ -263,7 +264,7 @@ impl System {
                 }
             }
             if hessian {
-                let k = law.stiffness(delta);
+                let k = law.stiffness(delta, reff);
                 let gk = if geometric { f / r } else { 0.0 };
                 let nn = [nx, nz];
                 let mut h = [[0.0; 2]; 2];
@@ -283,13 +284,14 @@ impl System {
                 let pen = self.p.radius[i] - (self.p.z[i] - zw);
                 if pen > 0.0 {
                     active += 1;
-                    let f = law.normal_force(pen, 0.0);
-                    e += law.energy(pen);
+                    let reff = crate::model::law::reff_wall(self.p.radius[i]);
+                    let f = law.normal_force(pen, 0.0, reff);
+                    e += law.energy(pen, reff);
                     escale += f * self.p.z[i].abs();
                     let dz = self.dof_z[i];
                     grad[dz] -= f;
                     if hessian {
-                        self.a.add(dz, dz, law.stiffness(pen));
+                        self.a.add(dz, dz, law.stiffness(pen, reff));
                     }
                 }
             }

@@ -131,7 +131,8 @@ pub(crate) fn preamble(
     );
     w!(
         s,
-        "# solver's physics: F_n = k delta - mu v_n, no tangential force, velocity Verlet,"
+        "# solver's physics: {}, no tangential force, velocity Verlet,",
+        crate::scene::build::contact_law(scene).deck().formula
     );
     w!(
         s,
@@ -172,10 +173,7 @@ pub(crate) fn set_masses(s: &mut String, kinds: &[(u8, f64, f64)]) {
 
 /// The variables of the contact law (its deck's, e.g. k and mu) and g of gravity.
 pub(crate) fn law_variables(s: &mut String, scene: &Scene) {
-    for (name, v) in crate::scene::build::contact_law(&scene.material)
-        .deck()
-        .variables
-    {
+    for (name, v) in crate::scene::build::contact_law(scene).deck().variables {
         w!(s, "variable        {name} equal {}", num(v));
     }
     w!(s, "variable        g equal {}", num(scene.protocol.g));
@@ -251,20 +249,22 @@ pub(crate) fn side_walls_and_rule_heading(
 }
 
 /// The flat base's penetration per atom and its elastic energy (variables pen, pewall and
-/// compute pew).
-pub(crate) fn wall_energy(s: &mut String, zw: f64) {
+/// compute pew), the law's (`wall_energy`).
+pub(crate) fn wall_energy(s: &mut String, scene: &Scene, zw: f64) {
     w!(
         s,
         "variable        pen atom (c_rad-(y-{zw}))*(c_rad>(y-{zw}))",
         zw = num(zw)
     );
-    w!(s, "variable        pewall atom 0.5*v_k*v_pen^2");
+    let deck = crate::scene::build::contact_law(scene).deck();
+    w!(s, "variable        pewall atom {}", deck.wall_energy);
     w!(s, "compute         pew mobile reduce sum v_pewall");
 }
 
 /// Criteria (2) and the per-particle stress of (3): the largest net force over m g, and
-/// sxx, syy, sxy from `compute S` (`stress` is its comment line and command).
-pub(crate) fn residual_and_stress(s: &mut String, flat: bool, stress: [&str; 2]) {
+/// sxx, syy, sxy from `compute S` (`stress` is its comment line and command); the flat
+/// base's contact force is the law's (`wall_force`).
+pub(crate) fn residual_and_stress(s: &mut String, scene: &Scene, flat: bool, stress: [&str; 2]) {
     w!(
         s,
         "variable        kepe equal (v_pe>0)*c_ke/(v_pe+(v_pe<=0))+(v_pe<=0)*1e300"
@@ -289,7 +289,11 @@ pub(crate) fn residual_and_stress(s: &mut String, flat: bool, stress: [&str; 2])
     w!(s, "variable        area atom 2*sqrt(3)*c_rad^2");
     w!(s, "variable        sxx atom -c_S[1]/v_area");
     if flat {
-        w!(s, "variable        syy atom (-c_S[2]+(c_rad-0.5*v_pen)*(v_k*v_pen-v_mu*vy)*(v_pen>0))/v_area");
+        let force = crate::scene::build::contact_law(scene).deck().wall_force;
+        w!(
+            s,
+            "variable        syy atom (-c_S[2]+(c_rad-0.5*v_pen)*{force}*(v_pen>0))/v_area"
+        );
     } else {
         w!(s, "variable        syy atom -c_S[2]/v_area");
     }

@@ -48,6 +48,8 @@ pub(crate) struct Identity {
     pub log_name: &'static str,
     /// How the deck's comments name the input language ("LAMMPS variables").
     pub variables: &'static str,
+    /// Why the peer cannot run `material.law = "hertz"` exactly (None: it can).
+    pub no_hertz: Option<&'static str>,
 }
 
 /// A LAMMPS-family peer: what differs from the other members of the family.
@@ -107,6 +109,12 @@ pub(crate) fn check_supported(id: &Identity, scene: &Scene) -> Result<()> {
             id.bin.engine,
             id.integrate_fix,
             scene.protocol.integrator.name()
+        )));
+    }
+    if let (crate::scene::LawKind::Hertz, Some(why)) = (scene.material.law, id.no_hertz) {
+        return Err(e(format!(
+            "engine {} does not support material.law = \"hertz\": {why}",
+            id.bin.engine
         )));
     }
     if scene.pile.polydispersity.is_some() {

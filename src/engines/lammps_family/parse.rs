@@ -119,7 +119,7 @@ fn add_bottom_wall_contacts(
     contacts: &mut Vec<Contact>,
 ) {
     if let Some(zw) = init.walls.bottom {
-        let law = crate::scene::build::contact_law(&scene.material);
+        let law = crate::scene::build::contact_law(scene);
         for i in 0..init.len() {
             if init.info[i].fixed {
                 continue;

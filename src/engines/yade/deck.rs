@@ -4,6 +4,7 @@
 
 use crate::engines::process::python_num as num;
 use crate::error::Result;
+use crate::model::law::Normal;
 use crate::scene::build::{self, InitialState};
 use crate::scene::{IntegratorKind, Scene};
 use std::fmt::Write as _;
@@ -89,8 +90,23 @@ pub fn params(scene: &Scene, init: &InitialState) -> String {
     header(&mut py, scene);
     let _ = writeln!(py, "\n# --- parameters (SI units) ---");
     let _ = writeln!(py, "SCENE = {:?}", scene.display_name());
-    for (name, v, what) in build::contact_law(mat).deck().yade {
+    let law = build::contact_law(scene);
+    for (name, v, what) in law.deck().yade {
         let _ = writeln!(py, "{name} = {}  # {what}", num(v));
+    }
+    if let Normal::Hertz(h) = law.normal {
+        // YADE's Hertz dashpot is 2 beta_n sqrt(m_bar k_n(delta)), k_n = (3/2) KN sqrt(R delta):
+        // equal to mu for two mobile d0 discs (m_bar = m0/2, R = d0/4) at the law's reference
+        // overlap. It differs elsewhere; the static state does not depend on it.
+        let (m_bar, r) = (0.5 * mat.mass, 0.25 * mat.d0);
+        let kn = 1.5 * h.kn * (r * h.delta_ref).sqrt();
+        let beta = h.mu / (2.0 * (m_bar * kn).sqrt());
+        let _ = writeln!(
+            py,
+            "BETAN = {}  # Mindlin damping ratio: c_n = mu at delta = {} m (YADE's c_n grows as delta^(1/4))",
+            num(beta),
+            num(h.delta_ref)
+        );
     }
     let _ = writeln!(py, "D0 = {}  # reference diameter (m)", num(mat.d0));
     let _ = writeln!(

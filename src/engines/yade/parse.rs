@@ -255,7 +255,7 @@ fn contacts_of(
 ) -> Result<(Vec<Contact>, Deviations)> {
     let n = init.len();
     // Clipped scenes are refused before the run, so this is the unclipped law YADE ran.
-    let law = crate::scene::build::contact_law(&scene.material);
+    let law = crate::scene::build::contact_law(scene);
     let mut contacts = Vec::with_capacity(rows.len());
     let mut dev = Deviations::default();
     for (k, c) in rows.iter().enumerate() {
@@ -316,7 +316,8 @@ fn contacts_of(
             // f on i is −F n: the normal force (positive repels) is −f·n.
             let fn_ = -(c.fx * c.nx + c.fz * c.nz);
             let vn = (parts[j].vx - parts[i].vx) * c.nx + (parts[j].vz - parts[i].vz) * c.nz;
-            dev.law = dev.law.max((law.normal_force(c.pen, vn) - fn_).abs());
+            let reff = crate::model::law::reff(0.5 * parts[i].d, 0.5 * parts[j].d);
+            dev.law = dev.law.max((law.normal_force(c.pen, vn, reff) - fn_).abs());
             dev.fmax = dev.fmax.max(fn_.abs());
             contacts.push(Contact {
                 i,

@@ -11,15 +11,15 @@ pub struct Linear {
 
 impl NormalLaw for Linear {
     #[inline(always)]
-    fn force<V: Lanes>(&self, delta: V, vn: V) -> V {
+    fn force<V: Lanes>(&self, delta: V, vn: V, _reff: V) -> V {
         V::splat(self.k).mul(delta).sub(V::splat(self.mu).mul(vn))
     }
 
-    fn energy(&self, delta: f64) -> f64 {
+    fn energy(&self, delta: f64, _reff: f64) -> f64 {
         0.5 * self.k * delta * delta
     }
 
-    fn stiffness(&self, _delta: f64) -> f64 {
+    fn stiffness(&self, _delta: f64, _reff: f64) -> f64 {
         self.k
     }
 
@@ -53,6 +53,17 @@ impl NormalLaw for Linear {
                 ("K", self.k, "spring constant k = (k/m) m0 (N/m)"),
                 ("MU", self.mu, "dashpot mu = gamma m0 (kg/s)"),
             ],
+            formula: "F_n = k delta - mu v_n",
+            lammps_pair_pe: (
+                "pair PE as sum f_n^2/(2k) (no overlap per contact in LAMMPS)",
+                "c_fn2/(2*v_k)".into(),
+            ),
+            liggghts_pair_pe: (
+                "# tallies no energy, so the pair PE is the lower bound k (sum delta)(mean delta)/2 <= sum k delta^2/2\n# (Cauchy-Schwarz): KE/PE is overestimated, the criterion is stricter, never looser.",
+                "0.5*v_k*c_dsum*c_dave".into(),
+            ),
+            wall_energy: "0.5*v_k*v_pen^2",
+            wall_force: "(v_k*v_pen-v_mu*vy)",
         }
     }
 }
