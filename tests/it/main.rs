@@ -11,6 +11,7 @@ mod determinism;
 mod fields;
 mod figures;
 mod formats;
+mod hertz;
 mod impossible_data;
 mod interrupt;
 mod lammps;
