@@ -137,6 +137,72 @@ pub fn constants(ctx: &Ctx) -> Result<()> {
     Ok(())
 }
 
+/// "We checked for some situations that the more realistic Hertz model does not change the
+/// results": each linear pile rerun with the Hertz law at matched stiffness, i.e. KN such that
+/// the Hertz stiffness (3/2) KN √(R δ̄) at the linear pile's mean pair overlap δ̄ (R = d0/4)
+/// equals k. Metrics: KN, the largest change of V(1) and of H(1) over the largest |V(1)| of
+/// the linear pile, and the contacts (overlap above 1e-9 d0) present in only one of the two.
+pub fn hertz(ctx: &Ctx) -> Result<()> {
+    for (tag, scene) in [
+        ("60", "bumpy60_L1_20_smallg"),
+        ("30", "fig1b_bumpy30_L1_20"),
+    ] {
+        let lin_job = super::Job::new(scene, &[]);
+        let lin = ctx.run(&lin_job)?;
+        let d0 = lin.summary.d0;
+        let over = |r: &crate::io::ResultSet| -> Vec<(i64, i64)> {
+            let mut v: Vec<(i64, i64)> = r
+                .contacts
+                .iter()
+                .filter(|c| c.overlap > 1e-9 * d0)
+                .map(crate::observe::contact_key)
+                .collect();
+            v.sort();
+            v
+        };
+        let pairs: Vec<f64> = lin
+            .contacts
+            .iter()
+            .filter(|c| c.j >= 0 && c.overlap > 1e-9 * d0)
+            .map(|c| c.overlap)
+            .collect();
+        let mean = pairs.iter().sum::<f64>() / pairs.len().max(1) as f64;
+        let sc = Scene::from_toml_str(&lin.scene_toml, scene, &[])?;
+        let kn = sc.material.k() / (1.5 * (0.25 * d0 * mean).sqrt());
+        let hz_job = super::Job::new(
+            scene,
+            &[
+                "material.law=hertz".into(),
+                format!("material.hertz_kn={kn:e}"),
+            ],
+        );
+        let hz = ctx.run(&hz_job)?;
+        let (rl, rh) = (super::row(&lin, 1), super::row(&hz, 1));
+        let vmax = rl.iter().map(|s| s.v.abs()).fold(0.0, f64::max);
+        let change = |f: fn(&crate::observe::StressRecord) -> f64| {
+            rl.iter()
+                .zip(&rh)
+                .map(|(a, b)| (f(a) - f(b)).abs())
+                .fold(0.0, f64::max)
+                / vmax
+        };
+        let (nl, nh) = (over(&lin), over(&hz));
+        let only = nl.iter().filter(|k| nh.binary_search(k).is_err()).count()
+            + nh.iter().filter(|k| nl.binary_search(k).is_err()).count();
+        let note = format!(
+            "{scene}: Hertz KN = {kn:.4e} Pa matched at mean overlap {:.3e} d0 ({} contacts linear, {} Hertz)",
+            mean / d0,
+            nl.len(),
+            nh.len()
+        );
+        ctx.metric(&format!("hertz_kn_{tag}"), kn, &note);
+        ctx.metric(&format!("hertz_dv1_{tag}"), change(|s| s.v), &note);
+        ctx.metric(&format!("hertz_dh1_{tag}"), change(|s| s.h), &note);
+        ctx.metric(&format!("hertz_network_{tag}"), only as f64, &note);
+    }
+    Ok(())
+}
+
 fn fmt(v: Option<f64>) -> String {
     match v {
         Some(x) if x.is_finite() => {

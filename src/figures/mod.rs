@@ -395,7 +395,8 @@ pub fn run(opts: &FigureOptions, out: &Path) -> Result<String> {
             "fdis3" => ensemble::fdis3(&ctx),
             _ => claims::constants(&ctx)
                 .and_then(|_| structure::particle_counts(&ctx))
-                .and_then(|_| structure::g_over_k(&ctx)),
+                .and_then(|_| structure::g_over_k(&ctx))
+                .and_then(|_| claims::hertz(&ctx)),
         };
         // One failing family (e.g. a scene that does not converge) must not lose the others.
         if let Err(e) = r {
