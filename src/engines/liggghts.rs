@@ -77,9 +77,8 @@ impl Dialect for Liggghts {
         log: SCREEN,
         log_name: "the screen output",
         variables: "variables",
-        // normal_model_hertz*.h: `hertz/stiffness` damps with gamma_n meff sqrt(R delta),
-        // `hertz` with 2 sqrt(5/6) beta sqrt(2 Y sqrt(R delta) meff).
-        no_hertz: Some("LIGGGHTS 3.8's Hertz models (hertz, hertz/stiffness) have no constant dashpot: theirs grows with the overlap as sqrt(R delta) or (R delta)^(1/4), not the constant mu of LAMMPS's `damping velocity`"),
+        // Hertz runs with `hertz/stiffness`, whose dashpot differs (see `hertz_gamma_n`).
+        no_hertz: None,
     };
     fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
         deck(scene, init)
@@ -199,6 +198,23 @@ impl Dialect for Liggghts {
     }
 }
 
+/// LIGGGHTS 3.8 has no Hertz model with a constant dashpot: `hertz/stiffness` damps with
+/// gamma_n meff sqrt(R delta) (normal_model_hertz_stiffness.h) and `hertz` with 2 sqrt(5/6)
+/// beta sqrt(2 Y sqrt(R delta) meff). Its spring is exact, so a Hertz scene runs with
+/// `hertz/stiffness` and gamma_n such that the dashpot equals mu for two mobile d0 discs
+/// (meff = m0/2, R = d0/4) at the law's reference overlap: the trajectory differs, the
+/// static state does not (compared on it, tests/it/hertz.rs). None for other laws.
+pub fn hertz_gamma_n(scene: &Scene) -> Option<f64> {
+    match build::contact_law(scene).normal {
+        crate::model::law::Normal::Hertz(h) => {
+            let mat = &scene.material;
+            let (meff, r) = (0.5 * mat.mass, 0.25 * mat.d0);
+            Some(h.mu / (meff * (r * h.delta_ref).sqrt()))
+        }
+        _ => None,
+    }
+}
+
 /// Refuse what the deck cannot reproduce, before anything runs.
 pub fn check_supported(scene: &Scene) -> Result<()> {
     family::check_supported(&Liggghts::ID, scene)
@@ -266,7 +282,13 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     w!("");
     w!("# Contact law: {} for every type pair", law.describe(num));
     family::law_variables(&mut s, scene);
+    let gamma_n = hertz_gamma_n(scene);
     for (id, property, value) in &deck.liggghts_properties {
+        let value = if *property == "gamman" {
+            gamma_n
+        } else {
+            *value
+        };
         let v = value.map_or_else(|| "0".to_string(), num);
         w!(
             "fix             {id} all property/global {property} peratomtypepair {nt} {}",

@@ -10,6 +10,7 @@
 
 use crate::common::family::{self, Case};
 use pilestress::engines::lammps::{self, Lammps};
+use pilestress::engines::liggghts;
 use pilestress::engines::{yade, Engine, PeerOptions};
 use pilestress::force::{ForceField, PileField};
 use pilestress::integrate;
@@ -302,6 +303,51 @@ fn hertz_pile_agrees_with_lammps() {
     family::live_cases_agree(&Lammps, "LAMMPS", &bin, &[case], 2e-7);
 }
 
+/// LIGGGHTS 3.8 runs the Hertz spring exactly (`hertz/stiffness`, kn = KN) with a dashpot
+/// gamma_n meff √(R δ) equal to mu only at the reference overlap: the trajectories differ,
+/// so only the static state is compared, on the 45-particle Hertz pile (L1 = 8, velocity
+/// Verlet). Measured: LIGGGHTS static by its own rule at step 97 000 (native 68 000), stresses
+/// within 2.9e-10 of the largest, same network. Both stop with residuals below 1e-9 m_i g,
+/// which moves S by ~1e-8 through the softest mode (λ_min ≈ 4e-3 k): 1e-6 allowed, far below
+/// another static state or a lost contact (1e-3 and up).
+#[test]
+fn small_hertz_pile_static_state_agrees_with_liggghts() {
+    let Some(bin) = family::peer_binary("liggghts", "LIGGGHTS", liggghts::ENV_VAR, "liggghts")
+    else {
+        return;
+    };
+    let sc = crate::common::load(SMALL, &["pile.l0=9"]);
+    let l = liggghts::Liggghts
+        .run(&sc, &peer_options(bin))
+        .expect("LIGGGHTS run");
+    assert!(l.summary.converged, "LIGGGHTS did not converge");
+    static_states_agree(&sc, &l, "LIGGGHTS");
+}
+
+const SMALL: &str = "hertz_bumpy60_L1_20_smallg";
+
+fn peer_options(bin: std::path::PathBuf) -> PeerOptions {
+    PeerOptions {
+        binary: Some(bin),
+        scene_file: format!("reference/scenes/{SMALL}.toml"),
+        ..PeerOptions::default()
+    }
+}
+
+/// The peer's static state against native's on the same scene: identical networks and
+/// stresses within 1e-6 of the largest (argued at each test).
+fn static_states_agree(sc: &pilestress::scene::Scene, peer: &ResultSet, title: &str) {
+    let nat = solver::run(sc, &RunOptions::default()).expect("native run");
+    assert!(nat.summary.converged);
+    let (ds, only) = static_state_deviation(&nat, peer);
+    println!(
+        "{title} Hertz pile L1 = 8: steps native {} {title} {}: stress {ds:.3e}, contacts in one only {only}",
+        nat.summary.steps, peer.summary.steps
+    );
+    assert_eq!(only, 0, "{title}: contact networks differ");
+    assert!(ds < 1e-6, "{title}: static stresses differ by {ds:.3e}");
+}
+
 /// Largest per-particle |Δσ| (xx, zz, xz) over the largest |σ| of `a`, as the other peers'
 /// comparison (`common::stress_deviation`), and the contact networks' symmetric difference.
 fn static_state_deviation(a: &ResultSet, b: &ResultSet) -> (f64, usize) {
@@ -330,25 +376,13 @@ fn small_hertz_pile_static_state_agrees_with_yade() {
         println!("yade not found: skipping the Hertz pile in YADE (set PILESTRESS_REQUIRE_PEERS=yade to make this a failure)");
         return;
     };
-    let name = "hertz_bumpy60_L1_20_smallg";
-    let sc = crate::common::load(name, &["pile.l0=9", "protocol.integrator=leapfrog"]);
-    let nat = solver::run(&sc, &RunOptions::default()).expect("native run");
-    assert!(nat.summary.converged);
-    let opts = PeerOptions {
-        binary: Some(bin),
-        scene_file: format!("reference/scenes/{name}.toml"),
-        ..PeerOptions::default()
-    };
+    let sc = crate::common::load(SMALL, &["pile.l0=9", "protocol.integrator=leapfrog"]);
     let mut short = sc.clone();
     short.protocol.max_steps = 400_000;
-    let y = yade::Yade.run(&short, &opts).expect("YADE run");
+    let y = yade::Yade
+        .run(&short, &peer_options(bin))
+        .expect("YADE run");
     let ke = y.summary.criteria[0].value;
     assert!(ke < sc.stop.ke_over_pe, "YADE not at rest: KE/PE = {ke:e}");
-    let (ds, only) = static_state_deviation(&nat, &y);
-    println!(
-        "YADE Hertz pile L1 = 8: steps native {} YADE {}: stress {ds:.3e}, contacts in one only {only}",
-        nat.summary.steps, y.summary.steps
-    );
-    assert_eq!(only, 0, "contact networks differ");
-    assert!(ds < 1e-6, "static stresses differ by {ds:.3e}");
+    static_states_agree(&sc, &y, "YADE");
 }

@@ -74,9 +74,19 @@ impl NormalLaw for Hertz {
         Deck {
             variables: vec![("kn", self.kn), ("mu", self.mu), ("rb", self.r_bound)],
             lammps_granular: "hertz ${kn} ${mu} tangential linear_nohistory 0 0 damping velocity",
-            liggghts_model: "model hertz tangential no_history",
+            // LIGGGHTS's spring is exactly this one (normal_model_hertz_stiffness.h: kn =
+            // k_n sqrt(R delta), R = radi for a wall), its dashpot is gamma_n meff sqrt(R delta):
+            // the LIGGGHTS adapter sets gamma_n (`gamman`, here None) from the scene so that it
+            // equals mu at the reference overlap (`liggghts::hertz_gamma_n`).
+            liggghts_model: "model hertz/stiffness tangential no_history",
             liggghts_keywords: "tangential_damping off",
-            liggghts_properties: Vec::new(),
+            liggghts_properties: vec![
+                ("kn", "kn", Some(self.kn)),
+                ("kt", "kt", None),
+                ("gn", "gamman", None),
+                ("gt", "gammat", None),
+                ("cf", "coefficientFriction", None),
+            ],
             comment: vec![("Hertz KN", self.kn, "Pa"), ("dashpot mu", self.mu, "kg/s")],
             yade: vec![
                 ("KN", self.kn, "Hertz constant KN of f = KN sqrt(R delta) delta (Pa)"),
