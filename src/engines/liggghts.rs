@@ -77,6 +77,8 @@ impl Dialect for Liggghts {
         log: SCREEN,
         log_name: "the screen output",
         variables: "variables",
+        // Hertz runs with `hertz/stiffness`, whose dashpot differs (see `hertz_gamma_n`).
+        no_hertz: None,
     };
     fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
         deck(scene, init)
@@ -199,6 +201,23 @@ impl Dialect for Liggghts {
     }
 }
 
+/// LIGGGHTS 3.8 has no Hertz model with a constant dashpot: `hertz/stiffness` damps with
+/// gamma_n meff sqrt(R delta) (normal_model_hertz_stiffness.h) and `hertz` with 2 sqrt(5/6)
+/// beta sqrt(2 Y sqrt(R delta) meff). Its spring is exact, so a Hertz scene runs with
+/// `hertz/stiffness` and gamma_n such that the dashpot equals mu for two mobile d0 discs
+/// (meff = m0/2, R = d0/4) at the law's reference overlap: the trajectory differs, the
+/// static state does not (compared on it, tests/it/hertz.rs). None for other laws.
+pub fn hertz_gamma_n(scene: &Scene) -> Option<f64> {
+    match build::contact_law(scene).normal {
+        crate::model::law::Normal::Hertz(h) => {
+            let mat = &scene.material;
+            let (meff, r) = (0.5 * mat.mass, 0.25 * mat.d0);
+            Some(h.mu / (meff * (r * h.delta_ref).sqrt()))
+        }
+        _ => None,
+    }
+}
+
 /// Refuse what the deck cannot reproduce, before anything runs.
 pub fn check_supported(scene: &Scene) -> Result<()> {
     family::check_supported(&Liggghts::ID, scene)?;
@@ -221,8 +240,7 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
 
     let (_, kinds) = family::atom_types(init);
     let nt = kinds.len();
-    let mat = &scene.material;
-    let law = build::contact_law(mat);
+    let law = build::contact_law(scene);
     let mut deck = law.deck();
     family::friction::liggghts_properties(scene, &mut deck.liggghts_properties);
     let every = scene.stop.check_every.max(1);
@@ -269,7 +287,13 @@ pub fn deck(scene: &Scene, init: &InitialState) -> Result<Deck> {
     w!("");
     w!("# Contact law: {} for every type pair", law.describe(num));
     family::law_variables(&mut s, scene);
+    let gamma_n = hertz_gamma_n(scene);
     for (id, property, value) in &deck.liggghts_properties {
+        let value = if *property == "gamman" {
+            gamma_n
+        } else {
+            *value
+        };
         let v = value.map_or_else(|| "0".to_string(), num);
         w!(
             "fix             {id} all property/global {property} peratomtypepair {nt} {}",
@@ -305,17 +329,17 @@ fn criteria(s: &mut String, scene: &Scene, init: &InitialState, every: u64, c0: 
     w!("# Contacts (defined before the first run): x1 y1 z1 x2 y2 z2 id1 id2 periodic fx fy fz delta");
     w!("compute         pg all pair/gran/local pos id force delta");
     w!("# (1) kinetic / elastic energy. compute reduce has no sumsq in LIGGGHTS 3.8 and pair gran");
-    w!("# tallies no energy, so the pair PE is the lower bound k (sum delta)(mean delta)/2 <= sum k delta^2/2");
-    w!("# (Cauchy-Schwarz): KE/PE is overestimated, the criterion is stricter, never looser.");
+    let (pe_comment, pe) = build::contact_law(scene).deck().liggghts_pair_pe;
+    w!("{pe_comment}");
     w!("compute         ke mobile ke");
     w!("compute         rad all property/atom radius");
     w!("compute         dsum all reduce sum c_pg[13]");
     w!("compute         dave all reduce ave c_pg[13]");
     if flat {
-        family::wall_energy(s, zw);
-        w!("variable        pe equal 0.5*v_k*c_dsum*c_dave+c_pew");
+        family::wall_energy(s, scene, zw);
+        w!("variable        pe equal {pe}+c_pew");
     } else {
-        w!("variable        pe equal 0.5*v_k*c_dsum*c_dave");
+        w!("variable        pe equal {pe}");
     }
     family::residual_and_stress(
         s,

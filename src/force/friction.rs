@@ -219,11 +219,11 @@ impl Friction {
 }
 
 /// The scene's normal law at one contact: the only call of it on the frictional path.
-/// `_reff` is the contact's effective radius r_i r_j/(r_i + r_j) (r for the wall), which a
+/// `reff` is the contact's effective radius r_i r_j/(r_i + r_j) (r for the wall), which a
 /// law of the overlap's geometry (Hertz) needs.
 #[inline(always)]
-fn normal<L: NormalLaw>(law: &L, delta: f64, vn: f64, _reff: f64) -> f64 {
-    law.force(delta, vn)
+fn normal<L: NormalLaw>(law: &L, delta: f64, vn: f64, reff: f64) -> f64 {
+    law.force(delta, vn, reff)
 }
 
 /// A pair's geometry: n from i to j, overlap, normal and tangential relative velocities.

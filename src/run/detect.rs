@@ -57,7 +57,10 @@ impl Detector {
         g: f64,
     ) -> bool {
         let law = &field.law;
-        let pe: f64 = contacts.iter().map(|c| law.energy(c.overlap)).sum();
+        let pe: f64 = contacts
+            .iter()
+            .map(|c| law.energy(c.overlap, observe::contact_reff(&p.radius, c)))
+            .sum();
         let mut ke = p.kinetic_energy();
         let (fx, fz) = observe::contact_force_sums(p.len(), contacts);
         let mut residual: f64 = 0.0;

@@ -34,7 +34,7 @@ pub(crate) fn of(scene: &Scene) -> Option<&Friction> {
 /// with friction its `tangential` part replaced by `linear_history ${kt} ${xgt} ${muf}`
 /// (variables written by `variables`).
 pub(crate) fn lammps_granular(scene: &Scene) -> Result<String> {
-    let law = crate::scene::build::contact_law(&scene.material);
+    let law = crate::scene::build::contact_law(scene);
     let text = law.lammps_granular();
     if of(scene).is_none() {
         return Ok(text);
