@@ -25,6 +25,7 @@ pub mod engines;
 pub mod figures;
 pub mod interrupt;
 pub mod io;
+pub mod jobs;
 pub mod observe;
 pub mod reference;
 pub mod report;

@@ -145,6 +145,10 @@ pub struct ValidateArgs {
     /// Kill a peer run (and a peer's version probe) after this many seconds.
     #[arg(long, default_value_t = 1800)]
     pub timeout: u64,
+    /// Engine runs at a time (native and peers; default: the cores available). The report
+    /// is the same for any count.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub jobs: Option<u64>,
 }
 
 /// Arguments of `pilestress compare`.

@@ -71,6 +71,9 @@ pub fn validate(a: ValidateArgs) -> Result<i32> {
         claims: a.claims,
         force: a.force,
         time_limit: Duration::from_secs(a.timeout),
+        jobs: a
+            .jobs
+            .map_or_else(crate::jobs::default_workers, |n| n as usize),
     };
     let v = crate::report::validate::run(&opts)?;
     for (e, ver) in &v.engines {
@@ -94,7 +97,7 @@ pub fn validate(a: ValidateArgs) -> Result<i32> {
         let verdicts: Vec<String> = s
             .pairs
             .iter()
-            .map(|p| format!("{} vs {}: {}", p.a, p.b, p.verdict))
+            .map(|p| format!("{} vs {} ({}): {}", p.a, p.b, p.protocol, p.verdict))
             .collect();
         println!(
             "{:<34} {}{}",

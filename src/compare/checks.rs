@@ -2,9 +2,10 @@
 //! is applied (per-particle and per-contact checks are not in invariants-only mode), and
 //! the verdict they give.
 
+use super::metrics::ParticleStateDiff;
 use super::{
-    Check, ComponentError, ContactRef, ForceComparison, Mode, NetworkComparison, RowComparison,
-    SideInfo, ToleranceSet, Verdict,
+    Check, ComponentError, ContactRef, ForceComparison, Mode, NetworkComparison, ParticleRef,
+    RowComparison, SideInfo, ToleranceSet, Verdict,
 };
 
 /// The checks, in report order.
@@ -53,15 +54,55 @@ pub(super) fn build_checks(
     out.0
 }
 
+/// At a fixed step: the same step on both sides, then positions and net forces per
+/// particle (a moving pile's state is its positions, not only its contacts).
+pub(super) fn fixed_step_checks(
+    tol: &ToleranceSet,
+    full: bool,
+    (a, b): (&SideInfo, &SideInfo),
+    state: &ParticleStateDiff,
+) -> Vec<Check> {
+    let mut out = Checks(Vec::new());
+    out.push(
+        "same step".into(),
+        a.steps.abs_diff(b.steps) as f64,
+        0.0,
+        "steps",
+        true,
+        format!("A {} steps, B {} steps", a.steps, b.steps),
+    );
+    let worst = |p: &Option<ParticleRef>| p.map(|p| format!("worst {p}")).unwrap_or_default();
+    out.push(
+        "position per particle".into(),
+        state.position,
+        tol.position_abs,
+        "d0",
+        full,
+        worst(&state.worst_position),
+    );
+    out.push(
+        "net force per particle".into(),
+        state.force,
+        tol.particle_force_abs,
+        "m0 g",
+        full,
+        worst(&state.worst_force),
+    );
+    out.0
+}
+
 /// A side's own checks: static state, base force, virial, row-1 load, stress consistency.
+/// The first, second and fourth hold only at rest: at a fixed step they are reported, not
+/// judged.
 fn side_checks(out: &mut Checks, tol: &ToleranceSet, side: &SideInfo) {
     let l = &side.label;
+    let at_rest = !tol.fixed_step;
     out.push(
         format!("{l}: static state reached"),
         if side.converged { 0.0 } else { 1.0 },
         0.0,
         "",
-        true,
+        at_rest,
         side.converged_by.clone(),
     );
     out.push(
@@ -69,7 +110,7 @@ fn side_checks(out: &mut Checks, tol: &ToleranceSet, side: &SideInfo) {
         side.invariants.base_error,
         tol.base_error,
         "rel",
-        true,
+        at_rest,
         format!(
             "base {:.10e} N, weight {:.10e} N",
             side.invariants.base_force, side.invariants.weight
@@ -88,7 +129,7 @@ fn side_checks(out: &mut Checks, tol: &ToleranceSet, side: &SideInfo) {
         side.row1_load_error,
         tol.row1_load,
         "rel",
-        true,
+        at_rest,
         format!(
             "{:.10} m0 g, exact {:.10} m0 g",
             side.row1_mean_load, side.row1_expected_load

@@ -353,3 +353,42 @@ pub(super) fn side_info(r: &ResultSet, label: &str, source: &str) -> SideInfo {
         stress_consistency: consistency,
     }
 }
+
+/// Largest per-particle differences of position (d0) and net contact force (m0·g), judged
+/// at a fixed step (`ToleranceSet::fixed_step`).
+pub(crate) struct ParticleStateDiff {
+    pub position: f64,
+    pub worst_position: Option<ParticleRef>,
+    pub force: f64,
+    pub worst_force: Option<ParticleRef>,
+}
+
+pub(super) fn particle_state_diff(
+    a: &ResultSet,
+    b: &ResultSet,
+    d0: f64,
+    force_unit: f64,
+) -> ParticleStateDiff {
+    let mut out = ParticleStateDiff {
+        position: 0.0,
+        worst_position: None,
+        force: 0.0,
+        worst_force: None,
+    };
+    for (pa, pb) in a.particles.iter().zip(&b.particles) {
+        let at = Some(ParticleRef {
+            id: pa.id,
+            row: pa.row,
+            index: pa.index,
+        });
+        let dp = (pa.x - pb.x).abs().max((pa.z - pb.z).abs()) / d0;
+        if dp > out.position {
+            (out.position, out.worst_position) = (dp, at);
+        }
+        let df = (pa.fx - pb.fx).abs().max((pa.fz - pb.fz).abs()) / force_unit;
+        if df > out.force {
+            (out.force, out.worst_force) = (df, at);
+        }
+    }
+    out
+}

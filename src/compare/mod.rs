@@ -74,7 +74,10 @@ pub fn compare_labeled(
     };
     let effective;
     let tol = if matches!(mode, Mode::InvariantsOnly { .. }) && tol.per_particle {
-        effective = tolerance::invariants_only();
+        effective = tolerance::ToleranceSet {
+            fixed_step: tol.fixed_step,
+            ..tolerance::invariants_only()
+        };
         &effective
     } else {
         tol
@@ -106,7 +109,7 @@ pub fn compare_labeled(
     let side_a = metrics::side_info(a, "A", la);
     let side_b = metrics::side_info(b, "B", lb);
     let full = mode == Mode::Full;
-    let checks = checks::build_checks(
+    let mut checks = checks::build_checks(
         tol,
         full,
         (&side_a, &side_b),
@@ -115,6 +118,15 @@ pub fn compare_labeled(
         &network,
         &forces,
     );
+    if tol.fixed_step {
+        let state = metrics::particle_state_diff(a, b, d0, force_unit);
+        checks.extend(checks::fixed_step_checks(
+            tol,
+            full,
+            (&side_a, &side_b),
+            &state,
+        ));
+    }
     let failed: Vec<String> = checks
         .iter()
         .filter(|c| c.applied && !c.passed)
@@ -226,6 +238,9 @@ pub fn run_cli(o: &CompareOptions) -> Result<i32> {
             },
             o.remeasure,
         )?);
+    } else if tol.fixed_step {
+        // At a fixed step the state is a function of the protocol: whether the static
+        // state is unique does not matter there.
     } else if let Ok(sc) = Scene::from_toml_str(&ra.scene_toml, &format!("{la}/scene.toml"), &[]) {
         sens = sensitivity::declared(&sc);
     }

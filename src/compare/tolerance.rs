@@ -60,15 +60,32 @@ pub struct ToleranceSet {
     pub row1_load: f64,
     /// |σ(stress.csv) − σ(contacts.csv)|, m0·g/d0, each side.
     pub stress_consistency: f64,
+    /// Both sides stopped at one fixed step, not at a static state: the static-state checks
+    /// (static, base force = weight, row-1 load) are reported but not judged, and the two
+    /// must have run the same number of steps.
+    #[serde(default)]
+    pub fixed_step: bool,
+    /// max |Δx|, |Δz| per particle, d0 (judged in fixed-step sets only; 0: not judged).
+    #[serde(default)]
+    pub position_abs: f64,
+    /// max |ΔF| per particle and component (sum of its contact forces), m0·g (fixed-step).
+    #[serde(default)]
+    pub particle_force_abs: f64,
 }
 
-pub const NAMES: [&str; 3] = ["identical-protocol", "cross-integrator", "invariants-only"];
+pub const NAMES: [&str; 4] = [
+    "identical-protocol",
+    "cross-integrator",
+    "invariants-only",
+    "fixed-step",
+];
 
 pub fn by_name(name: &str) -> Result<ToleranceSet> {
     match name {
         "identical-protocol" => Ok(identical_protocol()),
         "cross-integrator" => Ok(cross_integrator()),
         "invariants-only" => Ok(invariants_only()),
+        "fixed-step" => Ok(fixed_step()),
         _ => Err(Error::Other(format!(
             "unknown tolerance set {name:?}; known sets: {}",
             NAMES.join(", ")
@@ -108,6 +125,9 @@ fn invariant_limits() -> ToleranceSet {
         // summation order (rounding ~1e-15 of the stress, ~1e-14 m0 g/d0) and is two
         // decades under the noise of a static state.
         stress_consistency: 1e-10,
+        fixed_step: false,
+        position_abs: 0.0,
+        particle_force_abs: 0.0,
     }
 }
 
@@ -175,6 +195,30 @@ pub fn invariants_only() -> ToleranceSet {
         row_std_v: 2e-2,
         // Per-particle values are reported but not judged; these limits only say how
         // far they are from identical-protocol agreement.
+        ..identical_protocol()
+    }
+}
+
+/// Same integrator, same start, both stopped at one fixed step shortly after the gravity
+/// ramp (`validate --quick`): the state there is a function of the protocol, whether or not
+/// the static state is unique, so every per-particle check applies, positions and net forces
+/// too. What differs is floating-point order, amplified by the dynamics: measured at step
+/// ramp + 1000 (11 000) on the eight quick scenes, native against LAMMPS and LIGGGHTS
+/// (verlet) and YADE (leapfrog against native leapfrog): max |Δσ| ≤ 3.0e-11 m0 g/d0 and
+/// 3.9e-12 of the row scale against LAMMPS/LIGGGHTS (the buckled 60° pile; 3e-15 on the
+/// others), 2.6e-9 and 1.3e-9 against YADE (smallg); positions ≤ 3.0e-13 d0, net forces
+/// ≤ 7.1e-9 m0 g. The buckled pile amplifies the noise ×10 per ~4000 steps past the ramp
+/// (2.3e-10 at 15 000, 5.8e-7 at 20 000, 2.0e-3 at 40 000 steps against LAMMPS), which is
+/// why the step is taken right after the ramp. The per-particle limits are those of
+/// identical-protocol (≥ ×380 over the worst measured pair); positions 1e-10 d0 (×330) and
+/// net forces 1e-6 m0 g (×140, as force_abs).
+pub fn fixed_step() -> ToleranceSet {
+    ToleranceSet {
+        name: "fixed-step".into(),
+        description: "same integrator and start, both stopped at one fixed step after the ramp: per particle (positions, net forces, stresses) and per contact; no static-state checks".into(),
+        fixed_step: true,
+        position_abs: 1e-10,
+        particle_force_abs: 1e-6,
         ..identical_protocol()
     }
 }

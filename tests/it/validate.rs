@@ -56,11 +56,41 @@ fn validate_quick_passes_and_writes_a_rendering_report() {
         !html.contains("src=\"") && !html.contains("<link") && !html.contains("@import"),
         "the report must not load anything"
     );
-    // The buckled pile is compared on invariants only, and the report says why.
+    // The buckled pile's static states (the pinned results) are compared on invariants
+    // only, and the report says why.
     assert!(
         md.contains("fig1a_bumpy60_L1_20") && md.contains("invariants only"),
         "{md}"
     );
+    // Every live peer is compared per particle at the fixed step after the ramp with the
+    // native run of its integrator, on each of the eight quick scenes (the buckled pile
+    // too: there the state at a fixed step is a function of the protocol), and the
+    // report names the protocol of every comparison.
+    let fixed = format!(
+        "fixed step {} (ramp + {})",
+        10_000 + pilestress::report::validate::FIXED_STEPS_AFTER_RAMP,
+        pilestress::report::validate::FIXED_STEPS_AFTER_RAMP
+    );
+    for (e, native) in [
+        ("lammps", "native (verlet, step 11000)"),
+        ("liggghts", "native (verlet, step 11000)"),
+        ("yade", "native (leapfrog, step 11000)"),
+    ] {
+        if !stdout.contains(&format!("engine {e}:")) {
+            continue;
+        }
+        let agree = format!("{native} vs {e} ({fixed}): AGREE;");
+        assert_eq!(
+            stdout.matches(&agree).count(),
+            8,
+            "{e}: not compared per particle at the fixed step on every scene:\n{stdout}"
+        );
+        assert!(
+            md.contains(&format!("{native} vs {e} ({fixed}): agree (")),
+            "{md}"
+        );
+    }
+    assert!(md.contains("(static state): invariants only"), "{md}");
 
     match chromium() {
         None => {
@@ -164,6 +194,55 @@ fn validate_outside_the_repository_uses_the_embedded_reference() {
             "{peer}: {stdout}"
         );
     }
+}
+
+/// The report does not depend on how many runs go at a time: one at a time and four at a
+/// time give the same validation.json up to the wall times and the date. Two small scenes
+/// without live peers (native, its leapfrog and the well-posedness reruns, seven runs).
+#[test]
+fn validate_report_is_the_same_for_any_number_of_jobs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenes = tmp.path().join("scenes");
+    std::fs::create_dir(&scenes).unwrap();
+    for name in ["fnet_bumpy30_L1_19_c_p1_15", "fnet_bumpy30_L1_19_c_m1_150"] {
+        let text = pilestress::reference::scene_text(name).expect("the scene is embedded");
+        std::fs::write(scenes.join(format!("{name}.toml")), text).unwrap();
+    }
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let json = |jobs: &str| {
+        let report = tmp.path().join(format!("report-{jobs}"));
+        let o = Command::new(common::bin())
+            .current_dir(root)
+            .args(["validate", "--engines", "none", "--jobs", jobs, "--scenes"])
+            .arg(&scenes)
+            .arg("--report")
+            .arg(&report)
+            .output()
+            .unwrap();
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(report.join("validation.json")).unwrap())
+                .unwrap();
+        v["date"] = serde_json::Value::Null;
+        for c in v["accuracy"].as_array_mut().unwrap() {
+            c["wall_seconds"] = serde_json::Value::Null;
+        }
+        for s in v["scenes"].as_array_mut().unwrap() {
+            for r in s["runs"].as_array_mut().unwrap() {
+                r["wall_seconds"] = serde_json::Value::Null;
+            }
+        }
+        v
+    };
+    let one = json("1");
+    assert_eq!(one["scenes"].as_array().unwrap().len(), 2);
+    assert!(one["scenes"][0]["pairs"].as_array().unwrap().len() >= 2);
+    assert_eq!(one, json("4"));
 }
 
 /// The embedded copy is the reference folder as it is: same files, same text.

@@ -190,9 +190,10 @@ fn summary(h: &mut String, v: &Validation) {
                 };
                 let _ = write!(
                     cells,
-                    "<div class=\"{cls}\">{} vs {}: {}</div>",
+                    "<div class=\"{cls}\">{} vs {} ({}): {}</div>",
                     escape(&p.a),
                     escape(&p.b),
+                    escape(&p.protocol),
                     escape(&verdict_cell(p))
                 );
             }
@@ -269,6 +270,7 @@ fn runs(h: &mut String, v: &Validation) {
                     escape(&r.engine),
                     escape(&r.source),
                     escape(&r.integrator),
+                    escape(&r.protocol),
                     escape(&r.status),
                     r.steps.to_string(),
                     format!("{:.2}", r.wall_seconds),
@@ -282,6 +284,7 @@ fn runs(h: &mut String, v: &Validation) {
             "engine",
             "source",
             "integrator",
+            "protocol",
             "status",
             "steps",
             "wall s",

@@ -33,12 +33,19 @@ pub(super) fn markdown(v: &Validation, claims: Option<&str>) -> String {
     for s in &v.skipped {
         let _ = writeln!(m, "\n- skipped {s}");
     }
+    if v.scenes
+        .iter()
+        .flat_map(|s| &s.pairs)
+        .any(|p| p.protocol != "static state")
+    {
+        let _ = writeln!(m, "\nProtocols: each comparison names its own. At a *fixed step* both runs stop at the same step {} steps after the gravity ramp and every particle is compared there (positions, net forces, stresses, contacts; tolerance set `fixed-step`): the state there is a function of the protocol, so it is held to identical-protocol tolerances even where the static state is not unique. The pinned results and the analytic checks compare *static states*.", super::FIXED_STEPS_AFTER_RAMP);
+    }
     let _ = writeln!(m, "\n## Summary matrix\n\n| scene | particles | well-posed | comparisons |\n|---|---|---|---|");
     for s in &v.scenes {
         let cells: Vec<String> = s
             .pairs
             .iter()
-            .map(|p| format!("{} vs {}: {}", p.a, p.b, verdict_cell(p)))
+            .map(|p| format!("{} vs {} ({}): {}", p.a, p.b, p.protocol, verdict_cell(p)))
             .collect();
         let wp = match s.well_posed {
             Some(true) => "yes".to_string(),
@@ -77,16 +84,7 @@ pub(super) fn markdown(v: &Validation, claims: Option<&str>) -> String {
             if a.passed { "pass" } else { "FAIL" }
         );
     }
-    let _ = writeln!(m, "\n## Engine runs\n\n| scene | engine | source | integrator | status | steps | wall s |\n|---|---|---|---|---|---|---|");
-    for s in &v.scenes {
-        for r in &s.runs {
-            let _ = writeln!(
-                m,
-                "| {} | {} | {} | {} | {} | {} | {:.2} |",
-                s.scene, r.engine, r.source, r.integrator, r.status, r.steps, r.wall_seconds
-            );
-        }
-    }
+    engine_runs(&mut m, v);
     let _ = writeln!(m, "\n## Stability limits (largest stable ω·dt)\n\nUndamped: measured as the largest ω·dt at which the oscillator's amplitude does not grow over 10⁶ steps; theory: spectral radius ρ ≤ 1 of the scheme's step map; the 20 000-step measurement (energy below 1e8 × its start) misses growth slower than ρ = 1 + 4.6e-4.\n\n| integrator | undamped (10⁶ steps) | theory | ρ − 1 there | 20 000 steps | ρ − 1 there | damped (ζ) | pile | enforced by `run` |\n|---|---|---|---|---|---|---|---|---|");
     for s in &v.stability {
         let _ = writeln!(
@@ -126,4 +124,25 @@ pub(super) fn markdown(v: &Validation, claims: Option<&str>) -> String {
     }
     let _ = writeln!(m, "\n## Environment\n\n- date (UTC): {}\n- pilestress {} (commit {})\n- machine: {}\n- scene parameters: every scene file of `reference/scenes/` with its defaults is in each result's `scene.toml`; the scenes run here are listed above.", v.date, v.version, v.commit, v.machine);
     m
+}
+
+/// Every run: engine, live or pinned, integrator, protocol, how it stopped, steps, time.
+fn engine_runs(m: &mut String, v: &Validation) {
+    let _ = writeln!(m, "\n## Engine runs\n\n| scene | engine | source | integrator | protocol | status | steps | wall s |\n|---|---|---|---|---|---|---|---|");
+    for s in &v.scenes {
+        for r in &s.runs {
+            let _ = writeln!(
+                m,
+                "| {} | {} | {} | {} | {} | {} | {} | {:.2} |",
+                s.scene,
+                r.engine,
+                r.source,
+                r.integrator,
+                r.protocol,
+                r.status,
+                r.steps,
+                r.wall_seconds
+            );
+        }
+    }
 }

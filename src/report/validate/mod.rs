@@ -10,15 +10,19 @@ mod analytic;
 mod environment;
 mod html;
 mod markdown;
+mod plan;
+mod progress;
 mod scene;
 
 pub use analytic::analytic_checks;
 pub use environment::{describe, utc_now};
+pub use plan::FIXED_STEPS_AFTER_RAMP;
 
 use crate::compare::Verdict;
 use crate::engines;
 use crate::error::Result;
 use crate::io::{write_dir_atomic, Kind, Out, ResultSet};
+use crate::jobs;
 use crate::reference;
 use crate::scene::Scene;
 use serde::Serialize;
@@ -51,6 +55,8 @@ pub struct ValidateOptions {
     pub force: bool,
     /// Kill a peer run, and a peer's version probe, after this long (`--timeout`).
     pub time_limit: std::time::Duration,
+    /// Runs at a time (`--jobs`; the cores available by default).
+    pub jobs: usize,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -59,6 +65,8 @@ pub struct EngineRun {
     /// "live" or "pinned".
     pub source: String,
     pub integrator: String,
+    /// "static state" or "fixed step N (ramp + 1000)".
+    pub protocol: String,
     pub status: String,
     pub wall_seconds: f64,
     pub steps: u64,
@@ -68,6 +76,8 @@ pub struct EngineRun {
 pub struct PairResult {
     pub a: String,
     pub b: String,
+    /// What was compared: the static states, or the states at one fixed step.
+    pub protocol: String,
     pub verdict: String,
     pub well_posed_compared: bool,
     pub max_stress_rel: f64,
@@ -179,27 +189,41 @@ pub fn run(opts: &ValidateOptions) -> Result<Validation> {
     let mut analytic = analytic_checks();
     let mut scenes = Vec::new();
     let mut html_sections = Vec::new();
+    let mut plans = Vec::new();
     for path in scene_list(opts)? {
-        let origin = path.display().to_string();
-        let scene = match reference::load_scene(&path, &[]) {
-            Ok(s) => s,
-            Err(e) => {
-                scenes.push(SceneResult {
-                    scene: origin.clone(),
-                    description: String::new(),
-                    particles: 0,
-                    well_posed: None,
-                    well_posed_reason: String::new(),
-                    runs: vec![],
-                    pairs: vec![],
-                    error: Some(e.to_string()),
-                });
-                continue;
-            }
-        };
-        let name = scene.display_name();
-        eprintln!("validate: {name}");
-        let (res, section) = scene::validate_scene(&scene, &peers, opts, &mut analytic);
+        match reference::load_scene(&path, &[]) {
+            Ok(s) => plans.push(plan::plan_scene(s, &peers, opts)),
+            Err(e) => scenes.push(SceneResult {
+                scene: path.display().to_string(),
+                description: String::new(),
+                particles: 0,
+                well_posed: None,
+                well_posed_reason: String::new(),
+                runs: vec![],
+                pairs: vec![],
+                error: Some(e.to_string()),
+            }),
+        }
+    }
+    // Every run of every scene in one pool; each scene's outcomes come back in its jobs'
+    // order, so the report is the same whatever ran alongside what.
+    let per_scene: Vec<Vec<jobs::Job<plan::Outcome>>> =
+        plans.iter().map(|p| plan::jobs(p, opts)).collect();
+    let counts: Vec<usize> = per_scene.iter().map(Vec::len).collect();
+    let all: Vec<jobs::Job<plan::Outcome>> = per_scene.into_iter().flatten().collect();
+    let costs: Vec<f64> = all.iter().map(|j| j.cost).collect();
+    eprintln!(
+        "validate: {} scenes, {} runs, {} at a time",
+        plans.len(),
+        all.len(),
+        opts.jobs.max(1)
+    );
+    let bar = progress::RunProgress::new(&costs);
+    let mut outcomes = jobs::run(all, opts.jobs, &bar).into_iter();
+    bar.finish();
+    for (p, n) in plans.into_iter().zip(counts) {
+        let mine: Vec<plan::Outcome> = outcomes.by_ref().take(n).collect();
+        let (res, section) = scene::assemble(p, mine, &mut analytic);
         scenes.push(res);
         html_sections.push(section);
     }

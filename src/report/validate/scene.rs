@@ -1,35 +1,34 @@
-//! One scene on every engine: native, the live peers, the pinned peer results, each
-//! compared with the native run that integrates alike.
+//! One scene's report from its finished runs (`plan`): native, the live peers, the pinned
+//! peer results, each compared with the native run that integrates alike and stops alike.
+//! Everything here follows the plan's order, never the order in which the runs finished.
 
-use super::{html, AnalyticCheck, EngineRun, Labeled, PairResult, SceneResult, ValidateOptions};
-use crate::compare::{self, sensitivity, Comparison, Mode};
-use crate::engines::{self, PeerOptions};
+use super::plan::{Outcome, PeerPlan, Protocol, ScenePlan};
+use super::{html, AnalyticCheck, EngineRun, Labeled, PairResult, SceneResult};
+use crate::compare::{self, sensitivity::Sensitivity, tolerance, Comparison, Mode};
 use crate::error::Result;
 use crate::io::ResultSet;
-use crate::reference;
-use crate::scene::{IntegratorKind, Scene};
-use std::collections::BTreeMap;
-use std::time::Instant;
 
-fn run_native(scene: &Scene) -> Result<ResultSet> {
-    let origin: &str = &scene.origin;
-    crate::solver::run(
-        scene,
-        &crate::solver::RunOptions {
-            scene_file: origin.into(),
-            ..Default::default()
-        },
-    )
-}
-
-fn pair(a: &Labeled, b: &Labeled, mode: &Mode) -> Result<(PairResult, Comparison)> {
-    let tol = compare::choose_tolerance(None, &a.result, &b.result)?;
-    let c = compare::compare_labeled(&a.result, &a.label, &b.result, &b.label, &tol, mode.clone())?;
+fn pair(
+    a: &Labeled,
+    b: &Labeled,
+    mode: &Mode,
+    protocol: Protocol,
+) -> Result<(PairResult, Comparison)> {
+    let (tol, mode) = match protocol {
+        Protocol::Static => (
+            compare::choose_tolerance(None, &a.result, &b.result)?,
+            mode.clone(),
+        ),
+        // At a fixed step the state is a function of the protocol, unique or not at rest.
+        Protocol::FixedStep(_) => (tolerance::fixed_step(), Mode::Full),
+    };
+    let c = compare::compare_labeled(&a.result, &a.label, &b.result, &b.label, &tol, mode)?;
     let max_rel = c.stress.iter().map(|e| e.max_rel).fold(0.0, f64::max);
     Ok((
         PairResult {
             a: a.label.clone(),
             b: b.label.clone(),
+            protocol: protocol.describe(),
             verdict: c.verdict.label().into(),
             well_posed_compared: matches!(c.mode, Mode::Full),
             max_stress_rel: max_rel,
@@ -41,180 +40,186 @@ fn pair(a: &Labeled, b: &Labeled, mode: &Mode) -> Result<(PairResult, Comparison
     ))
 }
 
-/// A run's row in the report: engine, live or pinned, integrator, static or not.
+/// A run's row in the report: engine, live or pinned, integrator, how it stopped.
 fn run_row(
     engine: String,
     source: &str,
-    integrator: String,
+    protocol: Protocol,
     r: &ResultSet,
     wall: f64,
 ) -> EngineRun {
+    let s = &r.summary;
+    let status = match protocol {
+        Protocol::FixedStep(n) if s.steps == n => format!("stopped at the fixed step {n}"),
+        Protocol::FixedStep(n) => format!("stopped at step {} (fixed step {n} expected)", s.steps),
+        Protocol::Static if s.converged => "static".into(),
+        Protocol::Static => "not converged".into(),
+    };
     EngineRun {
         engine,
         source: source.into(),
-        integrator,
-        status: if r.summary.converged {
-            "static".into()
-        } else {
-            "not converged".into()
-        },
+        integrator: s.integrator.clone(),
+        protocol: protocol.describe(),
+        status,
         wall_seconds: wall,
-        steps: r.summary.steps,
+        steps: s.steps,
     }
 }
 
-/// One scene under way: its report row, every result so far (native first), the native
-/// result of each integrator, and the pairs to compare (indices into `results`).
-struct SceneRun {
-    out: SceneResult,
-    results: Vec<Labeled>,
-    native_by_integrator: BTreeMap<String, usize>,
-    pairs: Vec<(usize, usize)>,
+fn label(integrator: &str, protocol: Protocol, first: bool) -> String {
+    match protocol {
+        Protocol::Static if first => "native".into(),
+        Protocol::Static => format!("native ({integrator})"),
+        Protocol::FixedStep(n) => format!("native ({integrator}, step {n})"),
+    }
 }
 
-impl SceneRun {
-    /// The native result integrated as `scene_for` is (run once per integrator).
-    fn native_for(&mut self, scene_for: &Scene) -> Option<usize> {
-        let key = scene_for.protocol.integrator.name().to_string();
-        if let Some(&k) = self.native_by_integrator.get(&key) {
-            return Some(k);
+/// A planned native run: integrator, protocol, its outcome until listed, then its index
+/// in `Assembly::results`.
+type NativeSlot = (
+    String,
+    Protocol,
+    Option<(Result<ResultSet>, f64)>,
+    Option<usize>,
+);
+
+/// One scene being assembled: its report row, the results so far (native first), where
+/// each native run is once listed, and the pairs (indices into `results`, protocol).
+struct Assembly {
+    out: SceneResult,
+    results: Vec<Labeled>,
+    /// Per planned native run: its outcome until listed, then its index in `results`.
+    natives: Vec<NativeSlot>,
+    pairs: Vec<(usize, usize, Protocol)>,
+}
+
+impl Assembly {
+    /// The native run of `integrator` and `protocol`, listed on first use.
+    fn native(&mut self, integrator: &str, protocol: Protocol) -> Option<usize> {
+        let k = self
+            .natives
+            .iter()
+            .position(|n| n.0 == integrator && n.1 == protocol)?;
+        if let Some(i) = self.natives[k].3 {
+            return Some(i);
         }
-        let t = Instant::now();
-        match run_native(scene_for) {
+        let (r, wall) = self.natives[k].2.take()?;
+        let l = label(integrator, protocol, false);
+        match r {
             Ok(r) => {
-                let wall = t.elapsed().as_secs_f64();
-                self.out.runs.push(run_row(
-                    format!("native ({key})"),
-                    "live",
-                    key.clone(),
-                    &r,
-                    wall,
-                ));
+                self.out
+                    .runs
+                    .push(run_row(l.clone(), "live", protocol, &r, wall));
                 self.results.push(Labeled {
-                    label: format!("native ({key})"),
+                    label: l,
                     result: r,
                 });
-                self.native_by_integrator
-                    .insert(key, self.results.len() - 1);
-                Some(self.results.len() - 1)
+                self.natives[k].3 = Some(self.results.len() - 1);
+                self.natives[k].3
             }
             Err(e) => {
-                self.out.error = Some(format!("native ({key}): {e}"));
+                self.out.error = Some(format!("{l}: {e}"));
                 None
             }
         }
     }
 
-    /// Add `r` as `label`, to be compared with the native run integrated as `scene_for`.
-    fn add_compared(&mut self, label: String, r: ResultSet, scene_for: &Scene) {
+    /// Add `r` as `label`, compared with the native run of its integrator and protocol.
+    fn add_compared(&mut self, label: String, r: ResultSet, protocol: Protocol) {
+        let integrator = r.summary.integrator.clone();
         self.results.push(Labeled { label, result: r });
         let me = self.results.len() - 1;
-        if let Some(k) = self.native_for(scene_for) {
-            self.pairs.push((k, me));
+        if let Some(k) = self.native(&integrator, protocol) {
+            self.pairs.push((k, me, protocol));
         }
     }
 
-    /// Every live peer that can run the scene, as the peer must run it (`adapt`).
-    fn run_peers(
-        &mut self,
-        scene: &Scene,
-        peers: &[Box<dyn engines::Engine>],
-        opts: &ValidateOptions,
-    ) {
-        for e in peers {
-            if let Err(why) = e.supports(scene) {
+    fn add_peer(&mut self, peer: &PeerPlan, outcome: Option<Outcome>) {
+        let (engine, protocol) = match peer {
+            PeerPlan::Unsupported { engine, why } => {
                 self.out.runs.push(EngineRun {
-                    engine: e.name().into(),
+                    engine: engine.clone(),
                     source: "live".into(),
                     integrator: String::new(),
+                    protocol: String::new(),
                     status: format!("not supported: {why}"),
                     wall_seconds: 0.0,
                     steps: 0,
                 });
-                continue;
+                return;
             }
-            let adapted = e.adapt(scene);
-            let t = Instant::now();
-            let peer_opts = PeerOptions {
-                scene_file: (&*scene.origin).into(),
-                time_limit: opts.time_limit,
-                ..Default::default()
-            };
-            match e.run(&adapted, &peer_opts) {
-                Ok(r) => {
-                    let wall = t.elapsed().as_secs_f64();
-                    let integrator = r.summary.integrator.clone();
-                    self.out
-                        .runs
-                        .push(run_row(e.name().into(), "live", integrator, &r, wall));
-                    self.add_compared(e.name().into(), r, &adapted);
-                }
-                Err(err) => {
-                    self.out.runs.push(EngineRun {
-                        engine: e.name().into(),
-                        source: "live".into(),
-                        integrator: adapted.protocol.integrator.name().into(),
-                        status: format!(
-                            "error: {}",
-                            err.to_string().lines().next().unwrap_or_default()
-                        ),
-                        wall_seconds: t.elapsed().as_secs_f64(),
-                        steps: 0,
-                    });
-                    self.out.error = Some(format!("{}: {err}", e.name()));
-                }
+            PeerPlan::Run {
+                engine, protocol, ..
+            } => (engine, *protocol),
+        };
+        let Some(Outcome::Run(r, wall)) = outcome else {
+            return;
+        };
+        match r {
+            Ok(r) => {
+                self.out
+                    .runs
+                    .push(run_row(engine.clone(), "live", protocol, &r, wall));
+                self.add_compared(engine.clone(), r, protocol);
+            }
+            Err(err) => {
+                let integrator = match peer {
+                    PeerPlan::Run { scene, .. } => scene.protocol.integrator.name().into(),
+                    PeerPlan::Unsupported { .. } => String::new(),
+                };
+                self.out.runs.push(EngineRun {
+                    engine: engine.clone(),
+                    source: "live".into(),
+                    integrator,
+                    protocol: protocol.describe(),
+                    status: format!(
+                        "error: {}",
+                        err.to_string().lines().next().unwrap_or_default()
+                    ),
+                    wall_seconds: wall,
+                    steps: 0,
+                });
+                self.out.error = Some(format!("{engine}: {err}"));
             }
         }
     }
 
-    /// The pinned peer results of the scene (`<pinned>/<engine>/<scene>/`), each compared
-    /// with the native run of its integrator.
-    fn add_pinned(&mut self, scene: &Scene, name: &str, opts: &ValidateOptions) {
-        let Ok(dirs) = reference::list_dir(&opts.pinned) else {
-            return;
-        };
-        for d in dirs.into_iter().filter(|d| d.1).map(|d| d.0) {
-            let eng = d
-                .file_name()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            let dir = d.join(name);
-            if !reference::exists(&dir.join("summary.json")) || eng == "scenes" {
-                continue;
-            }
-            match reference::read_result(&dir) {
+    fn add_pinned(&mut self, pinned: Vec<(String, Result<ResultSet>)>) {
+        for (eng, r) in pinned {
+            match r {
                 Ok(r) => {
-                    let mut sc = scene.clone();
-                    if let Ok(kind) = toml::Value::String(r.summary.integrator.clone())
-                        .try_into::<IntegratorKind>()
-                    {
-                        sc.protocol.integrator = kind;
-                    }
-                    let (integrator, wall) = (r.summary.integrator.clone(), r.summary.wall_seconds);
+                    let wall = r.summary.wall_seconds;
                     self.out
                         .runs
-                        .push(run_row(eng.clone(), "pinned", integrator, &r, wall));
-                    self.add_compared(format!("{eng} (pinned)"), r, &sc);
+                        .push(run_row(eng.clone(), "pinned", Protocol::Static, &r, wall));
+                    self.add_compared(format!("{eng} (pinned)"), r, Protocol::Static);
                 }
                 Err(e) => self.out.error = Some(format!("pinned {eng}: {e}")),
             }
         }
     }
 
-    /// Compare every pair (live peers also against each other); the first comparison
-    /// made is kept for the scene's drawings.
-    fn compare_pairs(&mut self, mode: &Mode) -> Option<(usize, usize, Comparison)> {
-        let live: Vec<usize> = (1..self.results.len())
-            .filter(|&i| !self.results[i].label.contains('('))
-            .collect();
-        for (x, &i) in live.iter().enumerate() {
-            for &j in &live[x + 1..] {
-                self.pairs.push((i, j));
+    /// Compare every pair; live peers also against each other where their runs are
+    /// comparable (at rest always; at a fixed step only with the same integrator, since
+    /// different schemes follow different trajectories). The first comparison made is kept
+    /// for the scene's drawings.
+    fn compare_pairs(
+        &mut self,
+        mode: &Mode,
+        live: &[(usize, Protocol)],
+    ) -> Option<(usize, usize, Comparison)> {
+        for (x, &(i, pi)) in live.iter().enumerate() {
+            for &(j, pj) in &live[x + 1..] {
+                let same = self.results[i].result.summary.integrator
+                    == self.results[j].result.summary.integrator;
+                if pi == pj && (pi == Protocol::Static || same) {
+                    self.pairs.push((i, j, pi));
+                }
             }
         }
         let mut first_cmp: Option<(usize, usize, Comparison)> = None;
-        for &(i, j) in &self.pairs {
-            match pair(&self.results[i], &self.results[j], mode) {
+        for &(i, j, protocol) in &self.pairs {
+            match pair(&self.results[i], &self.results[j], mode, protocol) {
                 Ok((p, c)) => {
                     self.out.pairs.push(p);
                     if first_cmp.is_none() {
@@ -233,25 +238,28 @@ impl SceneRun {
     }
 }
 
-/// Well-posedness: the scene's declaration, else three jittered native reruns; the mode
-/// of the comparisons follows from it.
-fn well_posedness(scene: &Scene, native: &ResultSet, out: &mut SceneResult) -> Mode {
-    let sens = sensitivity::declared(scene).map(Ok).unwrap_or_else(|| {
-        sensitivity::measure_from(
-            native,
-            scene,
-            sensitivity::DEFAULT_JITTER,
-            &sensitivity::DEFAULT_SEEDS,
-        )
-    });
-    match &sens {
-        Ok(s) => {
+/// Well-posedness: the scene's declaration, else the jittered native reruns; the mode of
+/// the static comparisons follows from it.
+fn well_posedness(
+    declared: Option<Sensitivity>,
+    measured: Option<Result<Sensitivity>>,
+    out: &mut SceneResult,
+) -> Mode {
+    let sens = declared.map(Ok).or(measured);
+    match sens {
+        Some(Ok(s)) => {
             out.well_posed = Some(s.well_posed);
             out.well_posed_reason = s.reason.clone();
             s.mode()
         }
-        Err(e) => {
+        Some(Err(e)) => {
             out.well_posed_reason = format!("could not be measured: {e}");
+            Mode::InvariantsOnly {
+                reason: out.well_posed_reason.clone(),
+            }
+        }
+        None => {
+            out.well_posed_reason = "could not be measured: no static native run".into();
             Mode::InvariantsOnly {
                 reason: out.well_posed_reason.clone(),
             }
@@ -259,18 +267,16 @@ fn well_posedness(scene: &Scene, native: &ResultSet, out: &mut SceneResult) -> M
     }
 }
 
-/// One scene on native, the live peers and the pinned results, compared; returns its
-/// report row and its HTML section.
-pub(super) fn validate_scene(
-    scene: &Scene,
-    peers: &[Box<dyn engines::Engine>],
-    opts: &ValidateOptions,
+/// One scene's report row and HTML section from its plan and the outcomes of its jobs
+/// (in `plan::jobs` order).
+pub(super) fn assemble(
+    p: ScenePlan,
+    outcomes: Vec<Outcome>,
     analytic: &mut Vec<AnalyticCheck>,
 ) -> (SceneResult, String) {
-    let name = scene.display_name();
     let mut out = SceneResult {
-        scene: name.clone(),
-        description: scene.scene.description.clone(),
+        scene: p.name.clone(),
+        description: p.scene.scene.description.clone(),
         particles: 0,
         well_posed: None,
         well_posed_reason: String::new(),
@@ -278,8 +284,11 @@ pub(super) fn validate_scene(
         pairs: vec![],
         error: None,
     };
-    let t0 = Instant::now();
-    let native = match run_native(scene) {
+    let mut outcomes = outcomes.into_iter();
+    let Some(Outcome::Native(first, native_wall, measured)) = outcomes.next() else {
+        return (out, String::new());
+    };
+    let native = match first {
         Ok(r) => r,
         Err(e) => {
             out.error = Some(format!("native: {e}"));
@@ -287,34 +296,58 @@ pub(super) fn validate_scene(
         }
     };
     out.particles = native.particles.len();
-    let native_wall = t0.elapsed().as_secs_f64();
     if !native.summary.converged {
         out.error = Some(format!("native: {}", native.summary.converged_by));
     }
-    if name == "bumpy60_L1_20_smallg" {
+    if p.name == "bumpy60_L1_20_smallg" {
         analytic.extend(super::analytic::diamond_checks(&native));
     }
-    let integrator = native.summary.integrator.clone();
     out.runs.push(run_row(
         "native".into(),
         "live",
-        integrator,
+        Protocol::Static,
         &native,
         native_wall,
     ));
-    let mode = well_posedness(scene, &native, &mut out);
-    let mut run = SceneRun {
+    let mode = well_posedness(compare::sensitivity::declared(&p.scene), measured, &mut out);
+    let mut natives = vec![(
+        p.natives[0].integrator.clone(),
+        Protocol::Static,
+        None,
+        Some(0),
+    )];
+    for n in &p.natives[1..] {
+        let o = match outcomes.next() {
+            Some(Outcome::Native(r, wall, _)) | Some(Outcome::Run(r, wall)) => Some((r, wall)),
+            None => None,
+        };
+        natives.push((n.integrator.clone(), n.protocol, o, None));
+    }
+    let mut a = Assembly {
         out,
-        native_by_integrator: BTreeMap::from([(native.summary.integrator.clone(), 0)]),
         results: vec![Labeled {
-            label: "native".into(),
+            label: label("", Protocol::Static, true),
             result: native,
         }],
+        natives,
         pairs: Vec::new(),
     };
-    run.run_peers(scene, peers, opts);
-    run.add_pinned(scene, &name, opts);
-    let first_cmp = run.compare_pairs(&mode);
-    let section = html::scene_html(&run.out, &run.results, first_cmp.as_ref());
-    (run.out, section)
+    let mut live = Vec::new();
+    for peer in &p.peers {
+        let outcome = matches!(peer, PeerPlan::Run { .. })
+            .then(|| outcomes.next())
+            .flatten();
+        let before = a.results.len();
+        a.add_peer(peer, outcome);
+        if let PeerPlan::Run { protocol, .. } = peer {
+            // The peer's result is the first added after `before` (its native may follow).
+            if a.results.len() > before {
+                live.push((before, *protocol));
+            }
+        }
+    }
+    a.add_pinned(p.pinned);
+    let first_cmp = a.compare_pairs(&mode, &live);
+    let section = html::scene_html(&a.out, &a.results, first_cmp.as_ref());
+    (a.out, section)
 }
