@@ -158,7 +158,7 @@ pub struct CompareArgs {
     pub a: PathBuf,
     /// Result directory B.
     pub b: PathBuf,
-    /// Tolerance set: identical-protocol, cross-integrator or invariants-only
+    /// Tolerance set: identical-protocol, cross-integrator, invariants-only or fixed-step (two runs stopped at one step)
     /// (default: the scene's [compare] tolerance, else by integrators).
     #[arg(long)]
     pub tolerance: Option<String>,

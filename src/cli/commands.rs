@@ -97,7 +97,7 @@ pub fn validate(a: ValidateArgs) -> Result<i32> {
         let verdicts: Vec<String> = s
             .pairs
             .iter()
-            .map(|p| format!("{} vs {} ({}): {}", p.a, p.b, p.protocol, p.verdict))
+            .map(|p| format!("{} vs {}: {} [{}]", p.a, p.b, p.verdict, p.protocol))
             .collect();
         println!(
             "{:<34} {}{}",

@@ -79,7 +79,7 @@ fn validate_quick_passes_and_writes_a_rendering_report() {
         if !stdout.contains(&format!("engine {e}:")) {
             continue;
         }
-        let agree = format!("{native} vs {e} ({fixed}): AGREE;");
+        let agree = format!("{native} vs {e}: AGREE [{fixed}]");
         assert_eq!(
             stdout.matches(&agree).count(),
             8,
@@ -276,4 +276,78 @@ fn the_embedded_reference_is_the_reference_folder() {
         embedded == on_disk,
         "an embedded file differs from reference/"
     );
+}
+
+/// The fixed-step tolerance set fails what it must: two native runs of the buckled pile to
+/// step 11 000 agree exactly, a 1e-12 m jitter of the start moves the state at that step
+/// beyond its per-particle limits (positions 1e-10 d0; the jitter, 6.7e-10 d0, has grown to
+/// 3.2e-8 d0 there on the buckling pile), and
+/// runs stopped at different steps are not compared as one state.
+#[test]
+fn fixed_step_comparison_fails_a_different_start_or_step() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let scene = root.join("reference/scenes/fig1a_bumpy60_L1_20.toml");
+    let run = |name: &str, sets: &[&str]| {
+        let out = tmp.path().join(name);
+        let mut c = Command::new(common::bin());
+        c.arg("run").arg(&scene).arg("--out").arg(&out);
+        for s in ["static.residual=1e-300"].iter().chain(sets) {
+            c.args(["--set", s]);
+        }
+        let o = c.output().unwrap();
+        // Exit 2: not static, as a run stopped at its step limit is.
+        assert_eq!(
+            o.status.code(),
+            Some(2),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        out
+    };
+    let a = run("a", &["protocol.max_steps=11000"]);
+    let a2 = run("a2", &["protocol.max_steps=11000"]);
+    let jit = run(
+        "jit",
+        &[
+            "protocol.max_steps=11000",
+            "protocol.jitter=1e-12",
+            "protocol.seed=1",
+        ],
+    );
+    let later = run("later", &["protocol.max_steps=12000"]);
+    let compare = |b: &Path| {
+        let o = Command::new(common::bin())
+            .arg("compare")
+            .arg(&a)
+            .arg(b)
+            .args(["--tolerance", "fixed-step"])
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+        )
+    };
+    let (code, text) = compare(&a2);
+    assert_eq!(code, Some(0), "{text}");
+    assert!(
+        text.contains("Verdict: AGREE — every check of tolerance set \"fixed-step\""),
+        "{text}"
+    );
+    let (code, text) = compare(&jit);
+    assert_eq!(code, Some(2), "{text}");
+    assert!(text.contains("position per particle"), "{text}");
+    let failed = text
+        .lines()
+        .find(|l| l.starts_with("Verdict"))
+        .unwrap_or_default();
+    assert!(failed.contains("position per particle"), "{text}");
+    let (code, text) = compare(&later);
+    assert_eq!(code, Some(2), "{text}");
+    let failed = text
+        .lines()
+        .find(|l| l.starts_with("Verdict"))
+        .unwrap_or_default();
+    assert!(failed.contains("same step"), "{text}");
 }
