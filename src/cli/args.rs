@@ -145,6 +145,10 @@ pub struct ValidateArgs {
     /// Kill a peer run (and a peer's version probe) after this many seconds.
     #[arg(long, default_value_t = 1800)]
     pub timeout: u64,
+    /// Engine runs at a time (native and peers; default: the cores available). The report
+    /// is the same for any count.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub jobs: Option<u64>,
 }
 
 /// Arguments of `pilestress compare`.
@@ -154,7 +158,7 @@ pub struct CompareArgs {
     pub a: PathBuf,
     /// Result directory B.
     pub b: PathBuf,
-    /// Tolerance set: identical-protocol, cross-integrator or invariants-only
+    /// Tolerance set: identical-protocol, cross-integrator, invariants-only or fixed-step (two runs stopped at one step)
     /// (default: the scene's [compare] tolerance, else by integrators).
     #[arg(long)]
     pub tolerance: Option<String>,
