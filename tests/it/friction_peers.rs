@@ -6,7 +6,8 @@
 //! The impact decks are built from the adapters' own lines (the law's variables, the
 //! `pair_coeff` / `pair_style` and the wall of `pilestress export` of a frictional scene),
 //! so they test the tangential fragments the pile decks use. YADE refuses friction (see
-//! src/engines/yade/mod.rs); the native solver does not model it yet.
+//! src/engines/yade/mod.rs). The native solver's frictional piles are compared with
+//! LAMMPS's at the end.
 //!
 //! Impact analytics (wall at rest, disc of mass m, radius r, inertia I = f m d², the
 //! contact point at distance r from the centre; slip velocity v_s = v_t + ω r):
@@ -366,5 +367,80 @@ fn frictional_pile_in_lammps_and_liggghts() {
 /// stress: (LAMMPS disc vs sphere, LAMMPS vs LIGGGHTS), per mu = 0.1, 0.5. Each low bound
 /// says the difference is real (far above the 1e-9 of identical models), each high bound
 /// that it is not larger than measured (a factor ~3 above).
-const PILE_BANDS: [((f64, f64), (f64, f64)); 2] =
-    [((0.0, 1.0), (0.0, 1.0)), ((0.0, 1.0), (0.0, 1.0))];
+/// Measured here (LAMMPS 29 Sep 2021, LIGGGHTS 3.8): disc vs sphere 2.0e-5 (mu = 0.1) and
+/// 1.5e-5 (0.5); LAMMPS vs LIGGGHTS 4.2e-4 and 1.8e-4.
+const PILE_BANDS: [((f64, f64), (f64, f64)); 2] = [
+    ((2.0e-5 / 3.0, 2.0e-5 * 3.0), (4.2e-4 / 3.0, 4.2e-4 * 3.0)),
+    ((1.5e-5 / 3.0, 1.5e-5 * 3.0), (1.8e-4 / 3.0, 1.8e-4 * 3.0)),
+];
+
+/// Largest per-particle stress difference (of the largest stress) between the native solver
+/// and LAMMPS on the same frictional pile: the native pass is LAMMPS's `linear_history` in
+/// the plane, so the two differ by floating-point order and the stop rule only.
+///
+/// Tolerance 1e-8: measured 1e-10 … 1e-9 (the frictionless piles agree to 1e-9, and LAMMPS
+/// on 1 and 2 ranks to 2e-12); a wrong lever arm, history rotation, truncation or inertia
+/// moves the static state by 1e-5 … 1e-3 (disc vs sphere 1.5e-5 above, LIGGGHTS's model
+/// 2e-4), four orders above.
+const NATIVE_VS_LAMMPS: f64 = 1e-8;
+
+/// Native against LAMMPS, per particle and per contact, on frictional piles: the bumpy
+/// 30° pile L1 = 19 with mu = 0.1 and 0.5, disc and sphere inertia; the flat-base pile
+/// (wall friction with LAMMPS's lever r); and friction on the Hertz law.
+#[test]
+fn native_frictional_piles_match_lammps() {
+    let Some(lmp) = peer("lammps", "lmp", lammps::ENV_VAR) else {
+        return;
+    };
+    let hertz = "law = \"hertz\"\nhertz_kn = 2.882e7\n";
+    let cases = [
+        ("bumpy", 22, 0.1, "disc", ""),
+        ("bumpy", 22, 0.5, "disc", ""),
+        ("bumpy", 22, 0.5, "sphere", ""),
+        ("flat", 13, 0.5, "disc", ""),
+        ("bumpy", 22, 0.5, "disc", hertz),
+    ];
+    for (base, l0, mu, inertia, law) in cases {
+        let mut extra = friction(mu, inertia, 1.67e3, false);
+        extra = extra.replacen("[material]\n", &format!("[material]\n{law}"), 1);
+        let sc = scene(base, l0, &extra);
+        let what = format!(
+            "{base} L0 = {l0}, mu = {mu}, {inertia}{}",
+            if law.is_empty() { "" } else { ", Hertz" }
+        );
+        let nat = pilestress::solver::run(&sc, &pilestress::solver::RunOptions::default())
+            .unwrap_or_else(|e| panic!("{what}: native: {e}"));
+        assert!(nat.summary.converged, "{what}: native not static");
+        let l = run_pile(&Lammps, &lmp, &sc);
+        let (m, n) = mobilisation(&nat, mu);
+        let (ds, at) = crate::common::stress_deviation(&nat, &l);
+        let (only_n, only_l, df) = crate::common::contact_deviation(&nat, &l);
+        println!("{what}: native {} steps, LAMMPS {} steps; largest |f_t|/(mu f_n) {m:.4}, {n} sliding; per-particle stress {ds:.3e} of the largest (particle {at}), normal force {df:.3e}", nat.summary.steps, l.summary.steps);
+        assert!(m > 0.05, "{what}: friction is not engaged ({m})");
+        assert_eq!((only_n, only_l), (0, 0), "{what}: networks differ");
+        assert!(ds < NATIVE_VS_LAMMPS, "{what}: native vs LAMMPS {ds:.3e}");
+        // The tangential forces themselves, contact by contact.
+        let ft = |r: &ResultSet| -> std::collections::BTreeMap<(i64, i64), f64> {
+            r.contacts
+                .iter()
+                .filter(|c| c.fn_.abs() > 0.0)
+                .map(|c| (pilestress::observe::contact_key(c), c.ft.abs()))
+                .collect()
+        };
+        let (a, b) = (ft(&nat), ft(&l));
+        let scale = a.values().fold(0.0_f64, |s, v| s.max(*v));
+        let dft = a
+            .iter()
+            .filter_map(|(k, v)| b.get(k).map(|w| (v - w).abs()))
+            .fold(0.0_f64, f64::max);
+        println!(
+            "{what}: tangential force per contact {:.3e} of the largest",
+            dft / scale
+        );
+        assert!(
+            dft / scale < NATIVE_VS_LAMMPS,
+            "{what}: f_t differs by {:.3e}",
+            dft / scale
+        );
+    }
+}
