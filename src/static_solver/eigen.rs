@@ -1,11 +1,11 @@
 //! Smallest eigenvalue of the stiffness matrix: Lanczos on (K + σI)⁻¹ with full
-//! reorthogonalisation, using the Cholesky factor the Newton solver already has.
+//! reorthogonalisation, using the sparse Cholesky factor the Newton solver already has.
 //!
 //! Why shift-invert Lanczos: the buckling indicator is the bottom of the spectrum, which is
 //! the top of the inverse's spectrum, where Lanczos converges in a few tens of solves even
 //! when the lowest eigenvalues are close (inverse iteration would crawl there).
 
-use super::skyline::{dot, Skyline};
+use super::sparse::{dot, Factor};
 use nalgebra::DMatrix;
 
 /// Deterministic start vector (a fixed xorshift sequence): no dependence on the machine.
@@ -23,7 +23,7 @@ pub fn start_vector(n: usize) -> Vec<f64> {
 
 /// Smallest eigenvalue of K and its eigenvector, given the factor of K + shift·I.
 /// `steps` Lanczos steps (capped at n).
-pub fn smallest(factor: &Skyline, shift: f64, steps: usize) -> (f64, Vec<f64>) {
+pub fn smallest(factor: &Factor, shift: f64, steps: usize) -> (f64, Vec<f64>) {
     let n = factor.len();
     if n == 0 {
         return (f64::INFINITY, Vec::new());

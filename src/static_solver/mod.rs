@@ -22,7 +22,7 @@
 pub mod eigen;
 pub mod fire;
 mod report;
-pub mod skyline;
+pub mod sparse;
 pub mod system;
 
 use crate::error::Result;
@@ -150,6 +150,7 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
         stats.closed,
         report::stage_list(&stats.per_stage)
     ));
+    notes.push(linalg_note(&sys));
     report::eigen_notes(
         &mut notes,
         &stats,
@@ -193,6 +194,18 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
         negative_curvature_steps: stats.negative_curvature_steps,
     });
     Ok(res)
+}
+
+/// The cost of the sparse linear algebra, for the notes.
+fn linalg_note(sys: &System) -> String {
+    format!(
+        "linear algebra: {} sparse Cholesky factorisations ({} not positive definite), {} fill-reducing orderings; the factor holds {} entries for {} degrees of freedom",
+        sys.l.numeric,
+        sys.l.failed,
+        sys.l.symbolic_count,
+        sys.l.stored(),
+        sys.ndof
+    )
 }
 
 /// Continuation in g with adaptive halving of a stage that does not converge; λ_min of
@@ -367,7 +380,7 @@ fn direction(
         if stats.stages > 0 {
             stats.first_indefinite_g.get_or_insert(g_stage);
         }
-        let gv: f64 = skyline::dot(&ev.grad, &v);
+        let gv: f64 = sparse::dot(&ev.grad, &v);
         // Deterministic sign: downhill, or towards the largest component when flat.
         let sign = if gv.abs() > 1e-12 * norm(&ev.grad) * norm(&v) {
             -gv.signum()
@@ -424,7 +437,7 @@ fn negative_direction(sys: &System, shift: f64) -> Option<Vec<f64>> {
     // factored with a shift carries the shift's rounding.
     let mut kv = vec![0.0; v.len()];
     sys.a.matvec(&v, &mut kv);
-    let rayleigh = skyline::dot(&v, &kv) / skyline::dot(&v, &v).max(f64::MIN_POSITIVE);
+    let rayleigh = sparse::dot(&v, &kv) / sparse::dot(&v, &v).max(f64::MIN_POSITIVE);
     (lam < NEGATIVE * sys.k_ref() && rayleigh < NEGATIVE * sys.k_ref()).then_some(v)
 }
 
@@ -506,7 +519,7 @@ fn newton(
             None => break,
         };
         // Backtracking line search on E (rounding-aware).
-        let slope = skyline::dot(&ev.grad, &d);
+        let slope = sparse::dot(&ev.grad, &d);
         let (x0, z0) = sys.positions();
         let mut alpha = 1.0;
         let mut accepted = None;
@@ -539,7 +552,7 @@ fn newton(
 }
 
 fn norm(v: &[f64]) -> f64 {
-    skyline::dot(v, v).sqrt()
+    sparse::dot(v, v).sqrt()
 }
 
 fn sigma_of(sys: &System) -> Vec<[f64; 3]> {

@@ -1,5 +1,5 @@
 //! The pile as an energy minimisation problem: degrees of freedom, energy, gradient and
-//! the stiffness (Hessian) in skyline storage.
+//! the stiffness (Hessian) as a sparse symmetric matrix.
 //!
 //! E = Σ_contacts e(δ) (δ > 0 only) + Σ_mobile m_i g (z_i − z_i⁰), e the contact law's
 //! energy (½ k δ² for the linear law). In a static state the dashpot carries nothing
@@ -12,7 +12,7 @@
 //! second term is the geometric (prestress) stiffness. It is negative for compressed
 //! contacts, which is what lets a frictionless pile buckle as g/k grows.
 
-use super::skyline::Skyline;
+use super::sparse::{Factor, SymMatrix};
 use crate::model::{ContactLaw, ParticleInfo, Particles, Walls};
 use crate::neighbor::NeighborList;
 
@@ -46,9 +46,10 @@ pub struct System {
     dof_z: Vec<usize>,
     pub ndof: usize,
     z_ref: Vec<f64>,
-    /// Assembled stiffness and its factor (same profile).
-    pub a: Skyline,
-    pub l: Skyline,
+    /// Assembled stiffness and its factor (the factor keeps the symbolic factorisation of
+    /// the pattern).
+    pub a: SymMatrix,
+    pub l: Factor,
     pub evaluations: u64,
     /// Shift that made the last indefinite stiffness positive definite (N/m).
     pub last_shift: f64,
@@ -67,8 +68,8 @@ impl System {
         skin: f64,
     ) -> System {
         let n = p.len();
-        // Order the mobile particles by x, then z: every contact couples particles at most
-        // about d0 apart in x, so the profile stays as narrow as the local pile height.
+        // Order the mobile particles by x, then z (the sparse factor reorders for fill; this
+        // only fixes the numbering).
         let mut order: Vec<usize> = (p.first_mobile..n).collect();
         order.sort_by(|&a, &b| p.x[a].total_cmp(&p.x[b]).then(p.z[a].total_cmp(&p.z[b])));
         let (mut dof_x, mut dof_z) = (vec![NONE; n], vec![NONE; n]);
@@ -95,14 +96,14 @@ impl System {
             dof_z,
             ndof,
             z_ref,
-            a: Skyline::new(Vec::new()),
-            l: Skyline::new(Vec::new()),
+            a: SymMatrix::new(0, []),
+            l: Factor::default(),
             evaluations: 0,
             last_shift: 0.0,
             a_version: 0,
             l_version: u64::MAX,
         };
-        s.rebuild_profile();
+        s.rebuild_pattern();
         s
     }
 
@@ -115,35 +116,35 @@ impl System {
         [self.dof_x[i], self.dof_z[i]]
     }
 
-    /// Profile of the stiffness from every pair of the Verlet list (potential contacts), so
-    /// that contacts opening and closing never change the storage.
-    fn rebuild_profile(&mut self) {
-        let mut first: Vec<usize> = (0..self.ndof).collect();
+    /// Pattern of the stiffness from every pair of the Verlet list (potential contacts), so
+    /// that contacts opening and closing never change it and the symbolic factorisation is
+    /// reused until the next rebuild.
+    fn rebuild_pattern(&mut self) {
+        let mut entries = Vec::new();
         for i in self.p.first_mobile..self.p.len() {
             let [a, b] = self.dofs(i);
             if a != NONE {
-                first[b] = first[b].min(a);
+                entries.push((b, a));
             }
         }
         for (i, j) in self.nl.pairs() {
             let (di, dj) = (self.dofs(i), self.dofs(j));
             for &a in di.iter().filter(|&&a| a != NONE) {
                 for &b in dj.iter().filter(|&&b| b != NONE) {
-                    let (hi, lo) = (a.max(b), a.min(b));
-                    first[hi] = first[hi].min(lo);
+                    entries.push((a, b));
                 }
             }
         }
-        self.a = Skyline::new(first);
-        self.l = self.a.clone();
+        self.a = SymMatrix::new(self.ndof, entries);
+        self.l.reset();
         self.a_version += 1;
     }
 
-    /// Keep the Verlet list valid; a rebuild changes the profile.
+    /// Keep the Verlet list valid; a rebuild changes the pattern.
     fn refresh_neighbors(&mut self) {
         if self.nl.needs_rebuild(&self.p) {
             self.nl.build(&self.p);
-            self.rebuild_profile();
+            self.rebuild_pattern();
         }
     }
 
@@ -152,7 +153,7 @@ impl System {
         if self.l_version == self.a_version {
             return true;
         }
-        if self.l.factor_from(&self.a, 0.0).is_ok() {
+        if self.l.factor(&self.a, 0.0) {
             self.l_version = self.a_version;
             true
         } else {
@@ -164,7 +165,7 @@ impl System {
     /// Factor the assembled stiffness plus shift·I (the unshifted factor is lost).
     pub fn factor_shift(&mut self, shift: f64) -> bool {
         self.l_version = u64::MAX;
-        self.l.factor_from(&self.a, shift).is_ok()
+        self.l.factor(&self.a, shift)
     }
 
     /// Move every degree of freedom by `alpha · d`.

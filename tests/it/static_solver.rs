@@ -258,3 +258,49 @@ fn speed_up_on_the_1717_particle_pile() {
         st.summary.notes
     );
 }
+
+/// A large pile (30° bumpy, L0 = 200: 6767 particles, 13 134 degrees of freedom) at g = 0.5,
+/// the size the sparse Cholesky is for. No MD beside it (minutes); the exact statics of any
+/// equilibrium instead: the base carries the weight, and across every row boundary the
+/// contact forces carry the weight of the rows above (force balance of the part above the
+/// cut, a sum of per-particle balances). Each particle's net force is below
+/// `static.residual` = 1e-9 m g, or the accepted rounding floor (measured 1.6e-9 m g here),
+/// so each sum is exact to a few 1e-9 of its weight; 1e-8 allows six times the floor.
+#[test]
+fn large_pile_solves_and_carries_its_weight_row_by_row() {
+    let name = "fig1b_bumpy30_L1_97";
+    let st = common::run(
+        name,
+        &["protocol.method=static", "protocol.g=0.5", "pile.l0=200"],
+    );
+    assert_eq!(st.particles.len(), 6767);
+    check_invariants(&st, name);
+    let rep = st.summary.static_solver.as_ref().expect("static report");
+    assert!(
+        rep.min_eigenvalue_over_k > 0.0,
+        "stable final state {rep:?}"
+    );
+    let g = 0.5;
+    let p = &st.particles;
+    let top = p.iter().map(|q| q.row).max().unwrap();
+    let lowest = p.iter().filter(|q| !q.fixed).map(|q| q.row).min().unwrap();
+    for cut in lowest..top {
+        let above = |i: usize| p[i].row > cut;
+        let weight: f64 = p.iter().filter(|q| q.row > cut).map(|q| q.mass * g).sum();
+        let carried: f64 = st
+            .contacts
+            .iter()
+            .filter(|c| c.j >= 0)
+            .map(|c| match (above(c.i), above(c.j as usize)) {
+                (true, false) => c.fz,
+                (false, true) => -c.fz,
+                _ => 0.0,
+            })
+            .sum();
+        let err = (carried - weight).abs() / weight;
+        assert!(
+            err < 1e-8,
+            "row cut {cut}: {carried} N against weight {weight} N ({err:e})"
+        );
+    }
+}

@@ -1,0 +1,310 @@
+//! The stiffness as a sparse symmetric matrix and its Cholesky factor (faer's supernodal /
+//! simplicial LLᵀ after an approximate-minimum-degree ordering).
+//!
+//! Why a general sparse Cholesky: the profile (skyline) Cholesky this replaces costs N·b²
+//! with a bandwidth b ∝ √N, i.e. ∝ N², and did not finish a 27 000-particle pile in 300 s;
+//! a fill-reducing ordering of the planar contact graph costs about N^1.5 and factors it in
+//! a fraction of a second. The pattern (every pair of the Verlet list, so contacts opening
+//! and closing never change it) is fixed between neighbour-list rebuilds, so the ordering
+//! and symbolic factorisation are computed once per pattern and reused by every Newton
+//! iterate, shift and Lanczos solve on it. Sequential (`Par::Seq`) and a fixed ordering:
+//! the same matrix gives the same bits.
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
+    SymbolicCholeskyRaw, SymmetricOrdering,
+};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, MatMut, Par, Side, Spec};
+
+/// Lower triangle of a symmetric n×n matrix in compressed columns; every column starts
+/// with its diagonal, rows sorted.
+#[derive(Debug, Clone)]
+pub struct SymMatrix {
+    n: usize,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    pub vals: Vec<f64>,
+}
+
+impl SymMatrix {
+    /// Pattern from the diagonal plus the (row, column) pairs `entries` (either order,
+    /// repeats allowed).
+    pub fn new(n: usize, entries: impl IntoIterator<Item = (usize, usize)>) -> SymMatrix {
+        let mut cols: Vec<Vec<usize>> = (0..n).map(|j| vec![j]).collect();
+        for (a, b) in entries {
+            let (i, j) = (a.max(b), a.min(b));
+            cols[j].push(i);
+        }
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for c in &mut cols {
+            c.sort_unstable();
+            c.dedup();
+            row_idx.extend_from_slice(c);
+            col_ptr.push(row_idx.len());
+        }
+        let vals = vec![0.0; row_idx.len()];
+        SymMatrix {
+            n,
+            col_ptr,
+            row_idx,
+            vals,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    pub fn clear(&mut self) {
+        self.vals.fill(0.0);
+    }
+
+    /// Add v to entry (a, b) of the symmetric matrix (stored once, in the lower triangle).
+    /// The entry must be in the pattern.
+    #[inline]
+    pub fn add(&mut self, a: usize, b: usize, v: f64) {
+        let (i, j) = if a >= b { (a, b) } else { (b, a) };
+        let (s, e) = (self.col_ptr[j], self.col_ptr[j + 1]);
+        let k = match self.row_idx[s..e].binary_search(&i) {
+            Ok(k) => s + k,
+            Err(_) => unreachable!("entry ({i}, {j}) outside the stiffness pattern"),
+        };
+        self.vals[k] += v;
+    }
+
+    pub fn diag(&self, i: usize) -> f64 {
+        self.vals[self.col_ptr[i]]
+    }
+
+    /// y = A x for the symmetric matrix.
+    pub fn matvec(&self, x: &[f64], y: &mut [f64]) {
+        y.fill(0.0);
+        for j in 0..self.n {
+            let (s, e) = (self.col_ptr[j], self.col_ptr[j + 1]);
+            y[j] += self.vals[s] * x[j];
+            let mut acc = 0.0;
+            for k in s + 1..e {
+                let (i, a) = (self.row_idx[k], self.vals[k]);
+                y[i] += a * x[j];
+                acc += a * x[i];
+            }
+            y[j] += acc;
+        }
+    }
+
+    fn symbolic(&self) -> SymbolicSparseColMatRef<'_, usize> {
+        SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx)
+    }
+}
+
+/// Cholesky factor of A + shift·I for matrices of one pattern: the fill-reducing ordering
+/// and symbolic factorisation are kept until `reset` (a new pattern).
+#[derive(Default)]
+pub struct Factor {
+    symbolic: Option<SymbolicCholesky<usize>>,
+    l_vals: Vec<f64>,
+    shifted: Vec<f64>,
+    /// Factorisations (numeric; `failed` of them not positive definite) and orderings
+    /// (symbolic) done, for the cost notes.
+    pub numeric: u64,
+    pub failed: u64,
+    pub symbolic_count: u64,
+}
+
+impl Factor {
+    /// Forget the symbolic factorisation (the pattern changed).
+    pub fn reset(&mut self) {
+        self.symbolic = None;
+        self.l_vals.clear();
+    }
+
+    /// Factor A + shift·I. Fails when it is not (numerically) positive definite: a pivot
+    /// not positive, or below 1e-13 of its diagonal (rounding on a singular matrix), the
+    /// skyline's criterion.
+    pub fn factor(&mut self, a: &SymMatrix, shift: f64) -> bool {
+        if a.n == 0 {
+            return true;
+        }
+        if self.symbolic.is_none() {
+            let sym = factorize_symbolic_cholesky(
+                a.symbolic(),
+                Side::Lower,
+                SymmetricOrdering::Amd,
+                CholeskySymbolicParams::default(),
+            );
+            let Ok(sym) = sym else { return false };
+            self.l_vals = vec![0.0; sym.len_val()];
+            self.symbolic = Some(sym);
+            self.symbolic_count += 1;
+        }
+        let Some(sym) = self.symbolic.as_ref() else {
+            return false;
+        };
+        self.shifted.clear();
+        self.shifted.extend_from_slice(&a.vals);
+        for j in 0..a.n {
+            self.shifted[a.col_ptr[j]] += shift;
+        }
+        let mat = SparseColMatRef::new(a.symbolic(), &self.shifted);
+        let params = Spec::default();
+        let mut mem = MemBuffer::new(sym.factorize_numeric_llt_scratch::<f64>(Par::Seq, params));
+        self.numeric += 1;
+        let ok = sym
+            .factorize_numeric_llt(
+                &mut self.l_vals,
+                mat,
+                Side::Lower,
+                LltRegularization::default(),
+                Par::Seq,
+                MemStack::new(&mut mem),
+                params,
+            )
+            .is_ok();
+        let clear = ok && self.pivots_clear(&self.shifted, a);
+        if !clear {
+            self.failed += 1;
+        }
+        clear
+    }
+
+    /// Every squared pivot L_ii² above 1e-13 of its (shifted) diagonal entry.
+    fn pivots_clear(&self, shifted: &[f64], a: &SymMatrix) -> bool {
+        let Some(sym) = self.symbolic.as_ref() else {
+            return false;
+        };
+        let fwd: Vec<usize> = match sym.perm() {
+            Some(p) => p.arrays().0.to_vec(),
+            None => (0..a.n).collect(),
+        };
+        let ok = |i: usize, l: f64| {
+            let aii = shifted[a.col_ptr[fwd[i]]];
+            let s = l * l;
+            s.is_finite() && s > 1e-13 * aii.abs().max(f64::MIN_POSITIVE)
+        };
+        match sym.raw() {
+            SymbolicCholeskyRaw::Simplicial(s) => {
+                let cp = s.col_ptr();
+                (0..a.n).all(|i| ok(i, self.l_vals[cp[i]]))
+            }
+            SymbolicCholeskyRaw::Supernodal(s) => {
+                let lref = faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef::new(
+                    s,
+                    &self.l_vals,
+                );
+                (0..s.n_supernodes()).all(|k| {
+                    let node = lref.supernode(k);
+                    let (start, m) = (node.start(), node.val());
+                    (0..m.ncols()).all(|c| ok(start + c, m[(c, c)]))
+                })
+            }
+        }
+    }
+
+    /// Solve (A + shift·I) x = b in place with the last successful factorisation.
+    pub fn solve(&self, b: &mut [f64]) {
+        let Some(sym) = self.symbolic.as_ref() else {
+            return;
+        };
+        if b.is_empty() {
+            return;
+        }
+        let n = b.len();
+        let mut mem = MemBuffer::new(sym.solve_in_place_scratch::<f64>(1, Par::Seq));
+        let l = LltRef::new(sym, &self.l_vals);
+        l.solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(b, n, 1),
+            Par::Seq,
+            MemStack::new(&mut mem),
+        );
+    }
+
+    /// Order of the factored matrix (0 before the first factorisation).
+    pub fn len(&self) -> usize {
+        self.symbolic.as_ref().map_or(0, |s| s.nrows())
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Entries of L (cost diagnostics).
+    pub fn stored(&self) -> usize {
+        self.l_vals.len()
+    }
+}
+
+/// Dot product with eight independent accumulators, so that it vectorises. The summation
+/// order is fixed, so results are bit-reproducible.
+#[inline]
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut s = [0.0f64; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..8 {
+            s[l] += x[l] * y[l];
+        }
+    }
+    let mut t = ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]));
+    for (x, y) in ra.iter().zip(rb) {
+        t += x * y;
+    }
+    t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A banded SPD matrix: factor, solve (x recovered to rounding), and refuse a shift
+    /// that makes it indefinite.
+    #[test]
+    fn factor_and_solve_a_banded_spd_matrix() {
+        let n = 7;
+        let pattern =
+            (0..n).flat_map(|i: usize| (1..=2).filter(move |&o| i >= o).map(move |o| (i, i - o)));
+        let mut a = SymMatrix::new(n, pattern);
+        for i in 0..n {
+            a.add(i, i, 4.0 + i as f64);
+            if i >= 1 {
+                a.add(i, i - 1, -1.0);
+            }
+            if i >= 2 {
+                a.add(i - 2, i, 0.5);
+            }
+        }
+        let x: Vec<f64> = (0..n).map(|i| 1.0 + i as f64).collect();
+        let mut b = vec![0.0; n];
+        a.matvec(&x, &mut b);
+        // Row 3 of A x by hand: 0.5·x1 − x2 + 7·x3 − x4 + 0.5·x5.
+        assert!((b[3] - (0.5 * 2.0 - 3.0 + 7.0 * 4.0 - 5.0 + 0.5 * 6.0)).abs() < 1e-12);
+        let mut f = Factor::default();
+        assert!(f.factor(&a, 0.0));
+        f.solve(&mut b);
+        for (u, v) in b.iter().zip(&x) {
+            assert!((u - v).abs() < 1e-12);
+        }
+        assert!(!f.factor(&a, -20.0));
+        // Singular to rounding, pivot² = 1e-15 of the diagonal but positive: refused, as
+        // the skyline did (faer alone would accept it).
+        let mut s = SymMatrix::new(2, [(1, 0)]);
+        s.add(0, 0, 1.0);
+        s.add(1, 0, 1.0);
+        s.add(1, 1, 1.0 + 1e-15);
+        let mut g = Factor::default();
+        assert!(!g.factor(&s, 0.0));
+        assert!(g.factor(&s, 1e-6));
+    }
+}
