@@ -13,7 +13,34 @@ pub fn charts(r: &BenchReport) -> Vec<(String, String)> {
     stability_chart(r, &mut out);
     peers_chart(r, &mut out);
     scaling_chart(r, &mut out);
+    time_to_static_chart(r, &mut out);
     out
+}
+
+/// Time to static against pile size, log-log, one series per engine: measured runs that
+/// reached the static state only (sizes not run are in `skipped`, counted in the title).
+fn time_to_static_chart(r: &BenchReport, out: &mut Vec<(String, String)>) {
+    let not_run = r
+        .skipped
+        .iter()
+        .filter(|s| s.starts_with("time to static"))
+        .count();
+    let title = format!(
+        "Time to static, 30° bumpy piles at g = 0.5 (measured points only; {not_run} engine-size pairs not run, see skipped)"
+    );
+    let mut ch = Chart::new(&title, "particles", "wall time to static (s)").log(true, true);
+    let mut lanes: Vec<&str> = r.time_to_static.iter().map(|t| t.engine.as_str()).collect();
+    lanes.dedup();
+    for lane in lanes {
+        let pts = r
+            .time_to_static
+            .iter()
+            .filter(|t| t.engine == lane && t.converged)
+            .map(|t| (t.particles as f64, t.wall_seconds))
+            .collect();
+        ch = ch.with(Series::new(lane, pts));
+    }
+    out.push(("time_to_static.svg".into(), ch.svg()));
 }
 
 /// The head-on collision: each error against force evaluations and against wall time.
@@ -297,6 +324,22 @@ pub fn summary_text(r: &BenchReport) -> String {
             sc.particles, sc.ns_per_atom_step, sc.bytes_per_particle
         );
     }
+    let lines: Vec<String> = r
+        .time_to_static
+        .iter()
+        .map(|t| {
+            let state = if t.converged { "static" } else { "not static" };
+            format!(
+                "  {:<14} L0 = {:>4} {:>7} particles {:>9.3} s {state}",
+                t.engine, t.l0, t.particles, t.wall_seconds
+            )
+        })
+        .collect();
+    let _ = writeln!(
+        s,
+        "time to static against pile size (g = 0.5):\n{}",
+        lines.join("\n")
+    );
     for k in &r.skipped {
         let _ = writeln!(s, "skipped: {k}");
     }

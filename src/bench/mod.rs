@@ -22,7 +22,7 @@ pub use charts::{charts, summary_text};
 pub use machine::Machine;
 pub use pareto::{cheapest_for, pareto, ParetoRow};
 pub use peers::{peers, static_speed, PeerRow, StaticSpeedRow};
-pub use scaling::{scaling, ScalingRow};
+pub use scaling::{scaling, time_to_static, ScalingRow, TimeToStaticRow};
 pub use stability::{stability, StabilityRow};
 
 use crate::error::Result;
@@ -62,6 +62,8 @@ pub struct BenchReport {
     pub peers: Vec<PeerRow>,
     pub scaling: Vec<ScalingRow>,
     pub static_speed: Vec<StaticSpeedRow>,
+    /// Time to static against pile size (quasi-static solver, native MD, peers).
+    pub time_to_static: Vec<TimeToStaticRow>,
     pub skipped: Vec<String>,
 }
 
@@ -150,6 +152,8 @@ pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
     }
     let peers = peers(&peer_scenes, &opts.engines, &mut skipped);
     let scaling = scaling(opts.quick);
+    let (time_to_static, not_run) = time_to_static(opts.quick, &opts.engines);
+    skipped.extend(not_run);
     let speed_scene = if opts.quick {
         "fig1b_bumpy30_L1_20"
     } else {
@@ -174,6 +178,7 @@ pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
         peers,
         scaling,
         static_speed,
+        time_to_static,
         skipped,
     };
     let mut files: Vec<(String, Vec<u8>)> = vec![
@@ -185,6 +190,7 @@ pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
         ("peers.csv".into(), csv_of(&report.peers)),
         ("scaling.csv".into(), csv_of(&report.scaling)),
         ("static_speed.csv".into(), csv_of(&report.static_speed)),
+        ("time_to_static.csv".into(), csv_of(&report.time_to_static)),
         (
             "bench.json".into(),
             serde_json::to_vec_pretty(&report).unwrap_or_default(),

@@ -51,3 +51,120 @@ pub fn scaling(quick: bool) -> Vec<ScalingRow> {
     }
     rows
 }
+
+/// Time to static of one engine at one pile size.
+#[derive(Debug, Clone, Serialize)]
+pub struct TimeToStaticRow {
+    /// "native static", "native md" or a peer's name (MD).
+    pub engine: String,
+    pub l0: usize,
+    pub particles: usize,
+    pub wall_seconds: f64,
+    pub converged: bool,
+    pub note: String,
+}
+
+/// Pile sizes of the time-to-static chart (30° bumpy piles): about 10², 4·10², 1.7·10³,
+/// 6.8·10³, 2.7·10⁴ and 1.1·10⁵ particles.
+const L0S: [usize; 6] = [25, 50, 100, 200, 400, 800];
+/// Gravity of the chart's piles: small enough that the 30° pile does not buckle on the
+/// path up to L0 = 200 (at 9.81 it buckles from L0 = 200, at g ≈ 3.7).
+const CHART_G: f64 = 0.5;
+
+/// Time to static against pile size for the quasi-static solver, native MD and LAMMPS
+/// when it is in `engines` and installed (the other peers are slower MD of the same model,
+/// timed per step in `peers`). Each engine goes up in size until a run takes more
+/// than `budget` seconds; the larger sizes are not run and are listed in the returned
+/// `not_run` (never extrapolated). `--quick`: the two smallest sizes, a 20 s budget.
+pub fn time_to_static(quick: bool, engines: &[String]) -> (Vec<TimeToStaticRow>, Vec<String>) {
+    let (sizes, budget) = if quick {
+        (&L0S[..2], 20.0)
+    } else {
+        (&L0S[..], 120.0)
+    };
+    let mut rows = Vec::new();
+    let mut not_run = Vec::new();
+    let mut lanes: Vec<String> = vec!["native static".into(), "native md".into()];
+    lanes.extend(
+        crate::engines::all()
+            .iter()
+            .filter(|e| e.name() == "lammps" && engines.iter().any(|w| w == e.name()))
+            .filter(|e| e.version(None).is_some())
+            .map(|e| e.name().to_string()),
+    );
+    for lane in &lanes {
+        // Quick: a peer on the smallest pile only.
+        let sizes = if quick && !lane.starts_with("native") {
+            &sizes[..1]
+        } else {
+            sizes
+        };
+        if sizes.len() < L0S.len() {
+            let rest: Vec<String> = L0S[sizes.len()..].iter().map(|l| l.to_string()).collect();
+            not_run.push(format!(
+                "time to static, {lane}, L0 = {}: not run (--quick)",
+                rest.join(", ")
+            ));
+        }
+        for (k, &l0) in sizes.iter().enumerate() {
+            let Some(row) = time_one(lane, l0, budget) else {
+                not_run.push(format!(
+                    "time to static, {lane}, L0 = {l0}: the scene could not be built"
+                ));
+                continue;
+            };
+            let over = row.wall_seconds > budget || !row.converged;
+            rows.push(row);
+            if over {
+                for &l in &sizes[k + 1..] {
+                    not_run.push(format!(
+                        "time to static, {lane}, L0 = {l}: not run (L0 = {l0} took over the {budget:.0} s budget or did not reach the static state)"
+                    ));
+                }
+                break;
+            }
+        }
+    }
+    (rows, not_run)
+}
+
+/// One timed run of `lane` on the 30° bumpy pile of base length `l0` at `CHART_G`.
+fn time_one(lane: &str, l0: usize, budget: f64) -> Option<TimeToStaticRow> {
+    let method = if lane == "native static" {
+        "static"
+    } else {
+        "md"
+    };
+    let text = format!(
+        "[pile]\nslope = 30\nl0 = {l0}\nbase = \"bumpy\"\n[protocol]\ng = {CHART_G}\nmethod = \"{method}\"\n"
+    );
+    let scene = Scene::from_toml_str(&text, "bench", &[]).ok()?;
+    let particles = crate::scene::build::initial_state(&scene).ok()?.len();
+    let t0 = Instant::now();
+    let outcome = if lane.starts_with("native") {
+        crate::run::run(&scene, &crate::run::RunOptions::default())
+    } else {
+        let engine = crate::engines::all()
+            .into_iter()
+            .find(|e| e.name() == lane)?;
+        let opts = crate::engines::PeerOptions {
+            // A peer past four budgets is stopped: its point is then not plotted.
+            time_limit: std::time::Duration::from_secs_f64(4.0 * budget),
+            ..Default::default()
+        };
+        engine.run(&engine.adapt(&scene), &opts)
+    };
+    let wall_seconds = t0.elapsed().as_secs_f64();
+    let (converged, note) = match &outcome {
+        Ok(r) => (r.summary.converged, r.summary.converged_by.clone()),
+        Err(e) => (false, e.to_string()),
+    };
+    Some(TimeToStaticRow {
+        engine: lane.into(),
+        l0,
+        particles,
+        wall_seconds,
+        converged,
+        note,
+    })
+}
