@@ -327,8 +327,12 @@ fn factor_shifted(sys: &mut System) -> (f64, bool) {
     // on a singular stiffness; compressed contacts lower eigenvalues by at most f/r, about
     // the largest overlap/d0 (≈ 1e-2) times k.
     // Start near the shift that worked last time (the spectrum moves little between
-    // iterates): each failed try costs a partial factorisation.
+    // iterates), above any shift already known to fail on this same stiffness: each failed
+    // try costs a factorisation.
     let mut shift = (sys.last_shift * 0.01).max(1e-10 * sys.k_ref());
+    while sys.known_to_fail(shift) {
+        shift *= 10.0;
+    }
     loop {
         if sys.factor_shift(shift) || shift > 1e6 * sys.k_ref() {
             sys.last_shift = shift;

@@ -57,6 +57,11 @@ pub struct System {
     /// that the same stiffness is never factored twice).
     pub a_version: u64,
     pub l_version: u64,
+    /// (assembly, shift) of the last shifted factorisation that `l` holds.
+    l_shifted: Option<(u64, f64)>,
+    /// Largest shift known not to make assembly `.0` positive definite (0 = unshifted), so
+    /// that no failed factorisation is ever repeated.
+    pub failed: Option<(u64, f64)>,
 }
 
 impl System {
@@ -102,6 +107,8 @@ impl System {
             last_shift: 0.0,
             a_version: 0,
             l_version: u64::MAX,
+            l_shifted: None,
+            failed: None,
         };
         s.rebuild_pattern();
         s
@@ -153,19 +160,42 @@ impl System {
         if self.l_version == self.a_version {
             return true;
         }
+        if self.known_to_fail(0.0) {
+            return false;
+        }
         if self.l.factor(&self.a, 0.0) {
             self.l_version = self.a_version;
+            self.l_shifted = None;
             true
         } else {
             self.l_version = u64::MAX;
+            self.l_shifted = None;
+            self.failed = Some((self.a_version, 0.0));
             false
         }
     }
 
+    /// The assembled stiffness plus `shift`·I is known not to be positive definite.
+    pub fn known_to_fail(&self, shift: f64) -> bool {
+        self.failed
+            .is_some_and(|(v, s)| v == self.a_version && shift <= s)
+    }
+
     /// Factor the assembled stiffness plus shift·I (the unshifted factor is lost).
     pub fn factor_shift(&mut self, shift: f64) -> bool {
+        if self.l_shifted == Some((self.a_version, shift)) {
+            return true;
+        }
+        if self.known_to_fail(shift) {
+            return false;
+        }
         self.l_version = u64::MAX;
-        self.l.factor(&self.a, shift)
+        let ok = self.l.factor(&self.a, shift);
+        self.l_shifted = ok.then_some((self.a_version, shift));
+        if !ok {
+            self.failed = Some((self.a_version, shift));
+        }
+        ok
     }
 
     /// Move every degree of freedom by `alpha · d`.
