@@ -52,6 +52,8 @@ fn quick_bench_measures_stability_limits_as_theory_says() {
         "accuracy_pareto.csv",
         "accuracy_pile_pareto.svg",
         "scaling.csv",
+        "time_to_static.csv",
+        "time_to_static.svg",
         "stability.svg",
         "accuracy_collision_eps_vs_evals.svg",
         "bench.json",
