@@ -10,6 +10,7 @@
 
 pub mod claims;
 pub mod ensemble;
+pub mod ffric;
 pub mod fig1;
 pub mod fig2;
 pub mod fig3;
@@ -64,7 +65,7 @@ pub struct FigureOptions {
 
 /// Figure families, in the order of the paper.
 pub const FAMILIES: &[&str] = &[
-    "fig1", "fnet", "fphi", "figt", "fig2", "fig3", "fdis", "fdis2", "fdis3", "consts",
+    "fig1", "fnet", "fphi", "figt", "fig2", "fig3", "fdis", "fdis2", "fdis3", "ffric", "consts",
 ];
 
 /// Embedded reference scenes (name → TOML text).
@@ -393,6 +394,7 @@ pub fn run(opts: &FigureOptions, out: &Path) -> Result<String> {
             "fdis" => ensemble::fdis(&ctx),
             "fdis2" => ensemble::fdis2(&ctx),
             "fdis3" => ensemble::fdis3(&ctx),
+            "ffric" => ffric::ffric(&ctx),
             _ => claims::constants(&ctx)
                 .and_then(|_| structure::particle_counts(&ctx))
                 .and_then(|_| structure::g_over_k(&ctx)),

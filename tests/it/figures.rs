@@ -84,7 +84,7 @@ fn figures_quick() {
         check_csv(&out.join(format!("{p}.csv")));
     }
     check_svg(&out.join("fig1a-g981.svg"));
-    for p in ["fnet-class", "fig2-class"] {
+    for p in ["fnet-class", "fig2-class", "ffric-a", "ffric-b", "ffric-c"] {
         check_svg(&out.join(format!("{p}.svg")));
         check_csv(&out.join(format!("{p}.csv")));
     }
@@ -100,6 +100,14 @@ fn figures_quick() {
             .unwrap_or_else(|| panic!("claim {id} missing"))
             .clone()
     };
+    // The friction family (ours): both claims carry a static-state number (NaN if not static).
+    for id in ["ffric_flat_dip", "ffric_bumpy_no_dip"] {
+        let (m, holds) = get(id);
+        assert!(
+            m.is_finite() && holds != "not measured",
+            "{id}: {m} {holds}"
+        );
+    }
     // Every claim is evaluated; quick-size ones say so instead of passing.
     for (id, (_, holds)) in &c {
         assert!(
