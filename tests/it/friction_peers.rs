@@ -5,8 +5,8 @@
 //!
 //! The impact decks are built from the adapters' own lines (the law's variables, the
 //! `pair_coeff` / `pair_style` and the wall of `pilestress export` of a frictional scene),
-//! so they test the tangential fragments the pile decks use. YADE refuses friction (see
-//! src/engines/yade/mod.rs). The native solver's frictional piles are compared with
+//! so they test the tangential fragments the pile decks use. YADE's frictional law is
+//! checked on a sliding impact and on the pile against the native solver. The native solver's frictional piles are compared with
 //! LAMMPS's at the end.
 //!
 //! Impact analytics (wall at rest, disc of mass m, radius r, inertia I = f m d², the
@@ -89,7 +89,12 @@ fn result(out: &str) -> [f64; 3] {
 
 fn run(bin: &Path, args: &[&str], deck: &str, what: &str) -> [f64; 3] {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("in.impact"), deck).unwrap();
+    // The deck's name is the last argument ending in ".py" (YADE runs only .py scripts), else in.impact.
+    let name = args
+        .iter()
+        .rfind(|a| a.ends_with(".py"))
+        .unwrap_or(&"in.impact");
+    std::fs::write(dir.path().join(name), deck).unwrap();
     let out = Command::new(bin)
         .args(args)
         .current_dir(dir.path())
@@ -441,6 +446,143 @@ fn native_frictional_piles_match_lammps() {
             dft / scale < NATIVE_VS_LAMMPS,
             "{what}: f_t differs by {:.3e}",
             dft / scale
+        );
+    }
+}
+
+/// Vertical force the fixed base carries over the weight of the mobile particles, minus 1.
+fn base_balance(r: &ResultSet, g: f64) -> f64 {
+    let p = &r.particles;
+    let w: f64 = p.iter().filter(|q| !q.fixed).map(|q| q.mass * g).sum();
+    let mut f = 0.0;
+    for c in r.contacts.iter().filter(|c| c.j >= 0) {
+        let (fi, fj) = (p[c.i].fixed, p[c.j as usize].fixed);
+        if fi && !fj {
+            f -= c.fz; // on the mobile j: −(force on i)
+        } else if fj && !fi {
+            f += c.fz;
+        }
+    }
+    f / w - 1.0
+}
+
+/// YADE's frictional law (`Law2_ScGeom_LudingPhys_Basic`, frictionAngle = atan(mu), ks =
+/// kt; README "Tangential models") on the bumpy 30° pile L1 = 19 at g = 0.1, mu = 0.5,
+/// sphere inertia, against the native solver (LAMMPS's `linear_history`), leapfrog both.
+#[test]
+fn yade_frictional_pile_against_the_native_solver() {
+    let Some(bin) = peer("yade", "yade", pilestress::engines::yade::ENV_VAR) else {
+        return;
+    };
+    let mu = 0.5;
+    let sc = pilestress::engines::yade::Yade.adapt(&scene(
+        "bumpy",
+        22,
+        &friction(mu, "sphere", 1.67e3, false),
+    ));
+    let nat =
+        pilestress::solver::run(&sc, &pilestress::solver::RunOptions::default()).expect("native");
+    assert!(nat.summary.converged, "native not static");
+    let y = run_pile(&pilestress::engines::yade::Yade, &bin, &sc);
+    let (m, n) = mobilisation(&y, mu);
+    let (ds, at) = crate::common::stress_deviation(&nat, &y);
+    let (only_n, only_y, df) = crate::common::contact_deviation(&nat, &y);
+    let (bn, by) = (base_balance(&nat, 0.1), base_balance(&y, 0.1));
+    println!("YADE: {} steps, largest |f_t|/(mu f_n) = {m:.6}, {n} sliding; native vs YADE per-particle stress {ds:.3e} of the largest (particle {at}), normal force {df:.3e}, network only native {only_n}, only YADE {only_y}; base force / weight − 1: native {bn:.2e}, YADE {by:.2e}", y.summary.steps);
+    // Invariants of any static state, whatever the tangential model: the base carries the
+    // weight (measured 7e-13 and 5e-12: the static test's residual 1e-6 m g per particle
+    // leaves imbalances of opposite signs that cancel in the sum), no contact beyond Coulomb.
+    assert!(
+        by.abs() < 1e-9 && bn.abs() < 1e-9,
+        "base balance {bn:e} {by:e}"
+    );
+    assert!(
+        m <= 1.0 + 1e-9,
+        "a YADE contact beyond the Coulomb limit: {m}"
+    );
+    assert!(m > 0.05, "friction is not engaged in YADE ({m})");
+    assert_eq!((only_n, only_y), (0, 0), "networks differ");
+    assert!(
+        ds > YADE_BAND.0 && ds < YADE_BAND.1,
+        "native vs YADE {ds:.3e}, expected in {YADE_BAND:?}"
+    );
+}
+
+/// Measured band of native vs YADE (per particle, of the largest stress), a factor 3 about
+/// the 1.79e-4 measured (YADE 2023.02a): the models differ (YADE's incremental spring has
+/// no tangential dashpot and its Coulomb limit is on |F_n| unclipped), so the frictional
+/// static states differ, as LAMMPS and LIGGGHTS do (1.8e-4 at mu = 0.5); frictionless
+/// piles agree to 1e-9.
+const YADE_BAND: (f64, f64) = (1.79e-4 / 3.0, 1.79e-4 * 3.0);
+
+/// A YADE sphere (the scene's K, KT, MU_F, INERTIA_F lines of the adapter's params.py, no
+/// dashpot) sliding over a fixed sphere 1e5 times larger (a wall to a normal tilt of
+/// x/R_wall ≤ 1e-6 over the contact), with the frictional driver's law; prints vx, vz, ω_y.
+fn yade_impact(bin: &Path, sc: &Scene, vt: f64, vn: f64) -> [f64; 3] {
+    let deck = pilestress::engines::yade::deck(sc).expect("yade deck");
+    let params = &deck.iter().find(|(n, _)| *n == "params.py").unwrap().1;
+    let mut s = String::from("import math\n");
+    s += &lines(
+        params,
+        &["K = ", "MU_F = ", "KT = ", "INERTIA_F = ", "DT = "],
+    );
+    s += &format!(
+        "M, R, RB, VT, VN = {M:e}, {:e}, {:e}, {vt:e}, {vn:e}\n",
+        0.5 * D,
+        0.5e5 * D
+    );
+    s += "mat = O.materials.append(LudingMat(k1=K, kp=K * (1.0 + 1e-6), kc=0.0, ks=KT, PhiF=1.0, G0=0.0, frictionAngle=math.atan(MU_F), density=1.0))
+O.bodies.append(sphere((0, 0, -RB), RB, material=mat, fixed=True))
+b = sphere((0, 0, R + 2 * VN * DT), R, material=mat)
+O.bodies.append(b)
+b.state.mass = M
+b.state.inertia = Vector3(1, 1, 1) * (INERTIA_F * M * 4 * R * R)
+b.state.blockedDOFs = 'yXZ'
+b.state.vel = Vector3(VT, 0, -VN)
+O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb()]), InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_LudingMat_LudingMat_LudingPhys()], [Law2_ScGeom_LudingPhys_Basic()]), NewtonIntegrator(damping=0)]
+O.dt = DT
+O.run(int(4 * math.pi * math.sqrt(M / K) / DT), True)
+print('RESULT %r %r %r' % (b.state.vel[0], b.state.vel[2], b.state.angVel[1]))
+";
+    run(bin, &["-n", "-x", "impact.py"], &s, "YADE impact")
+}
+
+/// Gross sliding in YADE's frictional law, no dashpots (e_n = 1): |f_s| = mu |F_n| at every
+/// step, so Δv_t = −mu ∫F_n dt / m = −mu (1 + e_n) v_n = −2 mu v_n, whatever the tangential
+/// spring (it only sets when the slip starts, here at the first step: kt v_t dt > mu k v_n dt)
+/// and whatever the inertia. (With YADE's normal dashpot the force pulls at the end, F_n < 0,
+/// and the limit mu |F_n| still opposes the slip: measured 1.0020 × the clipped result at
+/// e_n = 0.95, which is why the impact is undamped.) The spin is the impulse's with a lever a
+/// little shorter than r (r − δ/2).
+#[test]
+fn yade_sliding_impact_matches_the_analytic_result() {
+    let Some(bin) = peer("yade", "yade", pilestress::engines::yade::ENV_VAR) else {
+        return;
+    };
+    let (vt, vn, mu) = (0.3, 0.1, 0.1);
+    for inertia in ["disc", "sphere"] {
+        let sc = scene("bumpy", 4, &friction(mu, inertia, 0.0, false));
+        let r = yade_impact(&bin, &sc, vt, vn);
+        let en = r[1] / vn;
+        let ratio = (r[0] - vt) / (-mu * (1.0 + en) * vn);
+        let f = if inertia == "disc" { 0.125 } else { 0.1 };
+        let spin = r[2] / ((vt - r[0]) * M * (0.5 * D) / (f * M * D * D));
+        println!("YADE {inertia}: sliding: e_n = {en:.8}, Δv_t/(−mu(1+e_n)v_n) − 1 = {:.3e}, spin / rigid-lever spin − 1 = {:.3e}", ratio - 1.0, spin - 1.0);
+        // e_n = 1 to the time step's error (LAMMPS's undamped impact: 7.7e-5), the wall's
+        // curvature and the Luding plastic offset (1e-6 δ) being far smaller.
+        assert!((en - 1.0).abs() < 2e-4, "YADE {inertia}: e_n = {en}");
+        // Sliding throughout, the impulses are in the ratio mu to the normal tilt (≤ 1e-6)
+        // and the step's discretisation of the two integrals (the same steps): 1e-4.
+        assert!(
+            (ratio - 1.0).abs() < 1e-4,
+            "YADE {inertia}: sliding ratio {ratio}"
+        );
+        // The inertia set is the scene's (the other one is 20 % off); the lever r − δ/2
+        // makes the spin short by the mean δ/(2r), at most δ_max/(2r) = v_n sqrt(m/k)/d.
+        let short = vn * (M / sc.material.k()).sqrt() / D;
+        assert!(
+            spin < 1.0 && spin > 1.0 - short,
+            "YADE {inertia}: spin ratio {spin} (δ_max/2r = {short:.3e})"
         );
     }
 }

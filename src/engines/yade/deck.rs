@@ -23,7 +23,14 @@ pub fn deck(scene: &Scene) -> Result<Vec<(&'static str, String)>> {
     super::check_exportable(scene)?;
     let init = build::initial_state(scene)?;
     Ok(vec![
-        (DRIVER_FILE, DRIVER.to_string()),
+        (
+            DRIVER_FILE,
+            if scene.friction.is_off() {
+                DRIVER.to_string()
+            } else {
+                super::friction::driver(DRIVER)
+            },
+        ),
         (PARAMS_FILE, params(scene, &init)),
         (INITIAL_FILE, initial_csv(&init)),
         (SCENE_FILE, scene.to_toml()),
@@ -108,6 +115,7 @@ pub fn params(scene: &Scene, init: &InitialState) -> String {
             num(h.delta_ref)
         );
     }
+    py.push_str(&super::friction::params(scene, mat.k()));
     let _ = writeln!(py, "D0 = {}  # reference diameter (m)", num(mat.d0));
     let _ = writeln!(
         py,

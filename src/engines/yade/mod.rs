@@ -26,6 +26,7 @@
 //! `bodyStressTensors()`, a cross-check) and `status.json` (written last).
 
 mod deck;
+mod friction;
 mod parse;
 
 pub use deck::{deck, initial_csv, params, DRIVER, DRIVER_FILE, PARAMS_FILE};
@@ -35,6 +36,7 @@ use super::process::{self, tail_lines, WorkDir};
 use super::{assemble, Binary, Engine, PeerOptions, PeerState};
 use crate::error::{Error, Result};
 use crate::io::{write_file_atomic, ResultSet};
+use crate::model::law::Normal;
 use crate::scene::build::{self, InitialState};
 use crate::scene::{IntegratorKind, Scene};
 use std::path::{Path, PathBuf};
@@ -99,17 +101,21 @@ pub fn check_exportable(scene: &Scene) -> Result<()> {
                     .into(),
         });
     }
-    if !scene.friction.is_off() {
+    if !scene.friction.is_off()
+        && !matches!(
+            crate::scene::build::contact_law(scene).normal,
+            Normal::Linear(_)
+        )
+    {
         return Err(Error::SceneKey {
             path: origin.into(),
             key: "friction.mu".into(),
-            message: "is not supported by the YADE adapter yet: its law (Law2_ScGeom_LudingPhys_Basic) carries \
-                      friction with its own tangential model (an incremental shear force, not LAMMPS's \
-                      linear_history displacement), which has not been measured against it, and the driver's \
-                      flat floor and static test are frictionless; compare friction in lammps and liggghts"
+            message: "with the Hertz law is not supported by the YADE adapter: its frictional law \
+                      (Law2_ScGeom_LudingPhys_Basic with frictionAngle > 0) is linear"
                 .into(),
         });
     }
+    friction::check(scene)?;
     Ok(())
 }
 

@@ -319,7 +319,7 @@ fn contacts_of(
             let reff = crate::model::law::reff(0.5 * parts[i].d, 0.5 * parts[j].d);
             dev.law = dev.law.max((law.normal_force(c.pen, vn, reff) - fn_).abs());
             dev.fmax = dev.fmax.max(fn_.abs());
-            contacts.push(Contact {
+            let mut contact = Contact {
                 i,
                 j: j as i64,
                 nx: c.nx,
@@ -330,7 +330,14 @@ fn contacts_of(
                 fz: c.fz,
                 ft: 0.0,
                 sliding: false,
-            });
+            };
+            if !scene.friction.is_off() {
+                crate::engines::lammps_family::friction::set_tangential(
+                    &mut contact,
+                    scene.friction.mu,
+                );
+            }
+            contacts.push(contact);
         }
     }
     Ok((contacts, dev))
@@ -338,6 +345,7 @@ fn contacts_of(
 
 /// The notes of a YADE result: the mapping, the script's notes and the cross-checks.
 fn notes_of(
+    scene: &Scene,
     init: &InitialState,
     status: &StatusY,
     dev: &Deviations,
@@ -345,7 +353,16 @@ fn notes_of(
 ) -> Vec<String> {
     let mut notes = vec![format!(
         "YADE NewtonIntegrator (leapfrog, damping 0); LudingMat + Law2_ScGeom_LudingPhys_Basic \
-         (k1 = k, G0 = mu, kp = k(1+1e-6), kc = 0, frictionAngle = 0){}",
+         (k1 = k, G0 = mu, kp = k(1+1e-6), kc = 0, {}){}",
+        if scene.friction.is_off() {
+            "frictionAngle = 0".to_string()
+        } else {
+            format!(
+                "frictionAngle = atan({}), ks = kt, spheres rotating about y with I = {} m d^2",
+                scene.friction.mu,
+                scene.friction.inertia.factor()
+            )
+        },
         if init.walls.bottom.is_some() {
             "; flat floor as a script force"
         } else {
@@ -400,7 +417,7 @@ pub fn parse_outputs(scene: &Scene, init: &InitialState, out: &Path) -> Result<O
         .read("body_stress.csv")
         .ok()
         .map(|text| body_stress_deviation(init, &parts, &contacts, &text));
-    let notes = notes_of(init, &status, &dev, body_stress);
+    let notes = notes_of(scene, init, &status, &dev, body_stress);
     let state = PeerState {
         x: parts.iter().map(|p| p.x).collect(),
         z: parts.iter().map(|p| p.z).collect(),
