@@ -34,7 +34,7 @@
 //! operations on every CPU, and the pile's bits do not depend on `--isa` or `--threads`.
 
 use crate::integrate::rotation::{ContactModes, Spin};
-use crate::model::law::{ContactLaw, NormalLaw, Visit};
+use crate::model::law::{reff, reff_wall, ContactLaw, NormalLaw, Visit};
 use crate::model::{ParticleInfo, Particles, Walls, WALL_BOTTOM};
 use crate::neighbor::NeighborList;
 use crate::observe::{self, Contact};
@@ -218,14 +218,6 @@ impl Friction {
     }
 }
 
-/// The scene's normal law at one contact: the only call of it on the frictional path.
-/// `reff` is the contact's effective radius r_i r_j/(r_i + r_j) (r for the wall), which a
-/// law of the overlap's geometry (Hertz) needs.
-#[inline(always)]
-fn normal<L: NormalLaw>(law: &L, delta: f64, vn: f64, reff: f64) -> f64 {
-    law.force(delta, vn, reff)
-}
-
 /// A pair's geometry: n from i to j, overlap, normal and tangential relative velocities.
 #[derive(Debug, Clone, Copy)]
 struct Geometry {
@@ -236,27 +228,18 @@ struct Geometry {
     vt: f64,
 }
 
-/// Geometry of pair (i, j), None when it does not touch.
+/// Geometry of pair (i, j), None when it does not touch: the normal part is
+/// `observe::pair_touch`'s, the tangential one adds the surfaces' rotation.
 #[inline]
 fn pair_geometry(p: &Particles, omega: &[f64], i: usize, j: usize) -> Option<Geometry> {
-    let dx = p.x[j] - p.x[i];
-    let dz = p.z[j] - p.z[i];
-    let reach = p.radius[i] + p.radius[j];
-    let r2 = dx * dx + dz * dz;
-    if r2 >= reach * reach {
-        return None;
-    }
-    let r = r2.sqrt();
-    let (nx, nz) = (dx / r, dz / r);
-    let (dvx, dvz) = (p.vx[j] - p.vx[i], p.vz[j] - p.vz[i]);
-    let vn = dvx * nx + dvz * nz;
+    let t = observe::pair_touch(p, i, j)?;
     // (v_i − v_j)·t with t = (−n_z, n_x), plus the surfaces' rotation.
-    let vt = dvx * nz - dvz * nx + (p.radius[i] * omega[i] + p.radius[j] * omega[j]);
+    let vt = t.dvx * t.nz - t.dvz * t.nx + (p.radius[i] * omega[i] + p.radius[j] * omega[j]);
     Some(Geometry {
-        nx,
-        nz,
-        delta: reach - r,
-        vn,
+        nx: t.nx,
+        nz: t.nz,
+        delta: t.delta,
+        vn: t.vn,
         vt,
     })
 }
@@ -272,10 +255,6 @@ fn wall_geometry(p: &Particles, omega: &[f64], i: usize, zw: f64) -> Option<Geom
         vn: p.vz[i],
         vt: p.vx[i] + p.radius[i] * omega[i],
     })
-}
-
-fn reff(p: &Particles, i: usize, j: usize) -> f64 {
-    p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j])
 }
 
 /// The force evaluation for the concrete law.
@@ -310,7 +289,7 @@ impl Visit for Pass<'_> {
                 (fr.xi[q], fr.slid[q]) = (0.0, false);
                 continue;
             };
-            let fnorm = normal(&law, c.delta, c.vn, reff(p, i, j));
+            let fnorm = law.force(c.delta, c.vn, reff(p.radius[i], p.radius[j]));
             let o = fr.tangential(fr.xi[q], fnorm, c.vt, dt);
             (fr.xi[q], fr.slid[q]) = (o.xi, o.slid);
             // Force on i: −f_n n + f_t t.
@@ -329,7 +308,7 @@ impl Visit for Pass<'_> {
                 (fr.wall_xi[i], fr.wall_slid[i]) = (0.0, false);
                 continue;
             };
-            let fnorm = normal(&law, c.delta, c.vn, p.radius[i]);
+            let fnorm = law.force(c.delta, c.vn, reff_wall(p.radius[i]));
             let o = fr.tangential(fr.wall_xi[i], fnorm, c.vt, dt);
             (fr.wall_xi[i], fr.wall_slid[i]) = (o.xi, o.slid);
             p.fx[i] += o.ft;
@@ -375,7 +354,7 @@ impl Visit for Observe<'_> {
         let mut pair = |i: usize, j: usize| {
             if let Some(c) = pair_geometry(p, omega, i, j) {
                 let (xi, slid) = fr.history_of(i as u32, j as u32);
-                let fnorm = normal(&law, c.delta, c.vn, reff(p, i, j));
+                let fnorm = law.force(c.delta, c.vn, reff(p.radius[i], p.radius[j]));
                 let o = fr.tangential(xi, fnorm, c.vt, 0.0);
                 out.push(contact(i, j as i64, &c, &o, slid));
             }
@@ -384,7 +363,7 @@ impl Visit for Observe<'_> {
         if let Some(zw) = walls.bottom {
             for i in p.first_mobile..p.len() {
                 if let Some(c) = wall_geometry(p, omega, i, zw) {
-                    let fnorm = normal(&law, c.delta, c.vn, p.radius[i]);
+                    let fnorm = law.force(c.delta, c.vn, reff_wall(p.radius[i]));
                     let o = fr.tangential(fr.wall_xi[i], fnorm, c.vt, 0.0);
                     let mut w = contact(i, WALL_BOTTOM, &c, &o, fr.wall_slid[i]);
                     // n = (0, −1): the normal force on i is +f_n along z, f_t along x.

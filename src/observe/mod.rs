@@ -105,6 +105,40 @@ pub struct Scale {
     pub g: f64,
 }
 
+/// Where two particles touch: n from i to j, the overlap, the relative velocity v_j − v_i
+/// and its normal part. One place for the frictionless observation and the frictional pass.
+pub(crate) struct Touch {
+    pub nx: f64,
+    pub nz: f64,
+    pub delta: f64,
+    pub dvx: f64,
+    pub dvz: f64,
+    pub vn: f64,
+}
+
+/// The touch of pair (i, j), None when it does not touch.
+#[inline]
+pub(crate) fn pair_touch(p: &Particles, i: usize, j: usize) -> Option<Touch> {
+    let dx = p.x[j] - p.x[i];
+    let dz = p.z[j] - p.z[i];
+    let reach = p.radius[i] + p.radius[j];
+    let r2 = dx * dx + dz * dz;
+    if r2 >= reach * reach {
+        return None;
+    }
+    let r = r2.sqrt();
+    let (nx, nz) = (dx / r, dz / r);
+    let (dvx, dvz) = (p.vx[j] - p.vx[i], p.vz[j] - p.vz[i]);
+    Some(Touch {
+        nx,
+        nz,
+        delta: reach - r,
+        dvx,
+        dvz,
+        vn: dvx * nx + dvz * nz,
+    })
+}
+
 /// Contacts with positive overlap of the current state, with forces from the law.
 pub fn contacts(
     p: &Particles,
@@ -115,24 +149,20 @@ pub fn contacts(
 ) -> Vec<Contact> {
     let mut out = Vec::new();
     let mut push_pair = |i: usize, j: usize| {
-        let dx = p.x[j] - p.x[i];
-        let dz = p.z[j] - p.z[i];
-        let reach = p.radius[i] + p.radius[j];
-        let r2 = dx * dx + dz * dz;
-        if r2 >= reach * reach {
+        let Some(Touch {
+            nx, nz, delta, vn, ..
+        }) = pair_touch(p, i, j)
+        else {
             return;
-        }
-        let r = r2.sqrt();
-        let (nx, nz) = (dx / r, dz / r);
-        let vn = (p.vx[j] - p.vx[i]) * nx + (p.vz[j] - p.vz[i]) * nz;
+        };
         let reff = crate::model::law::reff(p.radius[i], p.radius[j]);
-        let f = law.normal_force(reach - r, vn, reff);
+        let f = law.normal_force(delta, vn, reff);
         out.push(Contact {
             i,
             j: j as i64,
             nx,
             nz,
-            overlap: reach - r,
+            overlap: delta,
             fn_: f,
             fx: -f * nx,
             fz: -f * nz,
