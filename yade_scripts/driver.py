@@ -70,6 +70,9 @@ MOBILE = [i for i in range(N) if not FIXED[i]]
 R = [0.5 * float(r["d"]) for r in rows]  # current radii (they change during growth)
 
 HERTZ = "KN" in globals()
+# Frictional scenes (params.py defines MU_F, KT, INERTIA_F): the Luding law with frictionAngle =
+# atan(MU_F) and ks = KT, spheres rotating about y with I = INERTIA_F m d^2.
+FRICTION = "MU_F" in globals()
 
 
 def normal_force(pen, vn, reff):
@@ -91,8 +94,8 @@ if HERTZ:
         FrictMat(young=1.5 * KN, poisson=0.0, frictionAngle=0.0, density=1.0, label="pile"))
 else:
     mat = O.materials.append(
-        LudingMat(k1=K, kp=K * (1.0 + EPS_KP), kc=0.0, ks=K, PhiF=1.0, G0=MU,
-                  frictionAngle=0.0, density=1.0, label="pile"))
+        LudingMat(k1=K, kp=K * (1.0 + EPS_KP), kc=0.0, ks=KT if FRICTION else K, PhiF=1.0, G0=MU,
+                  frictionAngle=math.atan(MU_F) if FRICTION else 0.0, density=1.0, label="pile"))
 for i, r in enumerate(rows):
     b = sphere((float(r["x"]), 0.0, float(r["z"])), R[i], material=mat, fixed=FIXED[i])
     bid = O.bodies.append(b)
@@ -100,7 +103,11 @@ for i, r in enumerate(rows):
         fail("body id %d for particle %d" % (bid, i))
     b.state.mass = float(r["mass"])
     if not FIXED[i]:
-        b.state.blockedDOFs = "xyXYZ" if XHELD[i] else "yXYZ"
+        if FRICTION:
+            b.state.blockedDOFs = "xyXZ" if XHELD[i] else "yXZ"
+            b.state.inertia = Vector3(1.0, 1.0, 1.0) * (INERTIA_F * b.state.mass * 4.0 * R[i] * R[i])
+        else:
+            b.state.blockedDOFs = "xyXYZ" if XHELD[i] else "yXYZ"
     b.state.vel = Vector3(0.0, 0.0, 0.0)
 
 newton = NewtonIntegrator(damping=0.0, gravity=(0.0, 0.0, 0.0))
@@ -161,7 +168,11 @@ O.dt = DT
 def current_contacts():
     """Contacts at the current positions and velocities, computed here with pilestress's
     law from YADE's state (pairs: every potential interaction, which the collider keeps
-    for all pairs that can touch). Used by the static test; rows as in contacts.csv."""
+    for all pairs that can touch). Used by the static test; rows as in contacts.csv.
+    With friction the tangential forces live in YADE's history: its own forces of the last
+    step are read instead."""
+    if FRICTION:
+        return yade_forces() + floor_contacts()
     out = []
     for I in O.interactions.all(False):
         i, j = I.id1, I.id2
@@ -206,6 +217,12 @@ def yade_contacts():
     after = [(tuple(O.bodies[i].state.pos), tuple(O.bodies[i].state.vel)) for i in range(N)]
     if before != after:
         notes.append("the final force evaluation changed positions or velocities")
+    return yade_forces() + floor_contacts()
+
+
+def yade_forces():
+    """YADE's contact forces of the last step (f on id1 = -(normal + shear force), normal
+    id1 -> id2), without the floor."""
     out = []
     for I in O.interactions:
         if not I.isReal or (FIXED[I.id1] and FIXED[I.id2]):
@@ -215,8 +232,10 @@ def yade_contacts():
             continue
         n = I.geom.normal
         F = I.phys.normalForce  # force on id2
+        if FRICTION:
+            F = F + I.phys.shearForce
         out.append((I.id1, I.id2, n[0], n[1], n[2], pen, -F[0], -F[1], -F[2]))
-    return out + floor_contacts()
+    return out
 
 
 def with_side_walls(contacts):

@@ -23,14 +23,7 @@ pub fn deck(scene: &Scene) -> Result<Vec<(&'static str, String)>> {
     super::check_exportable(scene)?;
     let init = build::initial_state(scene)?;
     Ok(vec![
-        (
-            DRIVER_FILE,
-            if scene.friction.is_off() {
-                DRIVER.to_string()
-            } else {
-                super::friction::driver(DRIVER)
-            },
-        ),
+        (DRIVER_FILE, DRIVER.to_string()),
         (PARAMS_FILE, params(scene, &init)),
         (INITIAL_FILE, initial_csv(&init)),
         (SCENE_FILE, scene.to_toml()),
