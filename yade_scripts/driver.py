@@ -314,6 +314,9 @@ class Detector:
         for i in MOBILE:
             s = O.bodies[i].state
             ke += 0.5 * s.mass * (s.vel[0] * s.vel[0] + s.vel[2] * s.vel[2])
+            if FRICTION:
+                # the rotation counts, as in the native and LAMMPS criteria: 1/2 I w_y^2
+                ke += 0.5 * s.inertia[1] * s.angVel[1] * s.angVel[1]
         fx = [0.0] * N
         fz = [0.0] * N
         for (i, j, nx, nz, ov, cfx, cfz) in c2:
@@ -413,11 +416,12 @@ def write_atomic(name, text):
 
 
 os.makedirs(OUT, exist_ok=True)
-lines = ["id,x,y,z,vx,vy,vz,mass,d"]
+lines = ["id,x,y,z,vx,vy,vz,mass,d" + (",wy" if FRICTION else "")]
 for i in range(N):
     s = O.bodies[i].state
+    spin = (s.angVel[1],) if FRICTION else ()
     lines.append(",".join([str(i)] + [repr(float(v)) for v in
-                 (s.pos[0], s.pos[1], s.pos[2], s.vel[0], s.vel[1], s.vel[2], s.mass, 2.0 * O.bodies[i].shape.radius)]))
+                 (s.pos[0], s.pos[1], s.pos[2], s.vel[0], s.vel[1], s.vel[2], s.mass, 2.0 * O.bodies[i].shape.radius) + spin]))
 write_atomic("particles.csv", "\n".join(lines) + "\n")
 lines = ["id1,id2,nx,ny,nz,pen,fx,fy,fz"]
 for c in contacts:

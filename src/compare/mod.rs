@@ -19,6 +19,7 @@ mod checks;
 pub mod fields;
 mod inputs;
 mod metrics;
+pub mod models;
 pub mod report;
 pub mod sensitivity;
 pub mod tolerance;
@@ -72,6 +73,7 @@ pub fn compare_labeled(
         },
         m => m,
     };
+    let (rule, model_forced, mode) = model_rule(a, la, b, tol, mode);
     let effective;
     let tol = if matches!(mode, Mode::InvariantsOnly { .. }) && tol.per_particle {
         effective = tolerance::ToleranceSet {
@@ -132,7 +134,13 @@ pub fn compare_labeled(
         .filter(|c| c.applied && !c.passed)
         .map(|c| c.name.clone())
         .collect();
-    let (verdict, verdict_reason) = checks::verdict(&failed, &mode, tol);
+    let (mut verdict, mut verdict_reason) = checks::verdict(&failed, &mode, tol);
+    let mut failed = failed;
+    let deviation = models::deviation(&stress, &rows);
+    if model_forced {
+        (verdict, verdict_reason) =
+            models::judge(&rule, deviation, verdict, verdict_reason, &mut failed);
+    }
     Ok(Comparison {
         scene: s.scene.clone(),
         n_particles: a.particles.len(),
@@ -156,7 +164,38 @@ pub fn compare_labeled(
         failed,
         verdict,
         verdict_reason,
+        model: rule,
+        deviation,
     })
+}
+
+/// The known model differences of `a`'s and `b`'s engines on their scene (`models`), and
+/// whether they change the compared state: then the per-particle verdict moves onto the
+/// measured band (reported, never hidden by a tolerance) and the checks judge invariants.
+fn model_rule(
+    a: &ResultSet,
+    la: &str,
+    b: &ResultSet,
+    tol: &ToleranceSet,
+    mode: Mode,
+) -> (models::PairRule, bool, Mode) {
+    let rule = Scene::from_toml_str(&a.scene_toml, &format!("{la}/scene.toml"), &[])
+        .map(|sc| {
+            let step = tol.fixed_step.then_some(a.summary.steps);
+            models::rule(&a.summary.engine, &b.summary.engine, &sc, step)
+        })
+        .unwrap_or_default();
+    let forced = rule.changes_state(tol.fixed_step);
+    let mode = match mode {
+        Mode::Full if forced => Mode::InvariantsOnly {
+            reason: format!(
+                "model difference ({}): the per-particle deviation is the models', not judged by the tolerance set",
+                rule.names()
+            ),
+        },
+        m => m,
+    };
+    (rule, forced, mode)
 }
 
 /// Options of `pilestress compare`.

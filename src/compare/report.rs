@@ -16,6 +16,7 @@ fn g(x: f64) -> String {
 pub fn render(c: &Comparison) -> String {
     let mut o = String::new();
     header(&mut o, c);
+    model_differences(&mut o, c);
     well_posedness(&mut o, c);
     invariants(&mut o, c);
     stress(&mut o, c);
@@ -264,6 +265,50 @@ fn network(o: &mut String, c: &Comparison) {
         g(f.max_rel),
         f.worst_rel.as_ref().map(|x| x.to_string()).unwrap_or_else(|| "-".into()),
         f.rel_floor
+    );
+}
+
+/// The known model differences of the two engines on this scene (`models`), each with its
+/// reason, the deviation they leave and the band it is held to.
+fn model_differences(o: &mut String, c: &Comparison) {
+    if c.model.differences.is_empty() {
+        return;
+    }
+    let fixed = c.tolerance.fixed_step;
+    let _ = writeln!(
+        o,
+        "\nKnown model differences ({} vs {}){}",
+        c.a.engine,
+        c.b.engine,
+        if c.model.changes_state(fixed) {
+            ": they change the state compared, so the per-particle deviation is reported as theirs"
+        } else {
+            ": dynamics only, the static states compared are not affected"
+        }
+    );
+    for d in &c.model.differences {
+        let _ = writeln!(
+            o,
+            "  - {}: {}{} — {}",
+            d.engine,
+            d.name,
+            if d.dynamics_only {
+                " (dynamics only)"
+            } else {
+                ""
+            },
+            d.reason
+        );
+    }
+    let _ = writeln!(
+        o,
+        "  per-particle deviation: {} of the largest stress; {}",
+        g(c.deviation),
+        match &c.model.band {
+            _ if !c.model.changes_state(fixed) => "judged by the tolerance set below".into(),
+            Some(b) => format!("band [{}, {}] ({})", g(b.low), g(b.high), b.how),
+            None => "no band measured for this scene, pair and protocol: not judged".into(),
+        }
     );
 }
 

@@ -24,6 +24,10 @@ pub enum Verdict {
     /// Agreement on the invariants and row statistics; the per-particle state was not
     /// compared (see `Comparison::mode` for the reason).
     AgreeOnInvariantsOnly,
+    /// A known model difference (`models`): the invariants agree and the per-particle
+    /// deviation is the models' (within its measured band, or unjudged where none was
+    /// measured). Not a failure, and not an agreement either.
+    ModelDifference,
     Disagree,
 }
 
@@ -32,6 +36,7 @@ impl Verdict {
         match self {
             Verdict::Agree => "AGREE",
             Verdict::AgreeOnInvariantsOnly => "AGREE ON INVARIANTS ONLY",
+            Verdict::ModelDifference => "MODEL DIFFERENCE",
             Verdict::Disagree => "DISAGREE",
         }
     }
@@ -215,6 +220,13 @@ pub struct Comparison {
     pub failed: Vec<String>,
     pub verdict: Verdict,
     pub verdict_reason: String,
+    /// The known model differences of the two engines on this scene (empty when both run
+    /// the reference model), with the measured band if any.
+    #[serde(default)]
+    pub model: super::models::PairRule,
+    /// max |Δσ| over particles and components / max |σ| of either side.
+    #[serde(default)]
+    pub deviation: f64,
 }
 
 impl Comparison {

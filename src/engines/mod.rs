@@ -211,6 +211,9 @@ pub struct PeerState {
     pub wall_seconds: f64,
     pub engine_version: String,
     pub notes: Vec<String>,
+    /// Angular velocity per particle (rad/s, pilestress's sign), where the peer's output
+    /// has it (frictional runs); empty otherwise.
+    pub omega: Vec<f64>,
 }
 
 /// Parse the output a run of `engine` left in `dir` into its final state
@@ -260,6 +263,7 @@ pub fn assemble(
             fz: fz[i],
         })
         .collect();
+    let omega = st.omega;
     let end = RunEnd {
         engine: engine.to_string(),
         engine_version: st.engine_version,
@@ -271,7 +275,11 @@ pub fn assemble(
         wall_seconds: st.wall_seconds,
         notes: st.notes,
     };
-    ResultSet::assemble(scene, scene_file, &init.geometry, records, contacts, end)
+    let mut res = ResultSet::assemble(scene, scene_file, &init.geometry, records, contacts, end);
+    if omega.len() == init.len() {
+        res.omega = omega;
+    }
+    res
 }
 
 pub use crate::observe::bottom_wall_contact;

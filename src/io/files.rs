@@ -1,7 +1,10 @@
 //! Reading and writing result directories: every number checked finite on the way out,
 //! every file named with its line on the way in, the directory swapped in atomically.
 
-use super::{formats, ContactRow, FrictionContactRow, Kind, Out, ResultSet, Summary};
+use super::{
+    formats, ContactRow, FrictionContactRow, FrictionParticleRow, Kind, OmegaCell, Out, ResultSet,
+    Summary,
+};
 use crate::error::{Error, Result};
 use crate::observe::{Contact, ParticleRecord, StressRecord};
 use serde::{Deserialize, Serialize};
@@ -93,8 +96,20 @@ impl ResultSet {
         } else {
             csv_bytes(self.contacts.iter().map(ContactRow::from))
         };
+        // The spin column only for a frictional result that has it (a frictionless one keeps
+        // the paper's columns, byte for byte).
+        let particles = if self.frictional && self.omega.len() == self.particles.len() {
+            csv_bytes(
+                self.particles
+                    .iter()
+                    .zip(&self.omega)
+                    .map(|(p, w)| FrictionParticleRow::new(p, *w)),
+            )
+        } else {
+            csv_bytes(&self.particles)
+        };
         let files = vec![
-            ("particles.csv", csv_bytes(&self.particles)),
+            ("particles.csv", particles),
             ("contacts.csv", contacts),
             ("stress.csv", csv_bytes(&self.stress)),
             ("summary.json", summary),
@@ -145,6 +160,7 @@ impl ResultSet {
         let particles: Vec<ParticleRecord> = read_csv(&pp)?;
         let rows: Vec<FrictionContactRow> = read_csv(&cp)?;
         let frictional = csv_has_column(&cp, "ft")?;
+        let omega = read_omega(&pp)?;
         let stress: Vec<StressRecord> = read_csv(&spath)?;
         let sp = dir.join("summary.json");
         let bytes = std::fs::read(&sp).map_err(|source| Error::Read {
@@ -173,6 +189,7 @@ impl ResultSet {
             }
             if ![p.x, p.z, p.d, p.mass, p.fx, p.fz]
                 .iter()
+                .chain(omega.get(n))
                 .all(|v| v.is_finite())
             {
                 return Err(at(&pp, n, format!("particle {n}: a value is not finite")));
@@ -249,8 +266,20 @@ impl ResultSet {
             summary,
             scene_toml,
             frictional,
+            omega,
         })
     }
+}
+
+/// The `omega` column of a particles.csv that has one (a frictional result), else empty.
+fn read_omega(path: &Path) -> Result<Vec<f64>> {
+    if !csv_has_column(path, "omega")? {
+        return Ok(Vec::new());
+    }
+    Ok(read_csv::<OmegaCell>(path)?
+        .into_iter()
+        .map(|c| c.omega)
+        .collect())
 }
 
 /// Read a text file; text that is not UTF-8 is an error naming the file and the line.

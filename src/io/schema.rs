@@ -357,6 +357,52 @@ pub struct ResultSet {
     pub scene_toml: String,
     /// The scene has friction: contacts.csv carries `ft` and `sliding`.
     pub frictional: bool,
+    /// Angular velocity per particle (rad/s, about the axis out of the x–z plane, sign as
+    /// in the frictional pass: the slip at the bottom wall is v_x + r ω), when the engine
+    /// reported it; empty otherwise. Only a frictional result writes it (particles.csv's
+    /// `omega` column), so frictionless outputs keep their bytes.
+    pub omega: Vec<f64>,
+}
+
+/// A row of `particles.csv` of a frictional result that holds the spin: the paper's
+/// columns, then `omega` (rad/s).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrictionParticleRow {
+    pub id: usize,
+    pub row: usize,
+    pub index: usize,
+    pub x: f64,
+    pub z: f64,
+    pub d: f64,
+    pub mass: f64,
+    pub fixed: bool,
+    pub fx: f64,
+    pub fz: f64,
+    pub omega: f64,
+}
+
+impl FrictionParticleRow {
+    pub fn new(p: &ParticleRecord, omega: f64) -> Self {
+        FrictionParticleRow {
+            id: p.id,
+            row: p.row,
+            index: p.index,
+            x: p.x,
+            z: p.z,
+            d: p.d,
+            mass: p.mass,
+            fixed: p.fixed,
+            fx: p.fx,
+            fz: p.fz,
+            omega,
+        }
+    }
+}
+
+/// The `omega` column alone, read from a particles.csv that has it.
+#[derive(Debug, Clone, Deserialize)]
+pub struct OmegaCell {
+    pub omega: f64,
 }
 
 impl ResultSet {
@@ -390,6 +436,7 @@ impl ResultSet {
             summary,
             scene_toml: scene.to_toml(),
             frictional: !scene.friction.is_off(),
+            omega: Vec::new(),
         }
     }
 }

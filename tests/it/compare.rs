@@ -456,3 +456,97 @@ fn cli_exit_codes_and_compare_json() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("identical-protocol"));
 }
+
+/// The pinned result of `engine` for `scene`.
+fn pinned_dir(engine: &str, scene: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("reference")
+        .join(engine)
+        .join(scene)
+}
+
+fn compare_cli(a: &Path, b: &Path) -> (Option<i32>, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_pilestress"))
+        .arg("compare")
+        .arg(a)
+        .arg(b)
+        .output()
+        .unwrap();
+    (o.status.code(), String::from_utf8_lossy(&o.stdout).into())
+}
+
+/// `compare` of two engines whose models differ names the differences from the two
+/// summaries' engines and the scene: on the frictional pile LAMMPS against LIGGGHTS and
+/// YADE (pinned static states) is a MODEL DIFFERENCE within the band measured for the pair
+/// (1.78e-4 and 1.79e-4 of the largest stress, compare::models), exit 0; on the Hertz pile
+/// the dashpot difference is named as dynamics only and the static states AGREE as usual.
+#[test]
+fn compare_names_the_known_model_differences() {
+    let fric = "fric_bumpy30_L1_19_mu_0_5";
+    let l = pinned_dir("lammps", fric);
+    for (peer, names) in [
+        (
+            "liggghts",
+            &[
+                "tangential history update",
+                "Coulomb truncation",
+                "lever arm",
+            ][..],
+        ),
+        (
+            "yade",
+            &["no tangential dashpot", "incremental shear force"][..],
+        ),
+    ] {
+        let (code, text) = compare_cli(&l, &pinned_dir(peer, fric));
+        assert_eq!(code, Some(0), "{text}");
+        assert!(
+            text.contains(&format!("Known model differences (lammps vs {peer})")),
+            "{text}"
+        );
+        for n in names {
+            assert!(text.contains(&format!("{peer}: {n}")), "{n}: {text}");
+        }
+        assert!(
+            text.contains("Verdict: MODEL DIFFERENCE — invariants agree")
+                && text.contains("within the band"),
+            "{text}"
+        );
+    }
+    let hertz = "hertz_bumpy60_L1_8_smallg";
+    let (code, text) = compare_cli(&pinned_dir("lammps", hertz), &pinned_dir("liggghts", hertz));
+    assert_eq!(code, Some(0), "{text}");
+    assert!(
+        text.contains("liggghts: Hertz dashpot (dynamics only)")
+            && text.contains("Verdict: AGREE —"),
+        "{text}"
+    );
+}
+
+/// The band has teeth: LAMMPS's frictional result relabelled as LIGGGHTS's (the same
+/// numbers, deviation 0) is outside the measured band of the model difference — an
+/// adapter whose difference vanished has changed its model — so it DISAGREEs, exit 2.
+#[test]
+fn a_vanished_model_difference_disagrees() {
+    let tmp = tempfile::tempdir().unwrap();
+    let src = pinned_dir("lammps", "fric_bumpy30_L1_19_mu_0_5");
+    let fake = tmp.path().join("fake");
+    std::fs::create_dir(&fake).unwrap();
+    for f in std::fs::read_dir(&src).unwrap() {
+        let p = f.unwrap().path();
+        std::fs::copy(&p, fake.join(p.file_name().unwrap())).unwrap();
+    }
+    let s = fake.join("summary.json");
+    let text = std::fs::read_to_string(&s).unwrap();
+    std::fs::write(
+        &s,
+        text.replace("\"engine\": \"lammps\"", "\"engine\": \"liggghts\""),
+    )
+    .unwrap();
+    let (code, text) = compare_cli(&src, &fake);
+    assert_eq!(code, Some(2), "{text}");
+    assert!(
+        text.contains("Verdict: DISAGREE") && text.contains("outside the band"),
+        "{text}"
+    );
+}

@@ -586,3 +586,82 @@ fn yade_sliding_impact_matches_the_analytic_result() {
         );
     }
 }
+
+/// The frictional validate scene (reference/scenes/fric_bumpy30_L1_19_mu_0_5).
+const FRIC: &str = "fric_bumpy30_L1_19_mu_0_5";
+
+/// The reference directory of an engine's pinned result of `FRIC`.
+fn pinned(engine: &str) -> ResultSet {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("reference")
+        .join(engine)
+        .join(FRIC);
+    ResultSet::read(&dir).unwrap_or_else(|e| panic!("{engine}: {e}"))
+}
+
+/// Well-posedness of the frictional pile per particle (the jitter test of validate): a
+/// 1e-12 m jitter of the start (seed 7) moves the static state by 5.4e-6 of the largest
+/// stress (measured), with the same network. A frictionless well-posed pile moves by
+/// ≤ 6e-9 of its row scale (compare::tolerance), so this state is a function of the path:
+/// the tangential springs keep what the jitter changed (kt × 1e-12 m against forces of
+/// k × ~1e-7 m). Band ×/÷ 3: above it the state would be chaotic, below it no longer path
+/// dependent; either way far from the 1.6e-10 of native against LAMMPS on the same path and
+/// the 1.8e-4 of LIGGGHTS's and YADE's tangential models, which is what makes those two
+/// comparisons meaningful. The measurement of validate (seeds 1, 2, 3) says the same.
+#[test]
+fn frictional_pile_is_path_dependent_under_a_jitter() {
+    let sc = crate::common::load(FRIC, &[]);
+    let jit = crate::common::load(FRIC, &["protocol.jitter=1e-12", "protocol.seed=7"]);
+    let opts = pilestress::solver::RunOptions::default();
+    let a = pilestress::solver::run(&sc, &opts).expect("native");
+    let b = pilestress::solver::run(&jit, &opts).expect("native, jittered");
+    assert!(a.summary.converged && b.summary.converged);
+    let (ds, at) = crate::common::stress_deviation(&a, &b);
+    let (only_a, only_b, _) = crate::common::contact_deviation(&a, &b);
+    println!("{FRIC}: jitter 1e-12 m (seed 7) moves the static state by {ds:.3e} of the largest stress (particle {at}); contacts only unjittered {only_a}, only jittered {only_b}");
+    assert_eq!((only_a, only_b), (0, 0), "the network changed");
+    assert!(
+        ds > 5.4e-6 / 3.0 && ds < 5.4e-6 * 3.0,
+        "jitter moved the state by {ds:.3e}"
+    );
+    let s = pilestress::compare::sensitivity::measure(&sc, 1e-12, &[1, 2, 3]).expect("measure");
+    assert!(!s.well_posed, "measured well-posed: {}", s.reason);
+}
+
+/// Without any peer: the native frictional pile against the pinned LAMMPS result (the same
+/// model and protocol: 1.6e-10 of the largest stress measured, 1e-8 allowed as
+/// `NATIVE_VS_LAMMPS`), and the pinned peers' spin column: LAMMPS's and YADE's dumps carry
+/// the angular velocity (LIGGGHTS's does not), immobile particles do not turn, and at rest
+/// the spin is tiny: |ω| r below 1e-9 of the speed √(g d0) a particle would reach falling one
+/// diameter (measured 1.1e-11 in LAMMPS, 9.6e-12 in YADE).
+#[test]
+fn native_frictional_pile_matches_pinned_lammps_and_pinned_spins_are_at_rest() {
+    let sc = crate::common::load(FRIC, &[]);
+    let nat =
+        pilestress::solver::run(&sc, &pilestress::solver::RunOptions::default()).expect("native");
+    let l = pinned("lammps");
+    let (ds, at) = crate::common::stress_deviation(&nat, &l);
+    let (only_n, only_l, _) = crate::common::contact_deviation(&nat, &l);
+    println!("{FRIC}: native vs pinned LAMMPS {ds:.3e} of the largest stress (particle {at})");
+    assert_eq!((only_n, only_l), (0, 0), "networks differ");
+    assert!(ds < NATIVE_VS_LAMMPS, "native vs pinned LAMMPS {ds:.3e}");
+    let v = (sc.protocol.g * sc.material.d0).sqrt();
+    for engine in ["lammps", "yade"] {
+        let r = pinned(engine);
+        assert_eq!(r.omega.len(), r.particles.len(), "{engine}: no spin column");
+        let most = r
+            .particles
+            .iter()
+            .zip(&r.omega)
+            .map(|(p, w)| {
+                if p.fixed {
+                    assert_eq!(*w, 0.0, "{engine}: immobile particle {} turns", p.id);
+                }
+                (w * 0.5 * p.d).abs() / v
+            })
+            .fold(0.0, f64::max);
+        println!("{engine}: largest |ω| r / √(g d0) at rest {most:.3e}");
+        assert!(most < 1e-9, "{engine}: spin {most:e} at rest");
+    }
+    assert!(pinned("liggghts").omega.is_empty());
+}

@@ -63,9 +63,10 @@ fn validate_quick_passes_and_writes_a_rendering_report() {
         "{md}"
     );
     // Every live peer is compared per particle at the fixed step after the ramp with the
-    // native run of its integrator, on each of the eight quick scenes (the buckled pile
-    // too: there the state at a fixed step is a function of the protocol), and the
-    // report names the protocol of every comparison.
+    // native run of its integrator, on each of the eight frictionless linear quick scenes
+    // (the buckled pile too: there the state at a fixed step is a function of the
+    // protocol), LAMMPS also on the Hertz pile, and the report names the protocol of every
+    // comparison.
     let fixed = format!(
         "fixed step {} (ramp + {})",
         10_000 + pilestress::report::validate::FIXED_STEPS_AFTER_RAMP,
@@ -82,7 +83,7 @@ fn validate_quick_passes_and_writes_a_rendering_report() {
         let agree = format!("{native} vs {e}: AGREE [{fixed}]");
         assert_eq!(
             stdout.matches(&agree).count(),
-            8,
+            if e == "lammps" { 9 } else { 8 },
             "{e}: not compared per particle at the fixed step on every scene:\n{stdout}"
         );
         assert!(
@@ -91,6 +92,7 @@ fn validate_quick_passes_and_writes_a_rendering_report() {
         );
     }
     assert!(md.contains("(static state): invariants only"), "{md}");
+    issue16_scenes(&stdout, &md);
 
     match chromium() {
         None => {
@@ -350,4 +352,71 @@ fn fixed_step_comparison_fails_a_different_start_or_step() {
         .find(|l| l.starts_with("Verdict"))
         .unwrap_or_default();
     assert!(failed.contains("same step"), "{text}");
+}
+
+/// The line of validate's stdout summary for `scene`.
+fn scene_line<'a>(stdout: &'a str, scene: &str) -> &'a str {
+    stdout
+        .lines()
+        .find(|l| l.starts_with(scene) && l.contains(" vs "))
+        .unwrap_or_else(|| panic!("no summary line for {scene}:\n{stdout}"))
+}
+
+/// Issue 16 in the quick set: the Hertz pile and the frictional pile on every engine.
+/// LAMMPS runs the same model: per particle at the fixed step (the frictional pile at
+/// 5000 + 1000) and against its pinned static state. LIGGGHTS and YADE differ in named ways:
+/// on the Hertz pile the dashpot only, so their static states are compared as usual; on the
+/// frictional pile the tangential model, reported as MODEL DIFFERENCE within the measured
+/// band, the differences named in the report. The frictional pile is not well-posed per
+/// particle (the jitter test), and the report says so with the number.
+fn issue16_scenes(stdout: &str, md: &str) {
+    let hertz = scene_line(stdout, "hertz_bumpy60_L1_8_smallg");
+    let fric = scene_line(stdout, "fric_bumpy30_L1_19_mu_0_5");
+    assert!(
+        fric.contains("native vs lammps (pinned): AGREE [static state]")
+            && fric.contains("native vs liggghts (pinned): MODEL DIFFERENCE [static state]")
+            && fric.contains("native (leapfrog) vs yade (pinned): MODEL DIFFERENCE [static state]")
+            && hertz.contains("native vs lammps (pinned): AGREE [static state]")
+            && hertz.contains("native vs liggghts (pinned): AGREE [static state]")
+            && hertz.contains("native (leapfrog) vs yade (pinned): AGREE [static state]"),
+        "{hertz}\n{fric}"
+    );
+    let live = |e: &str| stdout.contains(&format!("engine {e}:"));
+    let step = "[fixed step 6000 (ramp + 1000)]";
+    if live("lammps") {
+        assert!(
+            fric.contains(&format!(
+                "native (verlet, step 6000) vs lammps: AGREE {step}"
+            )),
+            "{fric}"
+        );
+    }
+    if live("liggghts") {
+        assert!(
+            fric.contains(&format!(
+                "native (verlet, step 6000) vs liggghts: MODEL DIFFERENCE {step}"
+            )) && hertz.contains("native vs liggghts: AGREE [static state]"),
+            "{hertz}\n{fric}"
+        );
+    }
+    if live("yade") {
+        assert!(
+            fric.contains(&format!(
+                "native (leapfrog, step 6000) vs yade: MODEL DIFFERENCE {step}"
+            )) && hertz.contains("native (leapfrog) vs yade: AGREE [static state]"),
+            "{hertz}\n{fric}"
+        );
+    }
+    assert!(
+        md.contains("## Model differences")
+            && md.contains("liggghts: tangential history update — ")
+            && md.contains("yade: no tangential dashpot — ")
+            && md.contains("liggghts: Hertz dashpot — "),
+        "{md}"
+    );
+    assert!(
+        md.contains("| fric_bumpy30_L1_19_mu_0_5 | 92 | no |")
+            && md.contains("A frictional static state depends on the path"),
+        "{md}"
+    );
 }

@@ -223,6 +223,7 @@ pub(crate) fn parse_state<D: Dialect>(
             ),
         ));
     }
+    let omega = spin(&atoms, init.len())?;
     let dump::AtomArrays {
         x,
         z,
@@ -244,8 +245,30 @@ pub(crate) fn parse_state<D: Dialect>(
         wall_seconds: 0.0,
         engine_version: String::new(),
         notes: Vec::new(),
+        omega,
     };
     Ok((st, atoms))
+}
+
+/// The spin per pilestress id from the atom dump's `omegaz` column (LAMMPS's frictional
+/// decks dump it; the x–y plane there is pilestress's x–z, and the slip at the bottom wall
+/// is v_x + r ω_z in both, so the sign carries over), or empty when the dump has none.
+fn spin(atoms: &Frame, n: usize) -> Result<Vec<f64>> {
+    let Ok(cols) = atoms.columns_of(&["id", "omegaz"]) else {
+        return Ok(Vec::new());
+    };
+    let mut w = vec![0.0; n];
+    for (k, r) in atoms.rows.iter().enumerate() {
+        let id = dump::as_index(r[cols[0]], atoms, k, "atom id")?;
+        let v = r[cols[1]];
+        if !v.is_finite() {
+            return Err(atoms.row_error(k, format!("atom {id}: omegaz is not finite")));
+        }
+        if (1..=n).contains(&id) {
+            w[id - 1] = v;
+        }
+    }
+    Ok(w)
 }
 
 /// The final state of a run from the files the deck wrote in `dir` (final dumps and

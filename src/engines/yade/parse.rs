@@ -23,6 +23,9 @@ struct ParticleRow {
     vz: f64,
     mass: f64,
     d: f64,
+    /// Angular velocity about y (rad/s): only the frictional driver writes it.
+    #[serde(default)]
+    wy: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -155,7 +158,10 @@ impl Reader<'_> {
         let parts: Vec<ParticleRow> = parse_csv(
             &self.out.join("particles.csv"),
             &self.read("particles.csv")?,
-            |p: &ParticleRow| all_finite(&[p.x, p.y, p.z, p.vx, p.vy, p.vz, p.mass, p.d]),
+            |p: &ParticleRow| {
+                all_finite(&[p.x, p.y, p.z, p.vx, p.vy, p.vz, p.mass, p.d])
+                    && p.wy.is_none_or(f64::is_finite)
+            },
         )?;
         if parts.len() != n {
             return Err(self.at(
@@ -436,6 +442,9 @@ pub fn parse_outputs(scene: &Scene, init: &InitialState, out: &Path) -> Result<O
         wall_seconds,
         engine_version: format!("yade {}", status.yade_version),
         notes,
+        // YADE's x–z plane turns about y: the slip at the floor is v_x − r ω_y, pilestress's
+        // v_x + r ω, so ω = −ω_y (0 − ω_y: a body at rest reads 0, not −0).
+        omega: parts.iter().filter_map(|p| p.wy.map(|w| 0.0 - w)).collect(),
     };
     Ok(Outputs {
         state,

@@ -34,6 +34,8 @@ fn deviation_class(p: &PairResult) -> &'static str {
         "dev-bad"
     } else if p.verdict == Verdict::AgreeOnInvariantsOnly.label() {
         "dev-inv"
+    } else if p.verdict == Verdict::ModelDifference.label() {
+        "dev-model"
     } else if p.max_stress_rel <= 1e-8 {
         "dev-1"
     } else if p.max_stress_rel <= 1e-5 {
@@ -50,6 +52,7 @@ pub(super) fn html(v: &Validation, sections: &[String], claims: Option<&str>) ->
     engines_section(&mut h, v);
     matrix(&mut h, v);
     summary(&mut h, v);
+    model_section(&mut h, v);
     analytic_section(&mut h, v);
     runs(&mut h, v);
     stability(&mut h, v);
@@ -69,7 +72,7 @@ th{background:#eee}td.num{text-align:right;font-variant-numeric:tabular-nums}\
 .pass{color:#070}.fail{color:#b00;font-weight:bold}.banner{font-size:1.15em;padding:.5em .8em;border-radius:4px;display:inline-block}\
 .banner.pass{background:#e3f4e3}.banner.fail{background:#fbe3e3}\
 nav ul{columns:2;margin:.3em 0}nav li{margin:.1em 0}\
-.dev-1{background:#b9e4c0}.dev-2{background:#f3ecb0}.dev-3{background:#f6c89a}.dev-bad{background:#ef9a9a;font-weight:bold}.dev-inv{background:#e0e0e0;color:#444}\
+.dev-1{background:#b9e4c0}.dev-2{background:#f3ecb0}.dev-3{background:#f6c89a}.dev-bad{background:#ef9a9a;font-weight:bold}.dev-inv{background:#e0e0e0;color:#444}.dev-model{background:#c9d8f5}\
 .legend span{display:inline-block;padding:1px 8px;margin-right:6px;border:1px solid #bbb;font-size:12px}\
 svg{margin:4px;vertical-align:top}section.scene{border-top:1px solid #ccc;margin-top:2em}\
 </style></head><body>");
@@ -96,7 +99,7 @@ svg{margin:4px;vertical-align:top}section.scene{border-top:1px solid #ccc;margin
 /// The contents.
 fn nav(h: &mut String, v: &Validation) {
     // Navigation.
-    h.push_str("<nav><h2>Contents</h2><ul><li><a href=\"#engines\">Engines</a></li><li><a href=\"#matrix\">Engine-pair matrix</a></li><li><a href=\"#summary\">Summary</a></li><li><a href=\"#analytic\">Analytic checks</a></li><li><a href=\"#runs\">Engine runs</a></li><li><a href=\"#stability\">Stability limits</a></li><li><a href=\"#accuracy\">Speed against accuracy</a></li><li><a href=\"#claims\">Paper claims</a></li><li><a href=\"#environment\">Environment</a></li></ul><p>Scenes:</p><ul>");
+    h.push_str("<nav><h2>Contents</h2><ul><li><a href=\"#engines\">Engines</a></li><li><a href=\"#matrix\">Engine-pair matrix</a></li><li><a href=\"#summary\">Summary</a></li><li><a href=\"#models\">Model differences</a></li><li><a href=\"#analytic\">Analytic checks</a></li><li><a href=\"#runs\">Engine runs</a></li><li><a href=\"#stability\">Stability limits</a></li><li><a href=\"#accuracy\">Speed against accuracy</a></li><li><a href=\"#claims\">Paper claims</a></li><li><a href=\"#environment\">Environment</a></li></ul><p>Scenes:</p><ul>");
     for s in &v.scenes {
         let _ = write!(
             h,
@@ -140,7 +143,7 @@ fn matrix(h: &mut String, v: &Validation) {
             }
         }
     }
-    h.push_str("<section id=\"matrix\"><h2>Engine-pair matrix: largest per-particle stress deviation</h2><p>Largest |Δσ| of a particle relative to its row's scale, per scene and engine pair.</p><p class=\"legend\"><span class=\"dev-1\">≤ 1e-8</span><span class=\"dev-2\">≤ 1e-5</span><span class=\"dev-3\">&gt; 1e-5, agrees</span><span class=\"dev-inv\">state not unique: invariants compared</span><span class=\"dev-bad\">disagrees</span></p><table><tr><th>scene</th>");
+    h.push_str("<section id=\"matrix\"><h2>Engine-pair matrix: largest per-particle stress deviation</h2><p>Largest |Δσ| of a particle relative to its row's scale, per scene and engine pair.</p><p class=\"legend\"><span class=\"dev-1\">≤ 1e-8</span><span class=\"dev-2\">≤ 1e-5</span><span class=\"dev-3\">&gt; 1e-5, agrees</span><span class=\"dev-inv\">state not unique: invariants compared</span><span class=\"dev-model\">known model difference (of the largest stress)</span><span class=\"dev-bad\">disagrees</span></p><table><tr><th>scene</th>");
     for n in &pair_names {
         let _ = write!(h, "<th>{}</th>", escape(n));
     }
@@ -154,6 +157,8 @@ fn matrix(h: &mut String, v: &Validation) {
                         format!("{:.1e} DISAGREE: {}", p.max_stress_rel, p.failed.join(", "))
                     } else if p.verdict == Verdict::AgreeOnInvariantsOnly.label() {
                         format!("invariants agree ({:.1e})", p.max_stress_rel)
+                    } else if p.verdict == Verdict::ModelDifference.label() {
+                        format!("{:.1e} model difference", p.deviation)
                     } else {
                         format!("{:.1e}", p.max_stress_rel)
                     };
@@ -171,6 +176,45 @@ fn matrix(h: &mut String, v: &Validation) {
         h.push_str("</tr>");
     }
     h.push_str("</table></section>");
+}
+
+/// The pairs of engines that run different models: deviation, verdict, the differences.
+fn model_section(h: &mut String, v: &Validation) {
+    let rows: Vec<Vec<String>> = v
+        .scenes
+        .iter()
+        .flat_map(|s| s.pairs.iter().map(move |p| (s, p)))
+        .filter(|(_, p)| !p.model_differences.is_empty())
+        .map(|(s, p)| {
+            vec![
+                format!("<a href=\"#{0}\">{0}</a>", escape(&s.scene)),
+                format!("{} vs {}", escape(&p.a), escape(&p.b)),
+                escape(&p.protocol),
+                format!("{:.2e}", p.deviation),
+                format!("<b>{}</b> — {}", escape(&p.verdict), escape(&p.reason)),
+                p.model_differences
+                    .iter()
+                    .map(|d| format!("<div>{}</div>", escape(d)))
+                    .collect(),
+            ]
+        })
+        .collect();
+    if rows.is_empty() {
+        return;
+    }
+    h.push_str("<section id=\"models\"><h2>Model differences</h2><p>Where a peer cannot run pilestress's model exactly, the difference is named with its reason. A dashpot-only difference (Hertz) is compared at rest as usual; a different tangential model changes the state itself, so the invariants are judged and the per-particle deviation (of the largest stress) is held to the band measured for that scene and pair: MODEL DIFFERENCE is not a failure, outside its band it is DISAGREE.</p>");
+    h.push_str(&html_table(
+        &[
+            "scene",
+            "pair",
+            "protocol",
+            "deviation",
+            "verdict",
+            "differences",
+        ],
+        &rows,
+    ));
+    h.push_str("</section>");
 }
 
 /// One row per scene.

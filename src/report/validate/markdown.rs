@@ -9,9 +9,24 @@ pub(super) fn verdict_cell(p: &PairResult) -> String {
         format!("agree ({:.1e})", p.max_stress_rel)
     } else if p.verdict == Verdict::AgreeOnInvariantsOnly.label() {
         "invariants only: agree (state not unique)".into()
+    } else if p.verdict == Verdict::ModelDifference.label() {
+        format!(
+            "MODEL DIFFERENCE ({:.1e} of the largest stress): {}",
+            p.deviation,
+            model_names(p)
+        )
     } else {
         format!("DISAGREE: {}", p.failed.join(", "))
     }
+}
+
+/// The names of a pair's model differences ("liggghts: lever arm, …").
+pub(super) fn model_names(p: &PairResult) -> String {
+    p.model_differences
+        .iter()
+        .map(|d| d.split(" — ").next().unwrap_or_default())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 pub(super) fn markdown(v: &Validation, claims: Option<&str>) -> String {
@@ -72,6 +87,8 @@ pub(super) fn markdown(v: &Validation, claims: Option<&str>) -> String {
             }
         );
     }
+    well_posedness(&mut m, v);
+    model_differences(&mut m, v);
     let _ = writeln!(m, "\n## Analytic checks of the native solver\n\n| check | value | expected | tolerance | result |\n|---|---|---|---|---|");
     for a in &v.analytic {
         let _ = writeln!(
@@ -144,5 +161,46 @@ fn engine_runs(m: &mut String, v: &Validation) {
                 r.wall_seconds
             );
         }
+    }
+}
+
+/// The pairs whose engines run different models (`compare::models`): the deviation, the
+/// verdict with its band, and every named difference with its reason.
+fn model_differences(m: &mut String, v: &Validation) {
+    let pairs: Vec<(&str, &PairResult)> = v
+        .scenes
+        .iter()
+        .flat_map(|s| s.pairs.iter().map(move |p| (s.scene.as_str(), p)))
+        .filter(|(_, p)| !p.model_differences.is_empty())
+        .collect();
+    if pairs.is_empty() {
+        return;
+    }
+    let _ = writeln!(m, "\n## Model differences\n\nWhere a peer cannot run pilestress's model exactly (README \"Tangential models\", \"The Hertz law\"), the difference is named with its reason. A dashpot-only difference (Hertz) is compared at rest as usual; a different tangential model changes the state itself, so the comparison judges the invariants and holds the per-particle deviation to the band measured for that scene and pair (verdict MODEL DIFFERENCE, not a failure; outside its band, DISAGREE).\n\n| scene | pair | protocol | deviation / largest stress | verdict | differences |\n|---|---|---|---|---|---|");
+    for (scene, p) in pairs {
+        let _ = writeln!(
+            m,
+            "| {scene} | {} vs {} | {} | {:.2e} | {} — {} | {} |",
+            p.a,
+            p.b,
+            p.protocol,
+            p.deviation,
+            p.verdict,
+            p.reason,
+            p.model_differences.join("<br>")
+        );
+    }
+}
+
+/// Every scene's well-posedness and why (declared, or the jitter reruns with their numbers).
+fn well_posedness(m: &mut String, v: &Validation) {
+    let _ = writeln!(m, "\n## Well-posedness\n");
+    for s in &v.scenes {
+        let wp = match s.well_posed {
+            Some(true) => "yes",
+            Some(false) => "no",
+            None => "?",
+        };
+        let _ = writeln!(m, "- {}: {wp} — {}", s.scene, s.well_posed_reason);
     }
 }

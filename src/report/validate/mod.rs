@@ -29,7 +29,8 @@ use serde::Serialize;
 use std::path::PathBuf;
 
 /// The reference scenes of `--quick`: small, and covering every kind the comparison
-/// distinguishes (well-posed diamond, buckled, the four base spacings, flat base, vacancy).
+/// distinguishes (well-posed diamond, buckled, the four base spacings, flat base, vacancy,
+/// the Hertz law and friction: issue 16).
 pub const QUICK_SCENES: &[&str] = &[
     "bumpy60_L1_20_smallg",
     "fig1a_bumpy60_L1_20",
@@ -39,6 +40,8 @@ pub const QUICK_SCENES: &[&str] = &[
     "fnet_bumpy30_L1_19_c_m1_150",
     "fig2b_flat30_L0_22",
     "figt_bumpy60_L1_20_vacancy_R7",
+    "hertz_bumpy60_L1_8_smallg",
+    "fric_bumpy30_L1_19_mu_0_5",
 ];
 
 #[derive(Debug, Clone)]
@@ -84,6 +87,10 @@ pub struct PairResult {
     pub jaccard: f64,
     pub failed: Vec<String>,
     pub reason: String,
+    /// max |Δσ| / max |σ| of either side (the peer tests' "of the largest stress").
+    pub deviation: f64,
+    /// The known model differences of the pair on this scene ("engine: name — reason").
+    pub model_differences: Vec<String>,
 }
 
 #[derive(Debug, Clone, Serialize)]

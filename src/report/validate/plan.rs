@@ -11,6 +11,7 @@
 //! the analytic checks are static states in both, against the native static run.
 
 use super::ValidateOptions;
+use crate::compare::models;
 use crate::compare::sensitivity::{self, Sensitivity};
 use crate::engines::{self, PeerOptions};
 use crate::error::Result;
@@ -138,7 +139,10 @@ pub fn plan_scene(
             continue;
         }
         let adapted = e.adapt(&p.scene);
-        let (scene, protocol) = match opts.quick.then(|| fixed_step_scene(&adapted)).flatten() {
+        // A peer whose model differs from the reference in its dynamics only (the Hertz
+        // dashpot of LIGGGHTS and YADE, `compare::models`) is compared at rest, quick or not.
+        let fixed = opts.quick && !models::static_only(e.name(), &p.scene);
+        let (scene, protocol) = match fixed.then(|| fixed_step_scene(&adapted)).flatten() {
             Some(f) => {
                 let n = f.protocol.max_steps;
                 (f, Protocol::FixedStep(n))
@@ -148,7 +152,7 @@ pub fn plan_scene(
         p.need_native(&scene, protocol);
         p.peers.push(PeerPlan::Run {
             engine: e.name().into(),
-            scene: Box::new(scene),
+            scene: Box::new(models::peer_scene(e.name(), &scene)),
             protocol,
         });
     }

@@ -22,6 +22,7 @@ fn pair(
         // At a fixed step the state is a function of the protocol, unique or not at rest.
         Protocol::FixedStep(_) => (tolerance::fixed_step(), Mode::Full),
     };
+    let mode = same_path_mode(a, b, mode);
     let c = compare::compare_labeled(&a.result, &a.label, &b.result, &b.label, &tol, mode)?;
     let max_rel = c.stress.iter().map(|e| e.max_rel).fold(0.0, f64::max);
     Ok((
@@ -35,9 +36,33 @@ fn pair(
             jaccard: c.network.jaccard,
             failed: c.failed.clone(),
             reason: c.verdict_reason.clone(),
+            deviation: c.deviation,
+            model_differences: c
+                .model
+                .differences
+                .iter()
+                .map(|d| format!("{}: {} — {}", d.engine, d.name, d.reason))
+                .collect(),
         },
         c,
     ))
+}
+
+/// A frictional static state depends on the path, so a jitter of the start moves it far
+/// beyond floating-point order (measured, `SceneResult::well_posed_reason`). Two engines of
+/// the same model (native and LAMMPS, `compare::models`) with the same integrator and the
+/// same unjittered start follow the same path to floating-point order (measured 1.6e-10 of
+/// the largest stress at rest), so they are compared per particle all the same.
+fn same_path_mode(a: &Labeled, b: &Labeled, mode: Mode) -> Mode {
+    let (sa, sb) = (&a.result.summary, &b.result.summary);
+    let rule = crate::scene::Scene::from_toml_str(&a.result.scene_toml, "scene.toml", &[])
+        .ok()
+        .filter(|sc| !sc.friction.is_off() && sc.protocol.jitter == 0.0)
+        .map(|sc| compare::models::rule(&sa.engine, &sb.engine, &sc, None));
+    match rule {
+        Some(r) if r.differences.is_empty() && sa.integrator == sb.integrator => Mode::Full,
+        _ => mode,
+    }
 }
 
 /// A run's row in the report: engine, live or pinned, integrator, how it stopped.
@@ -310,6 +335,9 @@ pub(super) fn assemble(
         native_wall,
     ));
     let mode = well_posedness(compare::sensitivity::declared(&p.scene), measured, &mut out);
+    if !p.scene.friction.is_off() && out.well_posed == Some(false) {
+        out.well_posed_reason.push_str(". A frictional static state depends on the path (the tangential springs keep it): per particle, engines of the same model and integrator (native, LAMMPS) are compared all the same, since they follow the same path to floating-point order; LIGGGHTS and YADE run other tangential models and are held to their measured model-difference bands");
+    }
     let mut natives = vec![(
         p.natives[0].integrator.clone(),
         Protocol::Static,
