@@ -127,8 +127,9 @@ pub const YADE_HERTZ_RESIDUAL: f64 = 2e-8;
 /// Per-particle deviations measured by `pilestress compare` on the reference scenes
 /// (LAMMPS 29 Sep 2021, LIGGGHTS 3.8, YADE 2023.02a): (scene, engine family A, B, fixed
 /// step or 0 for the static states, max |Δσ| / max |σ|). Each is the model difference
-/// itself: native against LAMMPS on the same scene gives 1.6e-10 (static) and 8.2e-11
-/// (step 6000), and a 1e-12 m jitter of the start moves the static state by 5.4e-6.
+/// itself: native against LAMMPS on the same scene gives 1.6e-10 (static; mu = 0.1:
+/// 1.4e-10) and 8.2e-11 (step 6000), and a 1e-12 m jitter of the start moves the static
+/// state by 5.4e-6. The pinned results give the same numbers as the live runs.
 const MEASURED: &[(&str, &str, &str, u64, f64)] = &[
     // 9.262e-4 / 5.1935 m0 g/d0 (sxx of #88 over the row-1 scale), native vs LIGGGHTS.
     (
@@ -150,6 +151,22 @@ const MEASURED: &[(&str, &str, &str, u64, f64)] = &[
     ("fric_bumpy30_L1_19_mu_0_5", "lammps", "yade", 0, 1.79e-4),
     // 2.220e-3 / 5.2266 at step 6000, native (leapfrog) vs YADE.
     ("fric_bumpy30_L1_19_mu_0_5", "lammps", "yade", 6000, 4.25e-4),
+    // LIGGGHTS (verlet) vs YADE (leapfrog), static: 3.9e-6, far closer to each other than
+    // to LAMMPS, and at the level of the jitter's 5.4e-6 (so partly the path): at rest
+    // both hold the Coulomb limit on the spring alone, with no dashpot in it, while LAMMPS
+    // truncates spring + dashpot during the loading.
+    ("fric_bumpy30_L1_19_mu_0_5", "liggghts", "yade", 0, 3.9e-6),
+    // mu = 0.1 (full set only), static: LAMMPS vs LIGGGHTS 4.18e-4 (tests/it/friction_peers
+    // measures 4.2e-4 on the same pile), vs YADE 6.78e-4, LIGGGHTS vs YADE 5.47e-4.
+    (
+        "fric_bumpy30_L1_19_mu_0_1",
+        "lammps",
+        "liggghts",
+        0,
+        4.18e-4,
+    ),
+    ("fric_bumpy30_L1_19_mu_0_1", "lammps", "yade", 0, 6.78e-4),
+    ("fric_bumpy30_L1_19_mu_0_1", "liggghts", "yade", 0, 5.47e-4),
 ];
 
 /// The band of a measured deviation: a factor 3 either way. The low side says the

@@ -30,6 +30,9 @@ pub struct Movement {
     /// max |Δσ| over particles and components, m0·g/d0, and relative to the row scale.
     pub stress_abs: f64,
     pub stress_rel: f64,
+    /// max |Δσ| over the largest |σ| of either run (the peer tests' measure).
+    #[serde(default)]
+    pub stress_of_largest: f64,
     pub worst: Option<ParticleRef>,
     pub contacts_only_unjittered: usize,
     pub contacts_only_jittered: usize,
@@ -162,6 +165,7 @@ pub fn measure_from(
             within: c.verdict == Verdict::Agree,
             stress_abs: worst.as_ref().map(|w| w.max_abs).unwrap_or(0.0),
             stress_rel: c.stress.iter().map(|e| e.max_rel).fold(0.0, f64::max),
+            stress_of_largest: c.deviation,
             worst: worst.and_then(|w| w.worst_abs),
             contacts_only_unjittered: c.network.only_in_a.len(),
             contacts_only_jittered: c.network.only_in_b.len(),
@@ -193,13 +197,14 @@ pub fn measure_from(
         )
     } else {
         format!(
-            "{} of {} reruns with a {jitter:e} m jitter moved the static state beyond the {} tolerances (seed {}): by {:.3e} m0 g/d0 ({:.3e} of the row scale) at particle {}; {} contacts opened and {} closed (Jaccard {:.4}); max |dfn| {:.3e} m0 g",
+            "{} of {} reruns with a {jitter:e} m jitter moved the static state beyond the {} tolerances (seed {}): by {:.3e} m0 g/d0 ({:.3e} of the row scale, {:.3e} of the largest stress) at particle {}; {} contacts opened and {} closed (Jaccard {:.4}); max |dfn| {:.3e} m0 g",
             moved.len(),
             movements.len(),
             tol.name,
             moved.join(", "),
             worst.stress_abs,
             worst.stress_rel,
+            worst.stress_of_largest,
             worst.worst.map(|p| p.to_string()).unwrap_or_else(|| "-".into()),
             worst.contacts_only_unjittered,
             worst.contacts_only_jittered,

@@ -416,7 +416,8 @@ fn issue16_scenes(stdout: &str, md: &str) {
     );
     assert!(
         md.contains("| fric_bumpy30_L1_19_mu_0_5 | 92 | no |")
-            && md.contains("A frictional static state depends on the path"),
+            && md.contains("A frictional static state depends on the path")
+            && md.contains("of the largest stress) at particle"),
         "{md}"
     );
 }
