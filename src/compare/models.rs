@@ -120,8 +120,9 @@ fn of_engine(engine: &str, scene: &Scene) -> Vec<ModelDifference> {
 
 /// The residual (in m_i g) at which YADE's Hertz runs stop: its residual under pilestress's
 /// law stalls at 1.34e-8 (measured on hertz_bumpy60_L1_8_smallg, 400 000 steps, KE/PE
-/// 9.5e-18) while its stresses agree with native to 1.2e-9 m0 g/d0, so its own rule at the
-/// default 1e-9 never holds; 2e-8 is ×1.5 above the stall.
+/// 9.5e-18) while its stresses agree with native (leapfrog) to 3.8e-10 m0 g/d0, so its
+/// rule at the default 1e-9 never holds; 2e-8 is ×1.5 above the stall. Stopped there, the
+/// L1 = 8 pile agrees to 1.5e-10 of the largest stress, the L1 = 20 one to 1.5e-9.
 pub const YADE_HERTZ_RESIDUAL: f64 = 2e-8;
 
 /// Per-particle deviations measured by `pilestress compare` on the reference scenes
