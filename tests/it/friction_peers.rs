@@ -665,3 +665,63 @@ fn native_frictional_pile_matches_pinned_lammps_and_pinned_spins_are_at_rest() {
     }
     assert!(pinned("liggghts").omega.is_empty());
 }
+
+/// The native spin column against LAMMPS's `omegaz` in motion: the frictional pile stopped at
+/// step 6000 (ramp + 1000, as validate --quick compares it), where the particles still turn
+/// (|ω| up to 1.3e-4 rad/s). Same model, same path: measured 1.2e-7 of the largest |ω|. The
+/// spin integrates the torques, whose tangential forces are history differences of ~1e-7 of
+/// the normal ones, so ω carries the rounding of both codes' histories more than the stress
+/// does (8.2e-11 at the same step); 1e-5 allows ×80 on that and still catches a sign, a lever
+/// arm or an inertia factor (all O(1) or ≥ 1e-3 changes). At rest the native spin is as
+/// small as the pinned peers'.
+#[test]
+fn native_spins_match_lammps_in_motion_and_are_at_rest_when_static() {
+    let moving = crate::common::load(FRIC, &["protocol.max_steps=6000"]);
+    let opts = pilestress::solver::RunOptions::default();
+    let nat = pilestress::solver::run(&moving, &opts).expect("native");
+    assert_eq!(
+        nat.omega.len(),
+        nat.particles.len(),
+        "native: no spin column"
+    );
+    let rest = pilestress::solver::run(&crate::common::load(FRIC, &[]), &opts).expect("native");
+    let v = (rest.summary.g * rest.particles[0].d).sqrt();
+    let most = rest
+        .particles
+        .iter()
+        .zip(&rest.omega)
+        .map(|(p, w)| {
+            if p.fixed {
+                assert_eq!(*w, 0.0, "native: immobile particle {} turns", p.id);
+            }
+            (w * 0.5 * p.d).abs() / v
+        })
+        .fold(0.0, f64::max);
+    println!("native: largest |ω| r / √(g d0) at rest {most:.3e}");
+    assert!(most < 1e-9, "native: spin {most:e} at rest");
+    let Some(lmp) = peer("lammps", "lmp", lammps::ENV_VAR) else {
+        return;
+    };
+    let opts = PeerOptions {
+        binary: Some(lmp),
+        ..PeerOptions::default()
+    };
+    let l = Lammps.run(&moving, &opts).expect("lammps");
+    assert_eq!(l.omega.len(), nat.omega.len(), "lammps: spin column");
+    let scale = l.omega.iter().fold(0.0_f64, |s, w| s.max(w.abs()));
+    let d = nat
+        .omega
+        .iter()
+        .zip(&l.omega)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    println!(
+        "step 6000: largest |ω| {scale:.3e} rad/s; native vs LAMMPS {:.3e} of it",
+        d / scale
+    );
+    assert!(
+        scale > 1e-6,
+        "the pile does not turn at step 6000 ({scale:e})"
+    );
+    assert!(d / scale < 1e-5, "spins differ by {:.3e}", d / scale);
+}
