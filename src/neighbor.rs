@@ -130,15 +130,32 @@ impl NeighborList {
     /// Makes the list valid for `p`: rebuilt if needed, else `reach` refreshed if radii
     /// changed (polydisperse growth). Called before every force evaluation.
     pub fn prepare(&mut self, p: &Particles) {
+        self.prepare_moved(p, None);
+    }
+
+    /// `prepare`, given the largest squared displacement of a mobile particle from
+    /// `reference` when the caller has it (the fused Verlet step computes it during the
+    /// drift, as `moved_too_far` would: the same squares, and a max is exact in any order).
+    pub fn prepare_moved(&mut self, p: &Particles, max2: Option<f64>) {
         // One comparison of the radii per step in the common case (unchanged since `reach`
         // was computed); the growth since the build is then the one stored with `reach`.
         let valid = self.x_ref.len() == p.len() && self.r_reach.len() == p.len();
         if valid && !same_bits(&p.radius, &self.r_reach) {
             self.refresh_reach(p);
         }
-        if !valid || self.moved_too_far(p, self.growth) {
+        let due = !valid
+            || match max2 {
+                Some(max2) => self.beyond(max2, self.growth),
+                None => self.moved_too_far(p, self.growth),
+            };
+        if due {
             self.build(p);
         }
+    }
+
+    /// Positions at the last build, from which displacements are measured.
+    pub fn reference(&self) -> (&[f64], &[f64]) {
+        (&self.x_ref, &self.z_ref)
     }
 
     fn refresh_reach(&mut self, p: &Particles) {
@@ -169,30 +186,21 @@ impl NeighborList {
         if growth.is_nan() || growth >= 0.5 * self.skin {
             return true;
         }
-        let half = 0.5 * self.skin - growth;
-        let lim2 = half * half;
-        // Four independent running maxima (max is exact in any order) so that the loop
-        // vectorises. A NaN coordinate is ignored here: the list stays index-valid, and the
-        // solver's blow-up check (`Pile::check_sane`) stops such a run with a diagnosis.
+        // A NaN coordinate is ignored here: the list stays index-valid, and the solver's
+        // blow-up check (`Pile::check_sane`) stops such a run with a diagnosis.
         let f = p.first_mobile;
-        let (xs, zs, x0s, z0s) = (&p.x[f..], &p.z[f..], &self.x_ref[f..], &self.z_ref[f..]);
-        let d2 = |x: f64, z: f64, x0: f64, z0: f64| (x - x0) * (x - x0) + (z - z0) * (z - z0);
-        let mut lanes = [0.0f64; 4];
-        let (cx, cz) = (xs.chunks_exact(4), zs.chunks_exact(4));
-        let (cx0, cz0) = (x0s.chunks_exact(4), z0s.chunks_exact(4));
-        let tail = cx.remainder().len();
-        for (((x, z), x0), z0) in cx.zip(cz).zip(cx0).zip(cz0) {
-            for l in 0..4 {
-                let d = d2(x[l], z[l], x0[l], z0[l]);
-                lanes[l] = if d > lanes[l] { d } else { lanes[l] };
-            }
+        let max2 = max_displacement2(&p.x[f..], &p.z[f..], &self.x_ref[f..], &self.z_ref[f..]);
+        self.beyond(max2, growth)
+    }
+
+    /// Whether a largest squared displacement `max2` (NaN ignored, as in `moved_too_far`)
+    /// and a radius growth leave a gap below the skin possibly unlisted.
+    fn beyond(&self, max2: f64, growth: f64) -> bool {
+        if growth.is_nan() || growth >= 0.5 * self.skin {
+            return true;
         }
-        for q in xs.len() - tail..xs.len() {
-            let d = d2(xs[q], zs[q], x0s[q], z0s[q]);
-            lanes[0] = if d > lanes[0] { d } else { lanes[0] };
-        }
-        let max2 = lanes.iter().copied().fold(0.0, f64::max);
-        max2 > lim2
+        let half = 0.5 * self.skin - growth;
+        max2 > half * half
     }
 
     /// Rebuild from scratch with a uniform cell grid of side 2 r_max + skin.
@@ -332,6 +340,28 @@ impl NeighborList {
         }
         self.fill = count;
     }
+}
+
+/// Largest squared displacement (x − x0)² + (z − z0)² over the slices (0 if none; a NaN is
+/// ignored), with four independent running maxima so that the loop vectorises: a max is
+/// exact in any order, so the result does not depend on how the particles are split.
+pub fn max_displacement2(xs: &[f64], zs: &[f64], x0s: &[f64], z0s: &[f64]) -> f64 {
+    let d2 = |x: f64, z: f64, x0: f64, z0: f64| (x - x0) * (x - x0) + (z - z0) * (z - z0);
+    let mut lanes = [0.0f64; 4];
+    let (cx, cz) = (xs.chunks_exact(4), zs.chunks_exact(4));
+    let (cx0, cz0) = (x0s.chunks_exact(4), z0s.chunks_exact(4));
+    let tail = cx.remainder().len();
+    for (((x, z), x0), z0) in cx.zip(cz).zip(cx0).zip(cz0) {
+        for l in 0..4 {
+            let d = d2(x[l], z[l], x0[l], z0[l]);
+            lanes[l] = if d > lanes[l] { d } else { lanes[l] };
+        }
+    }
+    for q in xs.len() - tail..xs.len() {
+        let d = d2(xs[q], zs[q], x0s[q], z0s[q]);
+        lanes[0] = if d > lanes[0] { d } else { lanes[0] };
+    }
+    lanes.iter().copied().fold(0.0, f64::max)
 }
 
 /// Largest r − r0 (0 when the radii are unchanged, the common case, checked first).

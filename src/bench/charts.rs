@@ -294,7 +294,7 @@ pub fn summary_text(r: &BenchReport) -> String {
         for p in &r.peers {
             let _ = writeln!(
                 s,
-                "  {:<16} {:<24} {:>6} particles {:>9} steps {:>8.2} s {:>8.2} ns ×{:<6.2} cpu {:>8.2} s {:>8.2} ns ×{:.2}",
+                "  {:<26} {:<24} {:>6} particles {:>9} steps {:>8.2} s {:>8.2} ns ×{:<6.2} cpu {:>8.2} s {:>8.2} ns ×{:.2}",
                 p.engine,
                 p.scene,
                 p.particles,

@@ -49,12 +49,14 @@ impl Machine {
     }
 }
 
-/// CPU seconds used so far by this thread, and by the waited-for child processes.
+/// CPU seconds used so far by this process (all its threads: a native run on two threads
+/// counts both; nothing else runs in the process while `bench` times), and by the
+/// waited-for child processes.
 pub(super) fn cpu_clocks() -> (f64, f64) {
     // SAFETY: plain libc calls writing into the structs passed.
     unsafe {
         let mut ts: libc::timespec = std::mem::zeroed();
-        libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts);
+        libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts);
         let mut ru: libc::rusage = std::mem::zeroed();
         libc::getrusage(libc::RUSAGE_CHILDREN, &mut ru);
         let tv = |t: libc::timeval| t.tv_sec as f64 + 1e-6 * t.tv_usec as f64;

@@ -15,8 +15,8 @@ pub struct PeerRow {
     pub particles: usize,
     pub steps: u64,
     pub wall_seconds: f64,
-    /// CPU time of the run (native: this thread; peers: the child processes), less
-    /// sensitive than wall time to other jobs on a shared machine.
+    /// CPU time of the run (native: this process, both threads of a two-thread run; peers:
+    /// the child processes), less sensitive than wall time to other jobs on a shared machine.
     pub cpu_seconds: f64,
     /// Per mobile particle and step, from the wall time (includes start-up and I/O).
     pub ns_per_atom_step: f64,
@@ -40,7 +40,8 @@ pub struct StaticSpeedRow {
 
 /// Wall and CPU time per atom-step of native and the installed peers on identical scenes,
 /// in one run on this machine. Native runs once per instruction set of its pair kernel (the
-/// default, the fastest, first), so the table also shows what SIMD buys.
+/// default, the fastest, first) on one thread, so the table also shows what SIMD buys, then
+/// with the default set on two threads (on a machine with two cores or more).
 pub fn peers(
     scenes: &[(String, Scene)],
     engines_wanted: &[String],
@@ -81,20 +82,27 @@ pub fn peers(
                 },
             });
         };
-        for &isa in &isas {
+        // One thread per instruction set, then the default set on every core (at most the
+        // two the step uses): the one-core ratio and the threads' speed-up in one table.
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let mut runs: Vec<(crate::force::Isa, usize)> = isas.iter().map(|&i| (i, 1)).collect();
+        if cores > 1 {
+            runs.push((default_isa, cores.min(2)));
+        }
+        for (isa, threads) in runs {
             let opts = RunOptions {
                 isa: Some(isa),
+                threads,
                 ..Default::default()
+            };
+            let label = match threads {
+                1 => format!("native ({})", isa.name()),
+                t => format!("native ({}, {t} threads)", isa.name()),
             };
             let (t0, c0) = (Instant::now(), cpu_clocks().0);
             match solver::run(scene, &opts) {
-                Ok(r) => push(
-                    format!("native ({})", isa.name()),
-                    &r,
-                    t0.elapsed().as_secs_f64(),
-                    cpu_clocks().0 - c0,
-                ),
-                Err(err) => skipped.push(format!("native ({}) on {name}: {err}", isa.name())),
+                Ok(r) => push(label, &r, t0.elapsed().as_secs_f64(), cpu_clocks().0 - c0),
+                Err(err) => skipped.push(format!("{label} on {name}: {err}")),
             }
         }
         for e in engines::all() {

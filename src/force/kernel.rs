@@ -17,6 +17,9 @@ use crate::model::law::{ContactLaw, NormalLaw, Visit};
 use crate::model::Particles;
 use crate::neighbor::NeighborList;
 
+mod step;
+pub use step::StepConsts;
+
 /// The instruction set the pair kernel runs on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Isa {
@@ -76,11 +79,17 @@ pub struct Rec([f64; 4]);
 #[derive(Debug)]
 pub struct PairLoop {
     isa: Isa,
-    /// Threads of both passes (1: the calling thread only). Each pair and each particle is
-    /// computed by exactly one thread with the same operations, so the bits do not depend on it.
+    /// Threads of the fused Verlet step (`step`; 1: the calling thread only, at most 2 are
+    /// used). Each pair and each particle is computed by exactly one thread with the same
+    /// operations, so the bits do not depend on it.
     threads: usize,
-    /// The second thread, started at the first evaluation that uses it.
+    /// The second thread, started at the first step that uses it.
     team: Option<super::team::Team>,
+    /// The fused step's particle split: particles `..cut` (and the pairs whose first particle
+    /// is among them) belong to the calling thread, the rest to the helper; `usize::MAX`:
+    /// serial. Chosen after each neighbour-list build (`cut_for`: that build count and n).
+    cut: usize,
+    cut_for: Option<(u64, usize)>,
     rec: Vec<Rec>,
     /// Force on j of each pair, [f n_x, f n_z]: interleaved so pass 2 reads one 16-byte
     /// value per slot.
@@ -96,6 +105,8 @@ impl Default for PairLoop {
             isa: Isa::detect(),
             threads: 1,
             team: None,
+            cut: usize::MAX,
+            cut_for: None,
             rec: Vec::new(),
             pf: Vec::new(),
             reff: Vec::new(),
@@ -110,6 +121,8 @@ impl Clone for PairLoop {
             isa: self.isa,
             threads: self.threads,
             team: None,
+            cut: self.cut,
+            cut_for: self.cut_for,
             rec: self.rec.clone(),
             pf: self.pf.clone(),
             reff: self.reff.clone(),
@@ -128,7 +141,8 @@ impl PairLoop {
         }
     }
 
-    /// Split both passes over `threads` threads (at most 2 halves are used; 0 counts as 1).
+    /// Split the fused Verlet step over `threads` threads (at most 2 halves are used; 0
+    /// counts as 1; small piles stay serial, see `step::PARALLEL_MIN_PAIRS`).
     pub fn set_threads(&mut self, threads: usize) {
         self.threads = threads.max(1);
     }
@@ -142,14 +156,7 @@ impl PairLoop {
     /// force of the list.
     pub fn forces(&mut self, p: &mut Particles, nl: &NeighborList, law: &ContactLaw, g: f64) {
         let n = p.len();
-        // The list was prepared for these particles (`NeighborList::prepare`), so every index
-        // is below n and `reach` is current; the kernels' unchecked loads rely on this.
-        assert!(
-            nl.built_for(n),
-            "neighbour list not prepared for {n} particles"
-        );
-        let m = nl.pi().len();
-        assert!(nl.pj().len() == m && nl.reach().len() == m);
+        let m = self.buffers(p, nl, law);
         self.rec.resize(n, Rec::default());
         for (r, (((x, z), vx), vz)) in self
             .rec
@@ -158,6 +165,32 @@ impl PairLoop {
         {
             *r = Rec([*x, *z, *vx, *vz]);
         }
+        self.pass1(nl, law, m, usize::MAX);
+        let out = Store {
+            fx: &mut p.fx[..n],
+            fz: &mut p.fz[..n],
+        };
+        let rows = Rows {
+            lo: 0,
+            hi: n,
+            mass: &p.mass[..n],
+            first: p.first_mobile,
+        };
+        gather(nl, &self.pf, rows, g, out);
+    }
+
+    /// Sizes the pair buffers for the list (prepared for `p`) and fills the per-pair radii
+    /// of a law that reads them; returns the pair count m.
+    fn buffers(&mut self, p: &Particles, nl: &NeighborList, law: &ContactLaw) -> usize {
+        let n = p.len();
+        // The list was prepared for these particles (`NeighborList::prepare`), so every index
+        // is below n and `reach` is current; the kernels' unchecked loads rely on this.
+        assert!(
+            nl.built_for(n),
+            "neighbour list not prepared for {n} particles"
+        );
+        let m = nl.pi().len();
+        assert!(nl.pj().len() == m && nl.reach().len() == m);
         // One slot past the pairs: the "no pair" entry of the gather rows, −0.0 (adding it
         // changes no sum).
         self.pf.resize(m + 1, [0.0; 2]);
@@ -169,66 +202,9 @@ impl PairLoop {
                 *r = crate::model::law::reff(p.radius[i as usize], p.radius[j as usize]);
             }
         }
-        let a = Inputs {
-            rec: &self.rec,
-            pi: nl.pi(),
-            pj: nl.pj(),
-            reach: nl.reach(),
-            reff: &self.reff,
-        };
-        let n = p.len();
-        let rows = Rows {
-            lo: 0,
-            fx: &mut p.fx[..n],
-            fz: &mut p.fz[..n],
-            mass: &p.mass[..n],
-            first: p.first_mobile,
-        };
-        if self.threads > 1 && m >= PARALLEL_MIN_PAIRS {
-            // Two halves of the pairs, split at a multiple of 8 so that each half runs the same
-            // SIMD blocks and scalar tail it would alone; the halves write disjoint slots.
-            let h = (m / 2) & !7;
-            let (a0, a1) = (a.range(0, h), a.range(h, m));
-            let (pf0, pf1) = self.pf[..m].split_at_mut(h);
-            let isa = self.isa;
-            let team = self.team.get_or_insert_with(super::team::Team::new);
-            let mut pf1 = Some(pf1);
-            team.run(
-                || {
-                    law.visit(Pass1 {
-                        isa,
-                        a: &a0,
-                        pf: pf0,
-                    })
-                },
-                &mut || {
-                    if let Some(pf) = pf1.take() {
-                        law.visit(Pass1 { isa, a: &a1, pf })
-                    }
-                },
-            );
-            // Then the particles in two halves, each row written by one thread.
-            let pf = &self.pf[..];
-            let (rows0, rows1) = rows.split(n / 2);
-            let mut rows1 = Some(rows1);
-            team.run(|| gather(nl, pf, rows0, g), &mut || {
-                if let Some(r) = rows1.take() {
-                    gather(nl, pf, r, g)
-                }
-            });
-        } else {
-            law.visit(Pass1 {
-                isa: self.isa,
-                a: &a,
-                pf: &mut self.pf[..m],
-            });
-            gather(nl, &self.pf, rows, g);
-        }
+        m
     }
 }
-
-/// Below this many pairs a second thread costs more than it saves (the hand-off is a few µs).
-const PARALLEL_MIN_PAIRS: usize = 4096;
 
 /// What pass 1 reads.
 struct Inputs<'a> {
@@ -254,39 +230,13 @@ impl<'a> Inputs<'a> {
     }
 }
 
-/// The particles `lo..lo + fx.len()` whose forces pass 2 writes.
+/// The particles `lo..hi` whose forces pass 2 computes.
 struct Rows<'a> {
     lo: usize,
-    fx: &'a mut [f64],
-    fz: &'a mut [f64],
+    hi: usize,
     /// Masses of all particles.
     mass: &'a [f64],
     first: usize,
-}
-
-impl<'a> Rows<'a> {
-    /// The rows before and from `at` (relative to `lo`).
-    fn split(self, at: usize) -> (Rows<'a>, Rows<'a>) {
-        let (fx0, fx1) = self.fx.split_at_mut(at);
-        let (fz0, fz1) = self.fz.split_at_mut(at);
-        let (lo, mass, first) = (self.lo, self.mass, self.first);
-        (
-            Rows {
-                lo,
-                fx: fx0,
-                fz: fz0,
-                mass,
-                first,
-            },
-            Rows {
-                lo: lo + at,
-                fx: fx1,
-                fz: fz1,
-                mass,
-                first,
-            },
-        )
-    }
 }
 
 /// Pass 1 on the instruction set, for the concrete law: the one dispatch per evaluation.
@@ -511,15 +461,16 @@ mod avx512 {
 /// memory, which made a scatter latency-bound). Per particle: gravity, then the pairs where
 /// it is second in list order, then the sum over its own pairs (first index), subtracted.
 /// Padding slots add −0.0, which changes nothing.
-fn gather(nl: &NeighborList, pf: &[[f64; 2]], p: Rows, g: f64) {
+///
+fn gather(nl: &NeighborList, pf: &[[f64; 2]], p: Rows, g: f64, out: Store) {
     // The common widths get loops of a compile-time trip count (unrolled); the rest the
     // same code with a run-time count. Same operations, same order, same bits.
     match (nl.in_slots().1, nl.out_slots().1) {
-        (3, 3) => gather_rows::<3, 3>(nl, pf, p, g),
-        (3, 4) => gather_rows::<3, 4>(nl, pf, p, g),
-        (4, 3) => gather_rows::<4, 3>(nl, pf, p, g),
-        (4, 4) => gather_rows::<4, 4>(nl, pf, p, g),
-        _ => gather_rows::<0, 0>(nl, pf, p, g),
+        (3, 3) => gather_rows::<3, 3>(nl, pf, p, g, out),
+        (3, 4) => gather_rows::<3, 4>(nl, pf, p, g, out),
+        (4, 3) => gather_rows::<4, 3>(nl, pf, p, g, out),
+        (4, 4) => gather_rows::<4, 4>(nl, pf, p, g, out),
+        _ => gather_rows::<0, 0>(nl, pf, p, g, out),
     }
 }
 
@@ -530,11 +481,11 @@ fn gather_rows<const WI: usize, const WO: usize>(
     pf: &[[f64; 2]],
     p: Rows,
     g: f64,
+    out: Store,
 ) {
     let Rows {
         lo,
-        fx,
-        fz,
+        hi,
         mass,
         first,
     } = p;
@@ -543,8 +494,9 @@ fn gather_rows<const WI: usize, const WO: usize>(
     let wi = if WI > 0 { WI } else { wi };
     let wo = if WO > 0 { WO } else { wo };
     assert!(ins.len() == n * wi && outs.len() == n * wo);
-    let hi = lo + fx.len();
-    assert!(fz.len() == fx.len() && hi <= n);
+    assert!(lo <= hi && hi <= n);
+    let Store { fx, fz } = out;
+    assert!(fx.len() == hi - lo && fz.len() == hi - lo);
     let (ins, outs) = (&ins[lo * wi..hi * wi], &outs[lo * wo..hi * wo]);
     // Slots hold pair indices or the padding index m, never more (`NeighborList`, whose
     // slot rows are private to it), and pf has m + 1 entries.
@@ -565,6 +517,12 @@ fn gather_rows<const WI: usize, const WO: usize>(
         }
         (fx[k], fz[k]) = s.add(a).get();
     }
+}
+
+/// The forces of the rows `lo..`, slot k for particle `lo + k`.
+struct Store<'a> {
+    fx: &'a mut [f64],
+    fz: &'a mut [f64],
 }
 
 /// Two f64 lanes (x, z) added lane-wise: SSE2 (baseline on x86_64) halves the loads and adds

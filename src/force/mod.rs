@@ -19,6 +19,12 @@ pub use kernel::Isa;
 /// Something that fills `p.fx`, `p.fz` from the current positions and velocities.
 pub trait ForceField {
     fn compute_forces(&mut self, p: &mut Particles);
+    /// One whole velocity-Verlet step of length dt, if the field has its own fused one with
+    /// the bits of the integrator's (the frictionless pile: `kernel::PairLoop::verlet_step`);
+    /// false: nothing done, the integrator steps itself.
+    fn verlet_step(&mut self, _p: &mut Particles, _dt: f64) -> bool {
+        false
+    }
     /// The rotation the integrator advances with v, if the field has one (friction).
     fn spin(&mut self) -> Option<&mut Spin> {
         None
@@ -92,6 +98,23 @@ impl ForceField for PileField {
     fn spin(&mut self) -> Option<&mut Spin> {
         self.friction.as_mut().map(|f| &mut f.spin)
     }
+
+    /// Frictionless: the fused step (one or two threads). Friction steps serially through
+    /// the integrator.
+    fn verlet_step(&mut self, p: &mut Particles, dt: f64) -> bool {
+        if self.friction.is_some() || !self.neighbors.built_for(p.len()) {
+            return false;
+        }
+        self.evaluations += 1;
+        let k = kernel::StepConsts {
+            law: &self.law,
+            wall: self.walls.bottom,
+            g: self.g,
+            dt,
+        };
+        self.pairs.verlet_step(p, &mut self.neighbors, k);
+        true
+    }
 }
 
 /// The flat bottom wall's force on the mobile particles `first..n` touching it at height `zw`.
@@ -107,13 +130,29 @@ impl crate::model::law::Visit for BottomWall<'_> {
     #[inline]
     fn visit<L: crate::model::law::NormalLaw>(self, law: L) {
         let BottomWall { p, first, n, zw } = self;
-        for i in first..n {
-            let pen = p.radius[i] - (p.z[i] - zw);
-            if pen > 0.0 {
-                // Normal from the particle to the wall is (0, −1); v_n = v_z of the particle.
-                let reff = crate::model::law::reff_wall(p.radius[i]);
-                p.fz[i] += law.force(pen, p.vz[i], reff);
-            }
+        let r = first..n;
+        let (fz, z, vz) = (&mut p.fz[r.clone()], &p.z[r.clone()], &p.vz[r.clone()]);
+        wall_forces(&law, fz, z, vz, &p.radius[r], zw);
+    }
+}
+
+/// Adds the flat bottom wall's force (at height `zw`) to `fz` of the particles of the
+/// aligned slices that touch it (mobile ones: the wall pushes nothing fixed).
+#[inline]
+fn wall_forces<L: crate::model::law::NormalLaw>(
+    law: &L,
+    fz: &mut [f64],
+    z: &[f64],
+    vz: &[f64],
+    radius: &[f64],
+    zw: f64,
+) {
+    for (((fz, z), vz), r) in fz.iter_mut().zip(z).zip(vz).zip(radius) {
+        let pen = r - (z - zw);
+        if pen > 0.0 {
+            // Normal from the particle to the wall is (0, −1); v_n = v_z of the particle.
+            let reff = crate::model::law::reff_wall(*r);
+            *fz += law.force(pen, *vz, reff);
         }
     }
 }

@@ -49,6 +49,29 @@ pub(crate) fn kick_drift(p: &mut Particles, h: f64, dt: f64) {
     }
 }
 
+/// Kick v += h F/m over aligned slices (the half kicks of velocity Verlet; zipped so that
+/// the loop vectorises).
+#[inline]
+pub(crate) fn kick(
+    vx: &mut [f64],
+    vz: &mut [f64],
+    fx: &[f64],
+    fz: &[f64],
+    imx: &[f64],
+    imz: &[f64],
+    h: f64,
+) {
+    for (((vx, vz), (fx, fz)), (imx, imz)) in vx
+        .iter_mut()
+        .zip(vz.iter_mut())
+        .zip(fx.iter().zip(fz))
+        .zip(imx.iter().zip(imz))
+    {
+        *vx += h * fx * imx;
+        *vz += h * fz * imz;
+    }
+}
+
 pub fn make(kind: IntegratorKind, n: usize) -> Box<dyn Integrator> {
     match kind {
         IntegratorKind::Verlet => Box::new(verlet::Verlet),

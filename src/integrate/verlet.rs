@@ -8,19 +8,20 @@ use crate::scene::IntegratorKind;
 
 pub struct Verlet;
 
-/// v += h F/m on the mobile particles (slices zipped so that the loop vectorises).
+/// v += h F/m on the mobile particles.
 #[inline]
 fn half_kick(p: &mut Particles, h: f64) {
     let f = p.first_mobile;
-    for (((vx, vz), (fx, fz)), (imx, imz)) in p.vx[f..]
-        .iter_mut()
-        .zip(&mut p.vz[f..])
-        .zip(p.fx[f..].iter().zip(&p.fz[f..]))
-        .zip(p.inv_mx[f..].iter().zip(&p.inv_mz[f..]))
-    {
-        *vx += h * fx * imx;
-        *vz += h * fz * imz;
-    }
+    let (vx, vz) = (&mut p.vx[f..], &mut p.vz[f..]);
+    super::kick(
+        vx,
+        vz,
+        &p.fx[f..],
+        &p.fz[f..],
+        &p.inv_mx[f..],
+        &p.inv_mz[f..],
+        h,
+    );
 }
 
 impl Integrator for Verlet {
@@ -29,6 +30,11 @@ impl Integrator for Verlet {
     }
     fn init(&mut self, _p: &Particles, _dt: f64) {}
     fn step(&mut self, p: &mut Particles, field: &mut dyn ForceField, dt: f64) {
+        // The frictionless pile's fused step does the same operations in one pass fewer
+        // per half (and on two threads when asked).
+        if field.verlet_step(p, dt) {
+            return;
+        }
         kick_drift(p, 0.5 * dt, dt);
         if let Some(s) = field.spin() {
             s.kick(p, 0.5 * dt);

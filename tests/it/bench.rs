@@ -178,8 +178,9 @@ fn quick_bench_measures_stability_limits_as_theory_says() {
             r["integrator"]
         );
     }
-    // Native runs once per instruction set of its pair kernel; the results are bit-identical,
-    // so every row stops at the same step, and each has a real (positive, finite) cost.
+    // Native runs once per instruction set of its pair kernel, and on two threads; the results
+    // are bit-identical, so every row stops at the same step, and each has a real (positive,
+    // finite) cost.
     let peers: Vec<std::collections::HashMap<String, String>> =
         csv::Reader::from_path(out.join("peers.csv"))
             .unwrap()
@@ -191,10 +192,12 @@ fn quick_bench_measures_stability_limits_as_theory_says() {
         .iter()
         .filter(|r| r["engine"].starts_with("native ("))
         .collect();
+    // Plus the default set on two threads on a machine of two cores or more.
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     assert_eq!(
         native.len(),
-        isas.len(),
-        "one native row per instruction set"
+        isas.len() + usize::from(cores > 1),
+        "one native row per instruction set, and the two-thread row"
     );
     for r in &native {
         assert_eq!(r["steps"], native[0]["steps"], "{}", r["engine"]);

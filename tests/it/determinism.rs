@@ -108,16 +108,19 @@ fn every_instruction_set_gives_the_same_bits() {
     }
 }
 
-/// `--threads 2` splits both passes of the pair loop between two threads; each pair and each
-/// particle is still computed by one thread with the same operations, so the bits must not
-/// change. The 1717-particle pile lists about 5100 pairs, above the 4096 from which the loop
-/// uses the second thread (its wall time changes with `--threads`, so the split path runs);
-/// the clipped law and the flat base's wall force are covered by the second scene.
+/// `--threads 2` splits the fused Verlet step between two threads by particle halves; each
+/// pair and each particle is still computed by one thread with the same operations, so the
+/// bits must not change, nor against `--isa scalar` on two threads (scalar pass 1 and drift).
+/// The 1717-particle pile lists about 5100 pairs, above the 2048 from which the step uses the
+/// second thread (its wall time changes with `--threads`, so the split path runs), over
+/// 60 000 steps that rebuild the list many times (a new split at each); the clipped law and
+/// the flat base's wall force are covered by the second scene; the 30° L1 = 20 pile (~600
+/// pairs) stays serial, and its bits must not depend on the flag either.
 #[test]
 fn two_threads_give_the_same_bits() {
     let tmp = tempfile::tempdir().unwrap();
     for (scene, extra) in [
-        ("fig1b_bumpy30_L1_97", vec![]),
+        ("fig1b_bumpy30_L1_97", vec!["protocol.max_steps=60000"]),
         (
             "fig2b_flat30_L0_100",
             vec![
@@ -126,18 +129,23 @@ fn two_threads_give_the_same_bits() {
                 "protocol.max_steps=30000",
             ],
         ),
+        ("fig1b_bumpy30_L1_20", vec![]),
     ] {
         let mut outs = Vec::new();
-        for threads in ["1", "2"] {
-            let out = tmp.path().join(format!("{scene}-{threads}"));
+        let variants: [&[&str]; 3] = [
+            &["--threads", "1"],
+            &["--threads", "2"],
+            &["--threads", "2", "--isa", "scalar"],
+        ];
+        for (v, flags) in variants.iter().enumerate() {
+            let out = tmp.path().join(format!("{scene}-{v}"));
             let mut args = vec![
                 "run".to_string(),
                 common::scene_path(scene).display().to_string(),
                 "--out".into(),
                 out.display().to_string(),
-                "--threads".into(),
-                threads.into(),
             ];
+            args.extend(flags.iter().map(|f| f.to_string()));
             for e in &extra {
                 args.extend(["--set".to_string(), e.to_string()]);
             }
@@ -145,15 +153,20 @@ fn two_threads_give_the_same_bits() {
             // A run cut short by max_steps exits 2 and still writes its result.
             assert!(
                 matches!(st.status.code(), Some(0) | Some(2)),
-                "{scene} --threads {threads}: {}",
+                "{scene} {flags:?}: {}",
                 String::from_utf8_lossy(&st.stderr)
             );
             outs.push(out);
         }
         for f in ["particles.csv", "contacts.csv", "stress.csv"] {
             let a = std::fs::read(outs[0].join(f)).unwrap();
-            let b = std::fs::read(outs[1].join(f)).unwrap();
-            assert!(a == b, "{scene}: {f} differs between --threads 1 and 2");
+            for (out, flags) in outs.iter().zip(&variants).skip(1) {
+                let b = std::fs::read(out.join(f)).unwrap();
+                assert!(
+                    a == b,
+                    "{scene}: {f} differs between --threads 1 and {flags:?}"
+                );
+            }
         }
     }
 }

@@ -1,0 +1,477 @@
+//! The velocity-Verlet step of a frictionless pile, fused around the pair loop, on one or
+//! two threads.
+//!
+//! Three passes instead of six: (A) kick, drift, the particle records of pass 1 and the
+//! displacement check of the neighbour list in one loop; pass 1 over the pairs; (B) the
+//! gather of pass 2, the bottom wall and the second half kick in one loop, while the row's
+//! force is in registers. Per particle and per pair these are the operations of
+//! `integrate::kick_drift`, `PileField::compute_forces` and the half kick, in their order,
+//! so the bits are those of the unfused step (`tests/it/determinism.rs`).
+//!
+//! On two threads the particles are split once per neighbour-list build at `cut`: each
+//! thread drifts, gathers and kicks its own particles and computes the pairs whose first
+//! particle is its own, so only the records and pair forces along the boundary cross cores
+//! (the pile's particles are numbered row by row, so the two parts are horizontal slabs).
+//! Which thread computes a value never changes the value, so the bits do not depend on it.
+
+use super::{gather, Inputs, PairLoop, Pass1, Rec, Rows, Store};
+use crate::force::team::Team;
+use crate::model::law::{ContactLaw, NormalLaw, Visit};
+use crate::model::Particles;
+use crate::neighbor::NeighborList;
+
+/// Below this many listed pairs the fused step stays on one thread: the three hand-offs of a
+/// step (~0.2 µs each here) cost more than half the step saves (measured: see README).
+pub(in crate::force) const PARALLEL_MIN_PAIRS: usize = 2048;
+
+/// The state one thread writes: the particles `lo..lo + x.len()`.
+struct Slab<'a> {
+    lo: usize,
+    x: &'a mut [f64],
+    z: &'a mut [f64],
+    vx: &'a mut [f64],
+    vz: &'a mut [f64],
+    fx: &'a mut [f64],
+    fz: &'a mut [f64],
+    rec: &'a mut [Rec],
+}
+
+/// What every thread reads, of all particles.
+#[derive(Clone, Copy)]
+struct Shared<'a> {
+    inv_mx: &'a [f64],
+    inv_mz: &'a [f64],
+    mass: &'a [f64],
+    radius: &'a [f64],
+    first: usize,
+}
+
+/// All particles as one slab, and what is shared.
+fn parts<'a>(p: &'a mut Particles, rec: &'a mut [Rec]) -> (Slab<'a>, Shared<'a>) {
+    let n = p.x.len();
+    (
+        Slab {
+            lo: 0,
+            x: &mut p.x[..n],
+            z: &mut p.z[..n],
+            vx: &mut p.vx[..n],
+            vz: &mut p.vz[..n],
+            fx: &mut p.fx[..n],
+            fz: &mut p.fz[..n],
+            rec: &mut rec[..n],
+        },
+        Shared {
+            inv_mx: &p.inv_mx[..n],
+            inv_mz: &p.inv_mz[..n],
+            mass: &p.mass[..n],
+            radius: &p.radius[..n],
+            first: p.first_mobile,
+        },
+    )
+}
+
+impl<'a> Slab<'a> {
+    /// The particles before and from `at` (a global index within the slab).
+    fn split(self, at: usize) -> (Slab<'a>, Slab<'a>) {
+        let k = at - self.lo;
+        let (x0, x1) = self.x.split_at_mut(k);
+        let (z0, z1) = self.z.split_at_mut(k);
+        let (vx0, vx1) = self.vx.split_at_mut(k);
+        let (vz0, vz1) = self.vz.split_at_mut(k);
+        let (fx0, fx1) = self.fx.split_at_mut(k);
+        let (fz0, fz1) = self.fz.split_at_mut(k);
+        let (r0, r1) = self.rec.split_at_mut(k);
+        let s0 = Slab {
+            lo: self.lo,
+            x: x0,
+            z: z0,
+            vx: vx0,
+            vz: vz0,
+            fx: fx0,
+            fz: fz0,
+            rec: r0,
+        };
+        let s1 = Slab {
+            lo: at,
+            x: x1,
+            z: z1,
+            vx: vx1,
+            vz: vz1,
+            fx: fx1,
+            fz: fz1,
+            rec: r1,
+        };
+        (s0, s1)
+    }
+}
+
+/// Pass A on a slab: kick (h F/m) and drift (dt v) of its mobile particles exactly as
+/// `integrate::kick_drift`, the records of all its particles, and the largest squared
+/// displacement of its mobile particles from the list's reference positions, computed as
+/// `NeighborList::moved_too_far` does (NaN ignored; a max is exact, so the order of the
+/// lanes and threads does not matter).
+fn drift(s: &mut Slab, c: Shared, reference: (&[f64], &[f64]), k: Kick) -> f64 {
+    let (lo, len) = (s.lo, s.x.len());
+    let f = c.first.clamp(lo, lo + len) - lo;
+    for q in 0..f {
+        s.rec[q] = Rec([s.x[q], s.z[q], s.vx[q], s.vz[q]]);
+    }
+    let r = lo + f..lo + len;
+    let m = Mobile {
+        x: &mut s.x[f..],
+        z: &mut s.z[f..],
+        vx: &mut s.vx[f..],
+        vz: &mut s.vz[f..],
+        fx: &s.fx[f..],
+        fz: &s.fz[f..],
+        imx: &c.inv_mx[r.clone()],
+        imz: &c.inv_mz[r.clone()],
+        x0: &reference.0[r.clone()],
+        z0: &reference.1[r],
+        rec: &mut s.rec[f..],
+    };
+    #[cfg(target_arch = "x86_64")]
+    if k.simd {
+        // SAFETY: `simd` only when the CPU has AVX2 (the pair kernel's instruction set).
+        return unsafe { simd::drift(m, k.h, k.dt) };
+    }
+    drift_scalar(m, k.h, k.dt)
+}
+
+/// The mobile part of a slab in pass A, every slice as long as `x`.
+struct Mobile<'a> {
+    x: &'a mut [f64],
+    z: &'a mut [f64],
+    vx: &'a mut [f64],
+    vz: &'a mut [f64],
+    fx: &'a [f64],
+    fz: &'a [f64],
+    imx: &'a [f64],
+    imz: &'a [f64],
+    x0: &'a [f64],
+    z0: &'a [f64],
+    rec: &'a mut [Rec],
+}
+
+/// Pass A without SIMD: `kick_drift`'s loop writing the records, then the displacements.
+fn drift_scalar(m: Mobile, h: f64, dt: f64) -> f64 {
+    for (((((x, z), (vx, vz)), (fx, fz)), (imx, imz)), r) in
+        m.x.iter_mut()
+            .zip(m.z.iter_mut())
+            .zip(m.vx.iter_mut().zip(m.vz.iter_mut()))
+            .zip(m.fx.iter().zip(m.fz))
+            .zip(m.imx.iter().zip(m.imz))
+            .zip(m.rec.iter_mut())
+    {
+        *vx += h * fx * imx;
+        *vz += h * fz * imz;
+        *x += dt * *vx;
+        *z += dt * *vz;
+        *r = Rec([*x, *z, *vx, *vz]);
+    }
+    crate::neighbor::max_displacement2(m.x, m.z, m.x0, m.z0)
+}
+
+#[cfg(target_arch = "x86_64")]
+mod simd {
+    use super::Mobile;
+    use std::arch::x86_64::*;
+
+    /// Pass A four particles at a time: the same IEEE operations per particle as
+    /// `drift_scalar` (no FMA), the records written by a 4×4 transpose, and the running
+    /// maximum as `maxpd(d, max)`, which is `if d > max { d } else { max }` lane-wise.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn drift(m: Mobile, h: f64, dt: f64) -> f64 {
+        let n = m.x.len();
+        assert!([m.z.len(), m.vx.len(), m.vz.len(), m.fx.len(), m.fz.len()] == [n; 5]);
+        assert!(
+            [
+                m.imx.len(),
+                m.imz.len(),
+                m.x0.len(),
+                m.z0.len(),
+                m.rec.len()
+            ] == [n; 5]
+        );
+        let (hv, dtv) = (_mm256_set1_pd(h), _mm256_set1_pd(dt));
+        let mut max = _mm256_setzero_pd();
+        let blocks = n / 4;
+        // SAFETY (the loads and stores): q + 3 < n and every slice is n long (asserted);
+        // records are 32-byte aligned (`Rec`).
+        unsafe {
+            let ld = |s: &[f64], q: usize| _mm256_loadu_pd(s.as_ptr().add(q));
+            for b in 0..blocks {
+                let q = 4 * b;
+                let fx = _mm256_mul_pd(_mm256_mul_pd(hv, ld(m.fx, q)), ld(m.imx, q));
+                let fz = _mm256_mul_pd(_mm256_mul_pd(hv, ld(m.fz, q)), ld(m.imz, q));
+                let vx = _mm256_add_pd(ld(m.vx, q), fx);
+                let vz = _mm256_add_pd(ld(m.vz, q), fz);
+                let x = _mm256_add_pd(ld(m.x, q), _mm256_mul_pd(dtv, vx));
+                let z = _mm256_add_pd(ld(m.z, q), _mm256_mul_pd(dtv, vz));
+                _mm256_storeu_pd(m.vx.as_mut_ptr().add(q), vx);
+                _mm256_storeu_pd(m.vz.as_mut_ptr().add(q), vz);
+                _mm256_storeu_pd(m.x.as_mut_ptr().add(q), x);
+                _mm256_storeu_pd(m.z.as_mut_ptr().add(q), z);
+                let t0 = _mm256_unpacklo_pd(x, z); // x0 z0 x2 z2
+                let t1 = _mm256_unpackhi_pd(x, z); // x1 z1 x3 z3
+                let t2 = _mm256_unpacklo_pd(vx, vz);
+                let t3 = _mm256_unpackhi_pd(vx, vz);
+                let rec = m.rec.as_mut_ptr().add(q) as *mut f64;
+                _mm256_store_pd(rec, _mm256_permute2f128_pd::<0x20>(t0, t2));
+                _mm256_store_pd(rec.add(4), _mm256_permute2f128_pd::<0x20>(t1, t3));
+                _mm256_store_pd(rec.add(8), _mm256_permute2f128_pd::<0x31>(t0, t2));
+                _mm256_store_pd(rec.add(12), _mm256_permute2f128_pd::<0x31>(t1, t3));
+                let dx = _mm256_sub_pd(x, ld(m.x0, q));
+                let dz = _mm256_sub_pd(z, ld(m.z0, q));
+                let d = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dz, dz));
+                max = _mm256_max_pd(d, max);
+            }
+        }
+        let mut lanes = [0.0f64; 4];
+        // SAFETY: four f64 into a four-f64 array.
+        unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), max) };
+        let q = 4 * blocks;
+        let tail = Mobile {
+            x: &mut m.x[q..],
+            z: &mut m.z[q..],
+            vx: &mut m.vx[q..],
+            vz: &mut m.vz[q..],
+            fx: &m.fx[q..],
+            fz: &m.fz[q..],
+            imx: &m.imx[q..],
+            imz: &m.imz[q..],
+            x0: &m.x0[q..],
+            z0: &m.z0[q..],
+            rec: &mut m.rec[q..],
+        };
+        let rest = super::drift_scalar(tail, h, dt);
+        lanes.iter().copied().fold(rest, f64::max)
+    }
+}
+
+/// Kick constants of a pass: h, dt, and whether AVX2 may be used.
+#[derive(Clone, Copy)]
+struct Kick {
+    h: f64,
+    dt: f64,
+    simd: bool,
+}
+
+/// Pass B on a slab, for the concrete law: the rows' forces (`gather`), the bottom wall's
+/// on its mobile particles as `PileField`'s wall pass adds it, then the second half kick
+/// (h F/m) as the Verlet integrator's: each a loop of its own over the slab, which is in
+/// this core's L1 (a single fused loop was measured slower: it does not vectorise).
+struct Finish<'a, 'b, 'c> {
+    nl: &'a NeighborList,
+    pf: &'a [[f64; 2]],
+    s: &'b mut Slab<'c>,
+    c: Shared<'a>,
+    g: f64,
+    wall: Option<f64>,
+    h: f64,
+}
+
+impl Visit for Finish<'_, '_, '_> {
+    type Out = ();
+    #[inline]
+    fn visit<L: NormalLaw>(self, law: L) {
+        let Finish {
+            nl,
+            pf,
+            s,
+            c,
+            g,
+            wall,
+            h,
+        } = self;
+        let (lo, len) = (s.lo, s.x.len());
+        let rows = Rows {
+            lo,
+            hi: lo + len,
+            mass: c.mass,
+            first: c.first,
+        };
+        let out = Store {
+            fx: &mut *s.fx,
+            fz: &mut *s.fz,
+        };
+        gather(nl, pf, rows, g, out);
+        let f = c.first.clamp(lo, lo + len) - lo;
+        let r = lo + f..lo + len;
+        if let Some(zw) = wall {
+            let radius = &c.radius[r.clone()];
+            super::super::wall_forces(&law, &mut s.fz[f..], &s.z[f..], &s.vz[f..], radius, zw);
+        }
+        let (imx, imz) = (&c.inv_mx[r.clone()], &c.inv_mz[r]);
+        let (vx, vz) = (&mut s.vx[f..], &mut s.vz[f..]);
+        crate::integrate::kick(vx, vz, &s.fx[f..], &s.fz[f..], imx, imz, h);
+    }
+}
+
+/// Runs `a` here and `b` on the team's helper, and returns both results.
+fn both<A, B: Send>(team: &Team, a: impl FnOnce() -> A, b: impl FnOnce() -> B + Send) -> (A, B) {
+    let (mut b, mut rb, mut ra) = (Some(b), None, None);
+    team.run(|| ra = Some(a()), &mut || {
+        if let Some(b) = b.take() {
+            rb = Some(b());
+        }
+    });
+    match (ra, rb) {
+        (Some(a), Some(b)) => (a, b),
+        // `run` returns only after both jobs ran (a panic in either is re-raised there).
+        _ => unreachable!("the team ran both jobs"),
+    }
+}
+
+impl PairLoop {
+    /// One velocity-Verlet step of a frictionless pile (`Integrator::step` of `Verlet` with
+    /// `PileField::compute_forces`, the same bits): the list is prepared for `p` (it was,
+    /// at the set-up evaluation, for this particle count).
+    pub fn verlet_step(&mut self, p: &mut Particles, nl: &mut NeighborList, k: StepConsts) {
+        let n = p.len();
+        assert!(
+            nl.built_for(n),
+            "neighbour list not built for {n} particles"
+        );
+        let kick = Kick {
+            h: 0.5 * k.dt,
+            dt: k.dt,
+            simd: self.isa != super::Isa::Scalar,
+        };
+        self.rec.resize(n, Rec::default());
+        // Pass A, split where the last step's pass B was (the particles stay in one cache).
+        let cut = self.cut;
+        let max2 = {
+            let (slab, c) = parts(p, &mut self.rec);
+            let reference = nl.reference();
+            if cut < n {
+                let (mut s0, mut s1) = slab.split(cut);
+                let team = self.team.get_or_insert_with(Team::new);
+                let (m0, m1) = both(
+                    team,
+                    || drift(&mut s0, c, reference, kick),
+                    || drift(&mut s1, c, reference, kick),
+                );
+                if m1 > m0 {
+                    m1
+                } else {
+                    m0
+                }
+            } else {
+                let mut slab = slab;
+                drift(&mut slab, c, reference, kick)
+            }
+        };
+        nl.prepare_moved(p, Some(max2));
+        let m = self.buffers(p, nl, k.law);
+        if self.cut_for != Some((nl.builds, n)) {
+            self.cut = self.choose_cut(nl, p.first_mobile);
+            self.cut_for = Some((nl.builds, n));
+        }
+        let cut = self.cut;
+        self.pass1(nl, k.law, m, cut);
+        // Pass B.
+        let pf = &self.pf[..];
+        let (slab, c) = parts(p, &mut self.rec);
+        let nl = &*nl;
+        let finish = |s: &mut Slab| {
+            k.law.visit(Finish {
+                nl,
+                pf,
+                s,
+                c,
+                g: k.g,
+                wall: k.wall,
+                h: kick.h,
+            })
+        };
+        if cut < n {
+            let (mut s0, mut s1) = slab.split(cut);
+            let team = self.team.get_or_insert_with(Team::new);
+            both(team, || finish(&mut s0), || finish(&mut s1));
+        } else {
+            let mut slab = slab;
+            finish(&mut slab);
+        }
+    }
+
+    /// Pass 1 of the fused step: the pairs whose first particle is below `cut` here, the
+    /// others on the helper (all here when `cut` is n or more).
+    pub(super) fn pass1(&mut self, nl: &NeighborList, law: &ContactLaw, m: usize, cut: usize) {
+        let isa = self.isa;
+        let a = Inputs {
+            rec: &self.rec,
+            pi: nl.pi(),
+            pj: nl.pj(),
+            reach: nl.reach(),
+            reff: &self.reff,
+        };
+        if cut < self.rec.len() {
+            let q = nl.pi().partition_point(|&i| (i as usize) < cut);
+            let (a0, a1) = (a.range(0, q), a.range(q, m));
+            let (pf0, pf1) = self.pf[..m].split_at_mut(q);
+            let team = self.team.get_or_insert_with(Team::new);
+            both(
+                team,
+                || {
+                    law.visit(Pass1 {
+                        isa,
+                        a: &a0,
+                        pf: pf0,
+                    })
+                },
+                || {
+                    law.visit(Pass1 {
+                        isa,
+                        a: &a1,
+                        pf: pf1,
+                    })
+                },
+            );
+        } else {
+            law.visit(Pass1 {
+                isa,
+                a: &a,
+                pf: &mut self.pf[..m],
+            });
+        }
+    }
+
+    /// The particle split for the current list: serial (`usize::MAX`) on one thread or below
+    /// `PARALLEL_MIN_PAIRS`; else where the work before it is half of the step's, by the
+    /// costs measured on the 30° L1 = 97 pile (per pair of pass 1: 10; per row of the gather:
+    /// 11; per mobile particle's kicks and drift: 12), so that neither thread waits long at
+    /// the three joins of a step.
+    fn choose_cut(&self, nl: &NeighborList, first: usize) -> usize {
+        let (pi, n) = (nl.pi(), self.rec.len());
+        if self.threads < 2 || pi.len() < PARALLEL_MIN_PAIRS {
+            return usize::MAX;
+        }
+        let cost = |i: usize| 11 + if i >= first { 12 } else { 0 };
+        let total = 10 * pi.len() + (0..n).map(cost).sum::<usize>();
+        let (mut acc, mut q) = (0, 0);
+        for i in 0..n {
+            let start = q;
+            while q < pi.len() && pi[q] as usize == i {
+                q += 1;
+            }
+            acc += 10 * (q - start) + cost(i);
+            if 2 * acc >= total {
+                return i + 1;
+            }
+        }
+        usize::MAX
+    }
+}
+
+/// What a step needs besides the state: the law, the bottom wall's height, gravity and dt.
+#[derive(Clone, Copy)]
+pub struct StepConsts<'a> {
+    pub law: &'a ContactLaw,
+    pub wall: Option<f64>,
+    pub g: f64,
+    pub dt: f64,
+}
