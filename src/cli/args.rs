@@ -59,12 +59,13 @@ pub struct RunArgs {
     /// has). The output is bit-identical either way.
     #[arg(long)]
     pub isa: Option<crate::force::Isa>,
-    /// Threads of one MD run (default: all cores; at most 2 are used). The velocity-Verlet
-    /// step of a frictionless pile of 2048 listed pairs or more (about 700 particles) is split
-    /// between them; smaller piles, friction and the gear5 and leapfrog integrators run on one.
-    /// The output is bit-identical for any count.
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=256))]
-    pub threads: Option<u64>,
+    /// Threads of one MD run (at most 2 are used). The velocity-Verlet step of a frictionless
+    /// pile of 4096 listed pairs or more (about 1400 particles) is split between them; smaller
+    /// piles, friction and the gear5 and leapfrog integrators run on one. Pays only on a quiet
+    /// machine: the two threads step in lock-step, so beside other jobs (measured at nice 19)
+    /// a run took 7× longer; hence the default of one. The output is bit-identical for any count.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub threads: u64,
     /// Write into an existing directory that is not pilestress's own output of this kind:
     /// pilestress's files are written one by one and nothing else in it is touched.
     #[arg(long)]

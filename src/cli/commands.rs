@@ -22,10 +22,7 @@ pub fn run(a: RunArgs) -> Result<i32> {
         progress: true,
         scene_file: a.scene.display().to_string(),
         isa: a.isa,
-        threads: a.threads.map_or_else(
-            || std::thread::available_parallelism().map_or(1, |n| n.get()),
-            |n| n as usize,
-        ),
+        threads: a.threads as usize,
     };
     let res = solver::run(&sc, &opts)?;
     res.write_out(&target)?;

@@ -5,10 +5,15 @@
 //! slower than one thread here) loses. The helper here spins on a generation counter, so a
 //! hand-off costs a cache-line transfer (~100 ns); between evaluations it keeps spinning,
 //! which is what `--threads 2` asks for on a 2-core machine. Only used when asked.
+//!
+//! A wait that spins longer than any phase of a step (~50 µs) parks the thread instead: on a
+//! machine busy with other jobs one of the two threads is often descheduled, and a partner
+//! spinning out its time slice then costs milliseconds per hand-off (measured: a 30 s run took
+//! over 10 min at nice 19 beside other jobs). The notifier unparks a parked waiter.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
-use std::sync::Arc;
-use std::thread::JoinHandle;
+use std::sync::{Arc, Mutex};
+use std::thread::{JoinHandle, Thread};
 
 /// The job as the helper sees it: a type-erased `&mut (dyn FnMut() + Send)`, valid until `done`
 /// reaches its generation (`run` does not return before).
@@ -19,7 +24,15 @@ struct Shared {
     job_meta: AtomicUsize,
     stop: AtomicBool,
     panicked: AtomicBool,
+    /// The helper is parked (or about to be) waiting for a generation.
+    helper_parked: AtomicBool,
+    /// The caller of `run` is parked (or about to be) waiting for `done`, and its thread.
+    caller_parked: AtomicBool,
+    caller: Mutex<Option<Thread>>,
 }
+
+/// Spins of a wait before it parks (a pause is ~10–50 ns: some tens of µs in all).
+const SPINS: u32 = 2048;
 
 /// One helper thread, joined on drop.
 pub struct Team {
@@ -42,20 +55,36 @@ impl Team {
             job_meta: AtomicUsize::new(0),
             stop: AtomicBool::new(false),
             panicked: AtomicBool::new(false),
+            helper_parked: AtomicBool::new(false),
+            caller_parked: AtomicBool::new(false),
+            caller: Mutex::new(None),
         });
         let s = Arc::clone(&shared);
         let handle = std::thread::spawn(move || {
-            let mut seen = 0u64;
+            let (mut seen, mut spins) = (0u64, 0u32);
             loop {
-                let g = s.generation.load(Ordering::Acquire);
+                let g = s.generation.load(Ordering::SeqCst);
                 if g == seen {
-                    if s.stop.load(Ordering::Acquire) {
+                    if s.stop.load(Ordering::SeqCst) {
                         return;
                     }
-                    std::hint::spin_loop();
+                    spins += 1;
+                    if spins < SPINS {
+                        std::hint::spin_loop();
+                    } else {
+                        // Announce, then look again: `run` stores the generation before it
+                        // reads the flag (both SeqCst), so one of the two sees the other.
+                        s.helper_parked.store(true, Ordering::SeqCst);
+                        if s.generation.load(Ordering::SeqCst) == seen
+                            && !s.stop.load(Ordering::SeqCst)
+                        {
+                            std::thread::park();
+                        }
+                        s.helper_parked.store(false, Ordering::SeqCst);
+                    }
                     continue;
                 }
-                seen = g;
+                (seen, spins) = (g, 0);
                 let parts = [
                     s.job.load(Ordering::Acquire),
                     s.job_meta.load(Ordering::Acquire),
@@ -66,7 +95,12 @@ impl Team {
                 if std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).is_err() {
                     s.panicked.store(true, Ordering::Release);
                 }
-                s.done.store(g, Ordering::Release);
+                s.done.store(g, Ordering::SeqCst);
+                if s.caller_parked.load(Ordering::SeqCst) {
+                    if let Some(t) = s.caller.lock().ok().and_then(|c| c.clone()) {
+                        t.unpark();
+                    }
+                }
             }
         });
         Team {
@@ -84,12 +118,31 @@ impl Team {
         s.job.store(parts[0], Ordering::Release);
         s.job_meta.store(parts[1], Ordering::Release);
         let g = s.generation.load(Ordering::Relaxed) + 1;
-        s.generation.store(g, Ordering::Release);
+        s.generation.store(g, Ordering::SeqCst);
+        if s.helper_parked.load(Ordering::SeqCst) {
+            if let Some(h) = &self.handle {
+                h.thread().unpark();
+            }
+        }
         // The helper borrows what `b` captured until it is done: wait for it even if `a`
         // panics, and only then let the panic go on.
         let mine = std::panic::catch_unwind(std::panic::AssertUnwindSafe(a));
-        while s.done.load(Ordering::Acquire) != g {
-            std::hint::spin_loop();
+        let mut spins = 0u32;
+        while s.done.load(Ordering::SeqCst) != g {
+            spins += 1;
+            if spins < SPINS {
+                std::hint::spin_loop();
+                continue;
+            }
+            // As the helper's park: announce, look again, park (a spurious wake loops).
+            if let Ok(mut c) = s.caller.lock() {
+                *c = Some(std::thread::current());
+            }
+            s.caller_parked.store(true, Ordering::SeqCst);
+            if s.done.load(Ordering::SeqCst) != g {
+                std::thread::park();
+            }
+            s.caller_parked.store(false, Ordering::SeqCst);
         }
         if let Err(p) = mine {
             std::panic::resume_unwind(p);
@@ -103,8 +156,9 @@ impl Team {
 
 impl Drop for Team {
     fn drop(&mut self) {
-        self.shared.stop.store(true, Ordering::Release);
+        self.shared.stop.store(true, Ordering::SeqCst);
         if let Some(h) = self.handle.take() {
+            h.thread().unpark();
             let _ = h.join();
         }
     }

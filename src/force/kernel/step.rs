@@ -20,9 +20,9 @@ use crate::model::law::{ContactLaw, NormalLaw, Visit};
 use crate::model::Particles;
 use crate::neighbor::NeighborList;
 
-/// Below this many listed pairs the fused step stays on one thread: the three hand-offs of a
-/// step (~0.2 µs each here) cost more than half the step saves (measured: see README).
-pub(in crate::force) const PARALLEL_MIN_PAIRS: usize = 2048;
+/// Below this many listed pairs the fused step stays on one thread: measured here, the
+/// 820-particle flat 60° pile (~2300 pairs) ran slower on two threads (README).
+pub(in crate::force) const PARALLEL_MIN_PAIRS: usize = 4096;
 
 /// The state one thread writes: the particles `lo..lo + x.len()`.
 struct Slab<'a> {
