@@ -209,14 +209,15 @@ impl Ctx {
         };
         let mut r = solver::run(&scene, &opts);
         let mut scene = scene;
-        // Under `auto` the quasi-static solver is used only where it is valid: it must reach
-        // the static state, and its path must not pass a buckling point (past one the state
-        // depends on the path, and MD's ramp is the paper's protocol). Otherwise MD.
+        // Under `auto` the quasi-static solver is used where it reaches a stable static
+        // state, past buckling points too (its continuation relaxes there as MD's damping
+        // does; the summary says so, and that the state is one of several). MD only where
+        // the static solver still fails.
         if self.opts.method == MethodChoice::Auto
             && scene.protocol.method == crate::scene::Method::Static
         {
             let valid = matches!(&r, Ok(res) if res.summary.converged
-                && res.summary.static_solver.as_ref().is_some_and(|s| !s.near_buckling && !s.path_indefinite));
+                && res.summary.static_solver.as_ref().is_some_and(|s| s.stable));
             if !valid {
                 scene.protocol.method = crate::scene::Method::Md;
                 r = solver::run(&scene, &opts);

@@ -252,6 +252,27 @@ pub struct StaticReport {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub first_indefinite_g: Option<f64>,
     pub negative_curvature_steps: usize,
+    /// How Newton got past the points where it could make no progress: "none", or "fire"
+    /// (FIRE relaxations on the unstable branch to a stable state at that load, then
+    /// Newton again).
+    #[serde(default = "no_continuation")]
+    pub continuation: String,
+    /// FIRE relaxations and their force evaluations.
+    #[serde(default)]
+    pub fire_runs: usize,
+    #[serde(default)]
+    pub fire_iterations: usize,
+    /// Gravity of the first unstable equilibrium (saddle) the path met past its first
+    /// stage, from which the continuation relaxed (m/s²): the pile buckled there.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub buckled_at_g: Option<f64>,
+    /// The final state is stable: λ_min ≥ −1e-8 k (the tolerance of `negative` curvature).
+    #[serde(default)]
+    pub stable: bool,
+}
+
+fn no_continuation() -> String {
+    "none".into()
 }
 
 /// A row of `contacts.csv`. `j` is a particle id or a wall code (−1 bottom, −2 left,

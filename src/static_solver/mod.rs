@@ -19,6 +19,7 @@
 //! m_i g, KE/PE = 0, and the stress change between the last two Newton iterates below
 //! `static.stress_change`.
 
+mod continuation;
 pub mod eigen;
 pub mod fire;
 mod report;
@@ -31,6 +32,7 @@ use crate::observe::{self, Contact};
 use crate::run::RunOptions;
 use crate::scene::build::{self, InitialState};
 use crate::scene::Scene;
+use continuation::{leave_saddle, relax, Dir, STALL};
 use std::time::Instant;
 use system::{Eval, System};
 
@@ -53,10 +55,19 @@ const LANCZOS_STEPS: usize = 40;
 
 /// Counters of the whole path.
 #[derive(Debug, Default, Clone)]
-struct Stats {
+pub(super) struct Stats {
     newton: usize,
     line_search_cuts: usize,
     negative_curvature_steps: usize,
+    gauss_newton_steps: usize,
+    /// FIRE relaxations where Newton made no progress, and their force evaluations.
+    fire_runs: usize,
+    fire_iterations: usize,
+    /// First stage (past the first) where a saddle was left by the continuation.
+    buckled_at_g: Option<f64>,
+    /// The earlier iteration (shifted full stiffness, a fixed step along negative
+    /// curvature, no FIRE), the fallback where the continuation ends in no stable state.
+    legacy: bool,
     first_indefinite_g: Option<f64>,
     opened: usize,
     closed: usize,
@@ -81,11 +92,34 @@ struct Solve {
 
 pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
     let t0 = Instant::now();
+    let res = run_with(scene, opts, false, t0)?;
+    let ok = res.summary.converged && res.summary.static_solver.as_ref().is_some_and(|s| s.stable);
+    if ok {
+        return Ok(res);
+    }
+    // Gauss–Newton and FIRE ended in no stable state (measured: the flat 30° pile L0 = 22,
+    // one particle left on a single contact at λ = −1.7e-5 k): the earlier iteration.
+    let mut old = run_with(scene, opts, true, t0)?;
+    old.summary.notes.push(format!(
+        "the Gauss–Newton/FIRE path ended {}; this is the result of the shifted-Newton path",
+        if res.summary.converged {
+            "in an unstable state"
+        } else {
+            "without converging"
+        }
+    ));
+    Ok(old)
+}
+
+fn run_with(scene: &Scene, opts: &RunOptions, legacy: bool, t0: Instant) -> Result<ResultSet> {
     let state = build::initial_state(scene)?;
     let g = scene.protocol.g;
     let mut sys = make_system(scene, &state);
     let k = sys.k_ref();
-    let mut stats = Stats::default();
+    let mut stats = Stats {
+        legacy,
+        ..Stats::default()
+    };
     let mut notes = Vec::new();
 
     let mut prev_set = sys.contact_set();
@@ -139,10 +173,11 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
         )
     };
     notes.push(format!(
-        "method static: {} stages ({} halvings), {} Newton iterations ({} with a singular stiffness), {} line-search cuts; contacts {} at the start, {} opened and {} closed along the path ({})",
+        "method static: {} stages ({} halvings), {} Newton iterations ({} Gauss–Newton, {} with a singular stiffness), {} line-search cuts; contacts {} at the start, {} opened and {} closed along the path ({})",
         stats.stages,
         stats.halvings,
         stats.newton,
+        stats.gauss_newton_steps,
         stats.singular_steps,
         stats.line_search_cuts,
         start_contacts,
@@ -151,6 +186,7 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
         report::stage_list(&stats.per_stage)
     ));
     notes.push(linalg_note(&sys));
+    report::continuation_note(&mut notes, &stats, lambda_over_k >= NEGATIVE);
     report::eigen_notes(
         &mut notes,
         &stats,
@@ -179,7 +215,20 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
     summary.ramp_steps = stats.stages as u64;
     summary.neighbor_builds = sys.nl.builds;
     summary.force_evaluations = sys.evaluations;
-    summary.static_solver = Some(StaticReport {
+    summary.static_solver = Some(static_report(
+        &stats,
+        [lambda_over_k, path_min, path_min_g, first_lambda],
+        near,
+        path_indefinite,
+    ));
+    Ok(res)
+}
+
+/// The summary's account of the static path; `lam` is λ_min/k final, least on the path,
+/// its g, and at the first stage.
+fn static_report(stats: &Stats, lam: [f64; 4], near: bool, path_indefinite: bool) -> StaticReport {
+    let [lambda_over_k, path_min, path_min_g, first_lambda] = lam;
+    StaticReport {
         stages: stats.stages,
         newton_iterations: stats.newton,
         contacts_opened: stats.opened,
@@ -192,8 +241,12 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
         path_indefinite,
         first_indefinite_g: stats.first_indefinite_g,
         negative_curvature_steps: stats.negative_curvature_steps,
-    });
-    Ok(res)
+        continuation: if stats.fire_runs > 0 { "fire" } else { "none" }.into(),
+        fire_runs: stats.fire_runs,
+        fire_iterations: stats.fire_iterations,
+        buckled_at_g: stats.buckled_at_g,
+        stable: lambda_over_k >= NEGATIVE,
+    }
 }
 
 /// The cost of the sparse linear algebra, for the notes.
@@ -356,25 +409,24 @@ fn direction(
     g_stage: f64,
     d0: f64,
     stats: &mut Stats,
-) -> Option<Vec<f64>> {
+    flat: bool,
+) -> Option<Dir> {
     let rhs: Vec<f64> = ev.grad.iter().map(|v| -v).collect();
     if sys.factor() {
         let mut d = rhs;
         sys.l.solve(&mut d);
-        return Some(d);
+        return Some(Dir::Newton(d));
     }
     // Far from equilibrium (the first iterates of a stage) negative curvature says nothing
     // about the pile and the stiffened step below is a fine descent direction: skip the
     // shift search and the Lanczos run there.
-    let negative = if ev.residual <= UNSTABLE_NEAR {
+    let negative = if ev.residual <= UNSTABLE_NEAR && !flat {
         let (shift, _) = factor_shifted(sys);
         negative_direction(sys, shift)
     } else {
         None
     };
     if let Some(v) = negative {
-        let mut d = rhs;
-        sys.l.solve(&mut d);
         stats.negative_curvature_steps += 1;
         // A buckling point of the path is an equilibrium that is unstable (far from
         // equilibrium a particle resting on one neighbour is an inverted pendulum for a
@@ -399,29 +451,54 @@ fn direction(
                 .0;
             v[imax].signum()
         };
-        let beta = 1e-3 * d0;
-        d.iter_mut()
-            .zip(&v)
-            .for_each(|(a, b)| *a += sign * beta * b);
-        return Some(d);
+        if stats.legacy {
+            let mut d = rhs;
+            sys.l.solve(&mut d);
+            let beta = 1e-3 * d0;
+            d.iter_mut()
+                .zip(&v)
+                .for_each(|(a, b)| *a += sign * beta * b);
+            return Some(Dir::Newton(d));
+        }
+        return Some(Dir::Escape(v.iter().map(|x| sign * x).collect()));
+    }
+    // Gauss–Newton: the material stiffness Σ k n nᵀ of the overlapping contacts (positive
+    // semidefinite: the geometric term −f/r is what makes the full one indefinite), the
+    // touching pairs' springs, and weak springs on the pairs within GN_GAP of touching.
+    // Measured on the 30° L0 = 400 pile: a shift of the full stiffness needed 1e-3 k, ten
+    // times λ_min of the pile's soft modes, so the step on those modes was a tenth of the
+    // Newton step and the residual fell only linearly (hundreds of iterations).
+    if !stats.legacy {
+        sys.geometric = false;
+        sys.weak_gap = GN_GAP * d0;
+        sys.weak_weight = GN_WEAK;
     }
     sys.eval_near(g_stage, true, NEAR * d0);
+    sys.geometric = true;
+    sys.weak_gap = 0.0;
+    sys.weak_weight = 0.0;
     let (_, shifted) = factor_shifted(sys);
     if shifted {
         stats.singular_steps += 1;
     }
+    stats.gauss_newton_steps += usize::from(!stats.legacy);
     let mut d = rhs;
     sys.l.solve(&mut d);
-    if d.iter().all(|x| x.is_finite()) {
-        Some(d)
-    } else {
-        None
-    }
+    d.iter().all(|x| x.is_finite()).then_some(Dir::Newton(d))
 }
+
+/// Open pairs within this gap (in d0) get the weak spring of the Gauss–Newton stiffness:
+/// about the largest gap between lattice neighbours under load (1.6e-3 d0 measured on the
+/// L0 = 200 pile) times a hundred, so every lattice neighbour is in.
+const GN_GAP: f64 = 0.1;
+/// Weak spring in k: a particle that lost a support moves by about m g/(GN_WEAK k), 5e-3 d0
+/// at the paper's k/m and g = 0.5, the scale of the overlaps; an open contact's spurious
+/// force GN_WEAK·k·gap slows convergence on it by at most that fraction.
+const GN_WEAK: f64 = 1e-2;
 
 /// Residual (in m_i g) below which an iterate counts as an equilibrium for the buckling
 /// indicator.
-const UNSTABLE_NEAR: f64 = 1e-3;
+const UNSTABLE_NEAR: f64 = 1e-2;
 
 /// The assembled stiffness has a clearly negative eigenvalue (confirmed by its Rayleigh
 /// quotient).
@@ -468,6 +545,8 @@ fn newton(
     let mut stress_change = f64::INFINITY;
     let mut held: [Option<u64>; 2] = [None, None];
     let mut history: Vec<f64> = Vec::new();
+    let mut gn_mark = stats.gauss_newton_steps;
+    let mut flat = false;
     for _ in 0..MAX_NEWTON {
         // Criteria at the current iterate. At small g the residual can stall above
         // `static.residual` at the rounding floor of f64 positions (k·ulp(x) against m g):
@@ -484,7 +563,7 @@ fn newton(
         // A converged iterate must also be stable: an equilibrium with a clearly negative
         // stiffness eigenvalue is a saddle MD would leave, so Newton goes on from it along
         // the negative curvature (`direction`).
-        let res_ok = (ev.residual < tol || (final_stage && stalled)) && !saddle(sys);
+        let res_ok = (ev.residual < tol || (final_stage && stalled)) && (flat || !saddle(sys));
         if final_stage {
             held[0] = if res_ok {
                 held[0].or(Some(stats.newton as u64))
@@ -517,34 +596,30 @@ fn newton(
                 held_since: held,
             };
         }
-        // Newton direction from the factor of the stiffness.
-        let d = match direction(sys, &ev, g_stage, d0, stats) {
-            Some(d) => d,
-            None => break,
-        };
-        // Backtracking line search on E (rounding-aware).
-        let slope = sparse::dot(&ev.grad, &d);
-        let (x0, z0) = sys.positions();
-        let mut alpha = 1.0;
-        let mut accepted = None;
-        for _ in 0..40 {
-            sys.displace(&d, alpha);
-            let trial = sys.eval(g_stage, false);
-            let tol_e = ev.energy_scale.max(trial.energy_scale);
-            if trial.energy <= ev.energy + 1e-4 * alpha * slope.min(0.0) + tol_e {
-                accepted = Some(());
-                break;
-            }
-            sys.set_positions(&x0, &z0);
-            alpha *= 0.5;
-            stats.line_search_cuts += 1;
-        }
-        if accepted.is_none() {
-            // No descent even for tiny steps: the state is a minimum to rounding; keep it.
+        // Gauss–Newton steps that do not halve the residual in STALL iterations: Newton
+        // cannot make progress on an indefinite stiffness (an unstable branch); relax.
+        let gn_stalled = !stats.legacy
+            && history.len() > STALL
+            && stats.gauss_newton_steps - gn_mark >= STALL
+            && ev.residual > 0.5 * history[history.len() - 1 - STALL];
+        if gn_stalled {
+            ev = relax(sys, g_stage, ev.residual, stats);
+            gn_mark = stats.gauss_newton_steps;
             stats.newton += 1;
-            ev = sys.eval(g_stage, true);
             continue;
         }
+        // Newton direction from the factor of the stiffness.
+        let d = direction(sys, &ev, g_stage, d0, stats, flat);
+        let d = match d {
+            Some(Dir::Newton(d)) => d,
+            Some(Dir::Escape(v)) => {
+                (ev, flat) = leave_saddle(sys, &ev, &v, g_stage, d0, stats);
+                stats.newton += 1;
+                continue;
+            }
+            None => break,
+        };
+        line_search(sys, &ev, &d, g_stage, stats);
         stats.newton += 1;
         ev = sys.eval(g_stage, true);
     }
@@ -552,6 +627,25 @@ fn newton(
         converged: false,
         stress_change,
         held_since: held,
+    }
+}
+
+/// Backtracking line search on E (rounding-aware) along `d`. With no descent even for tiny
+/// steps the state is a minimum to rounding and is kept.
+fn line_search(sys: &mut System, ev: &Eval, d: &[f64], g: f64, stats: &mut Stats) {
+    let slope = sparse::dot(&ev.grad, d);
+    let (x0, z0) = sys.positions();
+    let mut alpha = 1.0;
+    for _ in 0..40 {
+        sys.displace(d, alpha);
+        let trial = sys.eval(g, false);
+        let tol_e = ev.energy_scale.max(trial.energy_scale);
+        if trial.energy <= ev.energy + 1e-4 * alpha * slope.min(0.0) + tol_e {
+            return;
+        }
+        sys.set_positions(&x0, &z0);
+        alpha *= 0.5;
+        stats.line_search_cuts += 1;
     }
 }
 

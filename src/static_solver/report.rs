@@ -32,6 +32,22 @@ pub(super) fn eigen_notes(notes: &mut Vec<String>, stats: &Stats, lam: [f64; 4])
     }
 }
 
+/// What the continuation did, when it did anything.
+pub(super) fn continuation_note(notes: &mut Vec<String>, stats: &Stats, stable: bool) {
+    if stats.fire_runs > 0 {
+        notes.push(format!(
+            "continuation: Newton could make no progress {} times (an unstable equilibrium, or Gauss–Newton steps on an indefinite stiffness not halving the residual){}; FIRE relaxed the pile at that load ({} force evaluations in all) and Newton went on. The state reached past an unstable point depends on the path (MD's on its ramp and damping): it is one of several stable states; the final state is {}",
+            stats.fire_runs,
+            stats
+                .buckled_at_g
+                .map(|g| format!(", first at an unstable equilibrium at g = {g:.4e} m/s²"))
+                .unwrap_or_default(),
+            stats.fire_iterations,
+            if stable { "stable (λ_min ≥ −1e-8 k)" } else { "NOT stable" }
+        ));
+    }
+}
+
 /// The three static criteria of the final state: KE/PE (zero, no velocities), the residual
 /// (accepted at the rounding floor), the stress change of the last Newton iterates.
 pub(super) fn criteria(

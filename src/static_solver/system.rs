@@ -39,8 +39,15 @@ pub struct System {
     pub info: Vec<ParticleInfo>,
     pub walls: Walls,
     pub law: ContactLaw,
-    /// Include the geometric stiffness (true for the physics; false only for experiments).
+    /// Include the geometric stiffness (true for the physics; false for the Gauss–Newton
+    /// stiffness, which is positive semidefinite).
     pub geometric: bool,
+    /// Open pairs (and wall contacts) within `weak_gap` (m) of touching get a spring of
+    /// `weak_weight`·k in the stiffness (0 = none): the regularisation of the Gauss–Newton
+    /// stiffness. A global shift would damp every soft mode of the pile; these springs only
+    /// hold the particles that a just-opened contact leaves without support.
+    pub weak_gap: f64,
+    pub weak_weight: f64,
     pub nl: NeighborList,
     dof_x: Vec<usize>,
     dof_z: Vec<usize>,
@@ -96,6 +103,8 @@ impl System {
             walls,
             law,
             geometric: true,
+            weak_gap: 0.0,
+            weak_weight: 0.0,
             nl,
             dof_x,
             dof_z,
@@ -259,6 +268,12 @@ impl System {
             grad[self.dof_z[i]] += self.p.mass[i] * g;
         }
         let geometric = self.geometric;
+        let (touch, reach_weak) = if hessian {
+            (near, near.max(self.weak_gap))
+        } else {
+            (0.0, 0.0)
+        };
+        let k_weak = self.weak_weight * self.k_ref();
         for pi in 0..self.nl.pi().len() {
             let (i, j) = (self.nl.pi()[pi] as usize, self.nl.pj()[pi] as usize);
             let dx = self.p.x[j] - self.p.x[i];
@@ -266,7 +281,7 @@ impl System {
             let reach = self.p.radius[i] + self.p.radius[j];
             let r2 = dx * dx + dz * dz;
             let overlapping = r2 < reach * reach;
-            let near_pair = hessian && near > 0.0 && r2 < (reach + near) * (reach + near);
+            let near_pair = reach_weak > 0.0 && r2 < (reach + reach_weak) * (reach + reach_weak);
             if !(overlapping || near_pair) {
                 continue;
             }
@@ -295,7 +310,12 @@ impl System {
                 }
             }
             if hessian {
-                let k = law.stiffness(delta, reff);
+                // Touching to within `near`: the contact's own spring; farther: the weak one.
+                let k = if overlapping || r2 < (reach + touch) * (reach + touch) {
+                    law.stiffness(delta, reff)
+                } else {
+                    k_weak
+                };
                 let gk = if geometric { f / r } else { 0.0 };
                 let nn = [nx, nz];
                 let mut h = [[0.0; 2]; 2];
@@ -313,6 +333,9 @@ impl System {
         if let Some(zw) = self.walls.bottom {
             for i in first..self.p.len() {
                 let pen = self.p.radius[i] - (self.p.z[i] - zw);
+                if hessian && pen <= 0.0 && -pen < reach_weak {
+                    self.a.add(self.dof_z[i], self.dof_z[i], k_weak);
+                }
                 if pen > 0.0 {
                     active += 1;
                     let reff = crate::model::law::reff_wall(self.p.radius[i]);

@@ -304,3 +304,54 @@ fn large_pile_solves_and_carries_its_weight_row_by_row() {
         );
     }
 }
+
+/// Past the buckling point of the 60° L1 = 20 pile at g = 9.81 (λ_min 3.8e-3 k → 1.5e-4 k
+/// at g = 6.13, a saddle at the stage g = 7.36), Newton cannot make progress and the
+/// continuation relaxes with FIRE, then Newton goes on: the state it reaches must be a
+/// stable static state. λ_min ≥ 0 (measured 1.3e-3 k; −1e-8 k is the solver's own
+/// threshold of a negative eigenvalue, the rounding of a singular stiffness), the
+/// residual below `static.residual` (the convergence criterion), and the base force equal
+/// to the weight to 1e-9 (`check_invariants`, the residual's bound on it).
+#[test]
+fn continuation_past_buckling_reaches_a_stable_state() {
+    let r = run_static("fig1a_bumpy60_L1_20");
+    assert!(r.summary.converged, "{}", r.summary.converged_by);
+    check_invariants(&r, "fig1a");
+    let rep = r.summary.static_solver.clone().unwrap();
+    assert_eq!(rep.continuation, "fire", "{rep:?}");
+    assert!(rep.fire_runs >= 1 && rep.fire_iterations > 0, "{rep:?}");
+    let gb = rep.buckled_at_g.expect("buckled_at_g");
+    assert!(gb > 6.0 && gb < 9.81, "buckled at g = {gb}");
+    assert!(rep.stable && rep.min_eigenvalue_over_k >= -1e-8, "{rep:?}");
+    let res = r
+        .summary
+        .criteria
+        .iter()
+        .find(|c| c.name == "residual")
+        .unwrap();
+    assert!(res.value < res.threshold, "residual {}", res.value);
+    assert!(r
+        .summary
+        .notes
+        .iter()
+        .any(|n| n.contains("depends on the path")));
+}
+
+/// The 30° bumpy pile L0 = 100 (1717 particles) at g = 0.5 in 8 gravity stages: the first
+/// from the unloaded lattice takes about ten iterations (its contact set is rounding noise
+/// until the load sorts it), each later stage two (the problem is nearly linear there: one
+/// Newton step and a check), and the final stage up to four more at the rounding floor of
+/// the residual: 10 + 7·2 + 4 = 28 (measured 24, before and after the Gauss–Newton change;
+/// the L0 = 400 pile took 88 with FIRE continuations, the earlier solver ~400 with 32
+/// stages). 40 allows a few active-set corrections without letting a linear crawl pass.
+#[test]
+fn mid_size_pile_converges_in_few_newton_iterations() {
+    let r = common::run(
+        "fig1b_bumpy30_L1_97",
+        &["protocol.method=static", "protocol.g=0.5"],
+    );
+    assert!(r.summary.converged, "{}", r.summary.converged_by);
+    let rep = r.summary.static_solver.as_ref().unwrap();
+    assert!(rep.newton_iterations <= 40, "{rep:?}");
+    assert!(rep.stable, "{rep:?}");
+}

@@ -1,0 +1,90 @@
+//! Continuation of the Newton path past the points where it can make no progress: a
+//! saddle (an unstable equilibrium, where the pile buckles) is left along its direction of
+//! negative curvature and relaxed with FIRE, as MD's damped dynamics would move it, to a
+//! state on the stable side at the same load; Newton goes on from there.
+
+use super::fire;
+use super::system::{Eval, System};
+use super::Stats;
+
+/// A search direction: a (Gauss–)Newton step, or the unit direction of negative curvature
+/// out of a saddle.
+pub(super) enum Dir {
+    Newton(Vec<f64>),
+    Escape(Vec<f64>),
+}
+
+/// Leave a saddle along the unit direction `v` of negative curvature: steps of ESCAPE_STEP
+/// d0, doubled while the energy falls (the buckling chain moves until it meets its
+/// neighbours and the energy rises again). Measured on the 30° L0 = 200 pile at g = 0.44:
+/// the unstable mode is a diagonal chain of ~200 particles beside open gaps, λ = −1.8e-4 k;
+/// a fixed step of 1e-3 d0 added to the shifted Newton step was pulled back to the saddle
+/// by the next iterate, forty times over. Returns whether the energy fell.
+pub(super) fn escape(sys: &mut System, ev: &Eval, v: &[f64], g: f64, d0: f64) -> bool {
+    let (x0, z0) = sys.positions();
+    let (mut best_t, mut best_e) = (0.0, ev.energy);
+    let mut t = ESCAPE_STEP * d0;
+    // The fall ½ λ t² is below the energy's rounding for the first steps: go on doubling
+    // until the energy is clearly above its least so far.
+    for _ in 0..24 {
+        sys.set_positions(&x0, &z0);
+        sys.displace(v, t);
+        let trial = sys.eval(g, false);
+        let tol = ev.energy_scale.max(trial.energy_scale);
+        if trial.energy < best_e - tol {
+            (best_t, best_e) = (t, trial.energy);
+        } else if best_t > 0.0 && trial.energy > best_e + tol {
+            break;
+        }
+        t *= 2.0;
+    }
+    sys.set_positions(&x0, &z0);
+    sys.displace(v, best_t);
+    best_t > 0.0
+}
+
+/// Gauss–Newton iterations without halving the residual before FIRE takes over.
+pub(super) const STALL: usize = 4;
+/// FIRE runs until the residual is this fraction of where Newton stalled (or below
+/// FIRE_FLOOR m_i g), within FIRE_MAX force evaluations: then Newton goes on from a state
+/// on the stable side. Measured on the 30° L0 = 400 pile at g = 0.5: 0.1 and 0.01 cost the
+/// same (10.6 and 10.9 s); stopping FIRE as soon as the stiffness is positive definite
+/// (looked at every 300 steps) cost twice as much, Newton falling back to the saddle.
+const FIRE_GAIN: f64 = 0.01;
+const FIRE_FLOOR: f64 = 1e-6;
+const FIRE_MAX: usize = 20_000;
+
+/// Continuation past an unstable point: FIRE (damped dynamics) from the current state at
+/// gravity g, as MD would move, to FIRE_GAIN of the residual where Newton stalled; Newton
+/// goes on from there. Returns the new evaluation with the stiffness assembled.
+pub(super) fn relax(sys: &mut System, g: f64, residual: f64, stats: &mut Stats) -> Eval {
+    let tol = (FIRE_GAIN * residual).max(FIRE_FLOOR);
+    let r = fire::relax(sys, g, tol, FIRE_MAX);
+    stats.fire_runs += 1;
+    stats.fire_iterations += r.iterations;
+    sys.eval(g, true)
+}
+
+/// First step out of a saddle, in d0.
+const ESCAPE_STEP: f64 = 1e-4;
+
+/// Out of the saddle along `v`: a FIRE relaxation from the lowest point of the ray, or,
+/// when the energy does not fall along the mode to rounding (a sliding mode of a
+/// frictionless flat base, λ ≈ −1e-8 k), no saddle at all (returns `flat` = true).
+pub(super) fn leave_saddle(
+    sys: &mut System,
+    ev: &Eval,
+    v: &[f64],
+    g: f64,
+    d0: f64,
+    stats: &mut Stats,
+) -> (Eval, bool) {
+    if escape(sys, ev, v, g, d0) {
+        if stats.stages > 0 {
+            stats.buckled_at_g.get_or_insert(g);
+        }
+        (relax(sys, g, ev.residual, stats), false)
+    } else {
+        (sys.eval(g, true), true)
+    }
+}
