@@ -92,24 +92,38 @@ struct Solve {
 
 pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
     let t0 = Instant::now();
-    let res = run_with(scene, opts, false, t0)?;
-    let ok = res.summary.converged && res.summary.static_solver.as_ref().is_some_and(|s| s.stable);
-    if ok {
-        return Ok(res);
+    // The shifted-Newton path first: on the reference piles it lands on MD's state (the
+    // 30° L1 = 97 pile at g = 9.81 to 6e-10 of the largest stress), where the Gauss–Newton/
+    // FIRE continuation leaves a saddle at g = 3.7 for another stable state 7.8e-2 away.
+    // Where the shifted path does not reach a stable state within `LEGACY_BUDGET` Newton
+    // iterations (big piles, buckling paths, most polydisperse members), the continuation.
+    let old = run_with(scene, opts, true, t0)?;
+    if stable_and_converged(&old) {
+        return Ok(old);
     }
-    // Gauss–Newton and FIRE ended in no stable state (measured: the flat 30° pile L0 = 22,
-    // one particle left on a single contact at λ = −1.7e-5 k): the earlier iteration.
-    let mut old = run_with(scene, opts, true, t0)?;
-    old.summary.notes.push(format!(
-        "the Gauss–Newton/FIRE path ended {}; this is the result of the shifted-Newton path",
-        if res.summary.converged {
-            "in an unstable state"
+    let mut res = run_with(scene, opts, false, t0)?;
+    if !stable_and_converged(&res) && old.summary.converged {
+        return Ok(old);
+    }
+    res.summary.notes.push(format!(
+        "the shifted-Newton path (tried first: it follows MD's branch on the reference piles) {}; this is the result of the Gauss–Newton/FIRE continuation",
+        if old.summary.converged {
+            "ended in an unstable state"
         } else {
-            "without converging"
+            "did not converge within its budget"
         }
     ));
-    Ok(old)
+    Ok(res)
 }
+
+fn stable_and_converged(r: &ResultSet) -> bool {
+    r.summary.converged && r.summary.static_solver.as_ref().is_some_and(|s| s.stable)
+}
+
+/// Newton iterations the shifted path may spend before the continuation takes over.
+/// Measured on the shifted path: 24 (30° L0 = 100, g = 0.5), 61 (L0 = 200), 62 (L1 = 97
+/// at g = 9.81); L0 = 400 needs several hundred, linearly convergent.
+const LEGACY_BUDGET: usize = 150;
 
 fn run_with(scene: &Scene, opts: &RunOptions, legacy: bool, t0: Instant) -> Result<ResultSet> {
     let state = build::initial_state(scene)?;
@@ -279,6 +293,10 @@ fn ramp(
     let mut solve: Option<Solve> = None;
     let mut converged = true;
     while g_done < g {
+        if stats.legacy && stats.newton > LEGACY_BUDGET {
+            converged = false;
+            break;
+        }
         let last = g_done + step >= g * (1.0 - 1e-12);
         let g_try = if last { g } else { g_done + step };
         let (x0, z0) = sys.positions();
@@ -329,6 +347,10 @@ fn grow(
     let mut solve = None;
     let d0 = mat.d0;
     for s in 1..=GROW_STAGES {
+        if stats.legacy && stats.newton > LEGACY_BUDGET {
+            converged = false;
+            break;
+        }
         let frac = s as f64 / GROW_STAGES as f64;
         for (i, t) in target.iter().enumerate().skip(sys.p.first_mobile) {
             let d = d0 + (t - d0) * frac;
@@ -420,7 +442,12 @@ fn direction(
     // Far from equilibrium (the first iterates of a stage) negative curvature says nothing
     // about the pile and the stiffened step below is a fine descent direction: skip the
     // shift search and the Lanczos run there.
-    let negative = if ev.residual <= UNSTABLE_NEAR && !flat {
+    let near = if stats.legacy {
+        UNSTABLE_NEAR_LEGACY
+    } else {
+        UNSTABLE_NEAR
+    };
+    let negative = if ev.residual <= near && !flat {
         let (shift, _) = factor_shifted(sys);
         negative_direction(sys, shift)
     } else {
@@ -499,6 +526,8 @@ const GN_WEAK: f64 = 1e-2;
 /// Residual (in m_i g) below which an iterate counts as an equilibrium for the buckling
 /// indicator.
 const UNSTABLE_NEAR: f64 = 1e-2;
+/// The same for the shifted-Newton path (its value before the continuation existed).
+const UNSTABLE_NEAR_LEGACY: f64 = 1e-3;
 
 /// The assembled stiffness has a clearly negative eigenvalue (confirmed by its Rayleigh
 /// quotient).
