@@ -79,7 +79,20 @@ pub fn fig3(ctx: &Ctx) -> Result<()> {
         &["pile.boundary_c=0.06666666666666667".to_string()],
     );
     let (v, note) = match ctx.run(&job) {
-        Ok(r) if r.summary.converged => (1.0, format!("{}: static", ctx.size_note(&job))),
+        // Static with the end particles still in row 0 (resting on the floor): the
+        // continuation of the quasi-static solver does reach a stable state, with the
+        // x-held end particles lifted onto the row (measured 0.85 d0 up), which is not the
+        // pile the claim is about.
+        Ok(r) if r.summary.converged => match lifted_ends(&r) {
+            0 => (1.0, format!("{}: static", ctx.size_note(&job))),
+            n => (
+                0.0,
+                format!(
+                    "{}: static only with {n} end particle(s) lifted out of row 0",
+                    ctx.size_note(&job)
+                ),
+            ),
+        },
         Ok(_) => (0.0, format!("{}: not static", ctx.size_note(&job))),
         Err(e) => (0.0, format!("{}: {e}", ctx.size_note(&job))),
     };
@@ -112,4 +125,19 @@ fn central_row0_contacts(r: &ResultSet) -> String {
         }
     }
     format!("{closed} with force of {all} listed")
+}
+
+/// End particles of row 0 (its first and last) whose bottom is more than 0.1 d above the
+/// floor under them (row 0 rests on the flat floor, bottom at z − d/2 = 0 to the overlap).
+fn lifted_ends(r: &crate::io::ResultSet) -> usize {
+    let row0: Vec<_> = r.particles.iter().filter(|p| p.row == 0).collect();
+    let floor = row0
+        .iter()
+        .map(|p| p.z - 0.5 * p.d)
+        .fold(f64::INFINITY, f64::min);
+    [row0.first(), row0.last()]
+        .into_iter()
+        .flatten()
+        .filter(|p| p.z - 0.5 * p.d - floor > 0.1 * p.d)
+        .count()
 }

@@ -116,6 +116,12 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
     Ok(res)
 }
 
+/// The Gauss–Newton/FIRE continuation alone, without the shifted path first: for tests
+/// and for comparing the two paths' states on one scene.
+pub fn run_continuation(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
+    run_with(scene, opts, false, Instant::now())
+}
+
 fn stable_and_converged(r: &ResultSet) -> bool {
     r.summary.converged && r.summary.static_solver.as_ref().is_some_and(|s| s.stable)
 }

@@ -314,7 +314,13 @@ fn large_pile_solves_and_carries_its_weight_row_by_row() {
 /// to the weight to 1e-9 (`check_invariants`, the residual's bound on it).
 #[test]
 fn continuation_past_buckling_reaches_a_stable_state() {
-    let r = run_static("fig1a_bumpy60_L1_20");
+    // The continuation alone: by default the shifted-Newton path goes first and reaches a
+    // stable state on this pile itself (its own escape step), so the default run would not
+    // exercise the continuation.
+    let sc = common::load("fig1a_bumpy60_L1_20", &["protocol.method=static"]);
+    let r =
+        pilestress::static_solver::run_continuation(&sc, &pilestress::run::RunOptions::default())
+            .expect("continuation");
     assert!(r.summary.converged, "{}", r.summary.converged_by);
     check_invariants(&r, "fig1a");
     let rep = r.summary.static_solver.clone().unwrap();
