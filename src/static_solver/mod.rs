@@ -27,7 +27,7 @@ pub mod sparse;
 pub mod system;
 
 use crate::error::Result;
-use crate::io::{ResultSet, RunEnd, StaticReport};
+use crate::io::{ResultSet, RunEnd};
 use crate::observe::{self, Contact};
 use crate::run::RunOptions;
 use crate::scene::build::{self, InitialState};
@@ -205,7 +205,7 @@ fn run_with(scene: &Scene, opts: &RunOptions, legacy: bool, t0: Instant) -> Resu
         stats.closed,
         report::stage_list(&stats.per_stage)
     ));
-    notes.push(linalg_note(&sys));
+    notes.push(report::linalg_note(&sys));
     report::continuation_note(&mut notes, &stats, lambda_over_k >= NEGATIVE);
     report::eigen_notes(
         &mut notes,
@@ -235,50 +235,13 @@ fn run_with(scene: &Scene, opts: &RunOptions, legacy: bool, t0: Instant) -> Resu
     summary.ramp_steps = stats.stages as u64;
     summary.neighbor_builds = sys.nl.builds;
     summary.force_evaluations = sys.evaluations;
-    summary.static_solver = Some(static_report(
+    summary.static_solver = Some(report::static_report(
         &stats,
         [lambda_over_k, path_min, path_min_g, first_lambda],
         near,
         path_indefinite,
     ));
     Ok(res)
-}
-
-/// The summary's account of the static path; `lam` is λ_min/k final, least on the path,
-/// its g, and at the first stage.
-fn static_report(stats: &Stats, lam: [f64; 4], near: bool, path_indefinite: bool) -> StaticReport {
-    let [lambda_over_k, path_min, path_min_g, first_lambda] = lam;
-    StaticReport {
-        stages: stats.stages,
-        newton_iterations: stats.newton,
-        contacts_opened: stats.opened,
-        contacts_closed: stats.closed,
-        min_eigenvalue_over_k: lambda_over_k,
-        min_eigenvalue_path_over_k: path_min,
-        min_eigenvalue_path_g: path_min_g,
-        min_eigenvalue_first_stage_over_k: first_lambda,
-        near_buckling: near,
-        path_indefinite,
-        first_indefinite_g: stats.first_indefinite_g,
-        negative_curvature_steps: stats.negative_curvature_steps,
-        continuation: if stats.fire_runs > 0 { "fire" } else { "none" }.into(),
-        fire_runs: stats.fire_runs,
-        fire_iterations: stats.fire_iterations,
-        buckled_at_g: stats.buckled_at_g,
-        stable: lambda_over_k >= NEGATIVE,
-    }
-}
-
-/// The cost of the sparse linear algebra, for the notes.
-fn linalg_note(sys: &System) -> String {
-    format!(
-        "linear algebra: {} sparse Cholesky factorisations ({} not positive definite), {} fill-reducing orderings; the factor holds {} entries for {} degrees of freedom",
-        sys.l.numeric,
-        sys.l.failed,
-        sys.l.symbolic_count,
-        sys.l.stored(),
-        sys.ndof
-    )
 }
 
 /// Continuation in g with adaptive halving of a stage that does not converge; λ_min of
@@ -320,7 +283,7 @@ fn ramp(
             break;
         }
         stats.stages += 1;
-        record_changes(sys, prev_set, stats, &format!("g={g_try:.4e}"));
+        report::record_changes(sys, prev_set, stats, &format!("g={g_try:.4e}"));
         // λ_min of every equilibrium on the path: it falls towards zero as g nears a
         // buckling point of the branch.
         if !last {
@@ -364,7 +327,7 @@ fn grow(
             sys.p.mass[i] = build::mass_of(d, d0, mat.mass);
         }
         let r = newton(sys, g, scene, s == GROW_STAGES, stats);
-        record_changes(sys, prev_set, stats, &format!("grow {s}"));
+        report::record_changes(sys, prev_set, stats, &format!("grow {s}"));
         let ok = r.converged;
         solve = Some(r);
         if !ok {
@@ -715,28 +678,4 @@ fn change(prev: &[[f64; 3]], sig: &[[f64; 3]]) -> f64 {
         .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs()))
         .fold(0.0, f64::max)
         / scale
-}
-
-fn record_changes(sys: &System, prev: &mut Vec<(i64, i64)>, stats: &mut Stats, label: &str) {
-    let now = sys.contact_set();
-    let (mut opened, mut closed) = (0, 0);
-    let (mut a, mut b) = (0, 0);
-    while a < prev.len() || b < now.len() {
-        if b == now.len() || (a < prev.len() && prev[a] < now[b]) {
-            opened += 1;
-            a += 1;
-        } else if a == prev.len() || now[b] < prev[a] {
-            closed += 1;
-            b += 1;
-        } else {
-            a += 1;
-            b += 1;
-        }
-    }
-    stats.opened += opened;
-    stats.closed += closed;
-    stats
-        .per_stage
-        .push(format!("{label}: {} (+{closed} −{opened})", now.len()));
-    *prev = now;
 }

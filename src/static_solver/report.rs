@@ -1,8 +1,10 @@
 //! What the quasi-static solver reports: the static criteria of the final state, its
 //! particle records, and the notes on the path (stages, eigenvalues, buckling).
 
-use super::{Solve, Stats, NEAR_BUCKLING};
+use super::system::System;
+use super::{Solve, Stats, NEAR_BUCKLING, NEGATIVE};
 use crate::io::Criterion;
+use crate::io::StaticReport;
 use crate::model::Particles;
 use crate::observe;
 use crate::observe::{Contact, ParticleRecord};
@@ -162,4 +164,77 @@ pub(super) fn records(
             fz: fz[i],
         })
         .collect()
+}
+
+/// The summary's account of the static path; `lam` is λ_min/k final, least on the path,
+/// its g, and at the first stage.
+pub(super) fn static_report(
+    stats: &Stats,
+    lam: [f64; 4],
+    near: bool,
+    path_indefinite: bool,
+) -> StaticReport {
+    let [lambda_over_k, path_min, path_min_g, first_lambda] = lam;
+    StaticReport {
+        stages: stats.stages,
+        newton_iterations: stats.newton,
+        contacts_opened: stats.opened,
+        contacts_closed: stats.closed,
+        min_eigenvalue_over_k: lambda_over_k,
+        min_eigenvalue_path_over_k: path_min,
+        min_eigenvalue_path_g: path_min_g,
+        min_eigenvalue_first_stage_over_k: first_lambda,
+        near_buckling: near,
+        path_indefinite,
+        first_indefinite_g: stats.first_indefinite_g,
+        negative_curvature_steps: stats.negative_curvature_steps,
+        continuation: if stats.fire_runs > 0 { "fire" } else { "none" }.into(),
+        fire_runs: stats.fire_runs,
+        fire_iterations: stats.fire_iterations,
+        buckled_at_g: stats.buckled_at_g,
+        stable: lambda_over_k >= NEGATIVE,
+    }
+}
+
+/// The cost of the sparse linear algebra, for the notes.
+pub(super) fn linalg_note(sys: &System) -> String {
+    format!(
+        "linear algebra: {} sparse Cholesky factorisations ({} not positive definite), {} fill-reducing orderings; the factor holds {} entries for {} degrees of freedom",
+        sys.l.numeric,
+        sys.l.failed,
+        sys.l.symbolic_count,
+        sys.l.stored(),
+        sys.ndof
+    )
+}
+
+/// Counts the contacts opened and closed since `prev` (both sorted) into `stats`, and the
+/// stage's line of the notes.
+pub(super) fn record_changes(
+    sys: &System,
+    prev: &mut Vec<(i64, i64)>,
+    stats: &mut Stats,
+    label: &str,
+) {
+    let now = sys.contact_set();
+    let (mut opened, mut closed) = (0, 0);
+    let (mut a, mut b) = (0, 0);
+    while a < prev.len() || b < now.len() {
+        if b == now.len() || (a < prev.len() && prev[a] < now[b]) {
+            opened += 1;
+            a += 1;
+        } else if a == prev.len() || now[b] < prev[a] {
+            closed += 1;
+            b += 1;
+        } else {
+            a += 1;
+            b += 1;
+        }
+    }
+    stats.opened += opened;
+    stats.closed += closed;
+    stats
+        .per_stage
+        .push(format!("{label}: {} (+{closed} −{opened})", now.len()));
+    *prev = now;
 }
