@@ -13,6 +13,7 @@ mod figures;
 mod formats;
 mod friction;
 mod friction_peers;
+mod friction_pinned;
 mod hertz;
 mod impossible_data;
 mod interrupt;
