@@ -1,6 +1,6 @@
 //! The charts of a bench report and its printed summary.
 
-use super::{BenchReport, CollisionRow, StabilityRow};
+use super::{BenchReport, CollisionRow, PeerRow, StabilityRow};
 use crate::report::plot::{BarChart, Chart, Series};
 use crate::scene::IntegratorKind;
 use std::fmt::Write as _;
@@ -222,6 +222,57 @@ fn peers_chart(r: &BenchReport, out: &mut Vec<(String, String)>) {
     }
 }
 
+/// The peers table: medians of paired rounds, their spread, and the headline ratios (each
+/// peer against native's AVX2 run on one core; two threads against one, and their bits).
+fn peers_text(rows: &[PeerRow], s: &mut String) {
+    let _ = writeln!(
+        s,
+        "peers (ns per mobile atom-step, median of paired runs, wall and CPU; ratio to native's default):"
+    );
+    for p in rows {
+        let _ = writeln!(
+            s,
+            "  {:<26} {:<24} {:>6} particles {:>9} steps {} runs {:>8.2} s ({:.2}–{:.2}) {:>8.2} ns ×{:<6.2} cpu {:>8.2} s {:>8.2} ns ×{:.2}",
+            p.engine,
+            p.scene,
+            p.particles,
+            p.steps,
+            p.runs,
+            p.wall_seconds,
+            p.wall_min,
+            p.wall_max,
+            p.ns_per_atom_step,
+            p.ratio_to_native,
+            p.cpu_seconds,
+            p.ns_per_atom_step_cpu,
+            p.ratio_to_native_cpu
+        );
+    }
+    for p in rows {
+        if let (Some(r), false) = (p.ratio_to_avx2, p.engine.starts_with("native")) {
+            let _ = writeln!(
+                s,
+                "  {}: native (avx2, one core) is ×{r:.2} faster per atom-step on {} (paired median of {} runs)",
+                p.engine, p.scene, p.runs
+            );
+        }
+        if let Some(same) = p.identical_to_one_thread {
+            let _ = writeln!(
+                s,
+                "  {}: ×{:.2} the speed of one thread on {}, output {}",
+                p.engine,
+                1.0 / p.ratio_to_native,
+                p.scene,
+                if same {
+                    "bit-identical"
+                } else {
+                    "DIFFERENT from one thread"
+                }
+            );
+        }
+    }
+}
+
 /// Cost per atom-step against pile size.
 fn scaling_chart(r: &BenchReport, out: &mut Vec<(String, String)>) {
     let ch = Chart::new(
@@ -287,26 +338,7 @@ pub fn summary_text(r: &BenchReport) -> String {
         );
     }
     if !r.peers.is_empty() {
-        let _ = writeln!(
-            s,
-            "peers (ns per mobile atom-step, wall and CPU; ratio to native's default):"
-        );
-        for p in &r.peers {
-            let _ = writeln!(
-                s,
-                "  {:<26} {:<24} {:>6} particles {:>9} steps {:>8.2} s {:>8.2} ns ×{:<6.2} cpu {:>8.2} s {:>8.2} ns ×{:.2}",
-                p.engine,
-                p.scene,
-                p.particles,
-                p.steps,
-                p.wall_seconds,
-                p.ns_per_atom_step,
-                p.ratio_to_native,
-                p.cpu_seconds,
-                p.ns_per_atom_step_cpu,
-                p.ratio_to_native_cpu
-            );
-        }
+        peers_text(&r.peers, &mut s);
     }
     let _ = writeln!(s, "time to static (quasi-static solver against MD):");
     for r in &r.static_speed {

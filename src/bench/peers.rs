@@ -14,16 +14,29 @@ pub struct PeerRow {
     pub scene: String,
     pub particles: usize,
     pub steps: u64,
+    /// Timed runs of this engine on this scene (see `ROUNDS`).
+    pub runs: usize,
+    /// Median over the runs.
     pub wall_seconds: f64,
+    pub wall_min: f64,
+    pub wall_max: f64,
     /// CPU time of the run (native: this process, both threads of a two-thread run; peers:
     /// the child processes), less sensitive than wall time to other jobs on a shared machine.
     pub cpu_seconds: f64,
-    /// Per mobile particle and step, from the wall time (includes start-up and I/O).
+    /// Per mobile particle and step, from the median wall time (includes start-up and I/O).
     pub ns_per_atom_step: f64,
     pub ns_per_atom_step_cpu: f64,
-    /// Wall time per atom-step over native's (the default instruction set).
+    /// Median over the rounds of this run's wall time over native's (default instruction
+    /// set, one thread) in the same round: paired, so that a slow phase of the machine
+    /// touches both sides of a ratio.
     pub ratio_to_native: f64,
     pub ratio_to_native_cpu: f64,
+    /// The same paired median against native's AVX2 run on one thread (the common case: the
+    /// default on an AVX2-only CPU), when this CPU has AVX2.
+    pub ratio_to_avx2: Option<f64>,
+    /// A native run on more than one thread: were its particles, contacts and stresses
+    /// bit-identical to the one-thread run of the default instruction set?
+    pub identical_to_one_thread: Option<bool>,
     pub note: String,
 }
 
@@ -38,16 +51,65 @@ pub struct StaticSpeedRow {
     pub note: String,
 }
 
+/// Rounds of timed runs: each round runs every engine once, in the same order, so the
+/// ratios pair runs that were close in time. Single runs of LAMMPS on this kind of machine
+/// differed by 20 % (98 and 121 ns per atom-step), more than the gains being measured.
+const ROUNDS: usize = 3;
+
+/// An engine whose first run took longer than this runs once (a YADE run of the
+/// 1717-particle pile takes ~10 minutes; its spread does not decide any ratio quoted).
+const REPEAT_BELOW_SECONDS: f64 = 100.0;
+
+/// One engine as `peers` times it.
+enum Lane {
+    Native {
+        isa: crate::force::Isa,
+        threads: usize,
+    },
+    Peer(Box<dyn crate::engines::Engine>),
+}
+
+/// The timed runs of one lane.
+struct Timed {
+    label: String,
+    lane: Lane,
+    walls: Vec<f64>,
+    cpus: Vec<f64>,
+    /// The first run's result (bits, steps, sizes).
+    first: Option<crate::io::ResultSet>,
+    failed: bool,
+}
+
 /// Wall and CPU time per atom-step of native and the installed peers on identical scenes,
-/// in one run on this machine. Native runs once per instruction set of its pair kernel (the
-/// default, the fastest, first) on one thread, so the table also shows what SIMD buys, then
-/// with the default set on two threads (on a machine with two cores or more).
+/// in one run on this machine, as medians of `ROUNDS` paired rounds. Native runs once per
+/// instruction set of its pair kernel (the default, the fastest, first) on one thread, so
+/// the table also shows what SIMD buys, then with the default set on two threads (on a
+/// machine with two cores or more), checked bit for bit against one thread.
 pub fn peers(
     scenes: &[(String, Scene)],
     engines_wanted: &[String],
     skipped: &mut Vec<String>,
 ) -> Vec<PeerRow> {
     let mut rows = Vec::new();
+    for (name, scene) in scenes {
+        let mut lanes = lanes(engines_wanted, skipped);
+        for round in 0..ROUNDS {
+            for t in lanes.iter_mut() {
+                let once = t.walls.first().is_some_and(|&w| w > REPEAT_BELOW_SECONDS);
+                if t.failed || (round > 0 && once) {
+                    continue;
+                }
+                run_lane(t, name, scene, skipped);
+            }
+        }
+        rows.extend(rows_of(name, &lanes));
+    }
+    rows
+}
+
+/// Native once per instruction set (the default first), the default on two threads, then
+/// each wanted peer that is installed.
+fn lanes(engines_wanted: &[String], skipped: &mut Vec<String>) -> Vec<Timed> {
     let default_isa = crate::force::Isa::detect();
     let mut isas = vec![default_isa];
     isas.extend(
@@ -56,82 +118,159 @@ pub fn peers(
             .rev()
             .filter(|i| *i != default_isa),
     );
-    for (name, scene) in scenes {
-        let mut native = (f64::NAN, f64::NAN);
-        let mut push = |engine: String, r: &crate::io::ResultSet, wall: f64, cpu: f64| {
-            let atom_steps = r.summary.steps.max(1) as f64 * r.summary.n_mobile.max(1) as f64;
-            let (ns, ns_cpu) = (wall * 1e9 / atom_steps, cpu * 1e9 / atom_steps);
-            if native.0.is_nan() {
-                native = (ns, ns_cpu);
+    let mut lanes: Vec<Lane> = isas
+        .iter()
+        .map(|&isa| Lane::Native { isa, threads: 1 })
+        .collect();
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if cores > 1 {
+        lanes.push(Lane::Native {
+            isa: default_isa,
+            threads: cores.min(2),
+        });
+    }
+    for e in engines::all() {
+        if e.name() == "native" || !engines_wanted.iter().any(|w| w == e.name()) {
+            continue;
+        }
+        if e.version(None).is_none() {
+            skipped.push(format!("{}: not installed", e.name()));
+            continue;
+        }
+        lanes.push(Lane::Peer(e));
+    }
+    lanes
+        .into_iter()
+        .map(|lane| Timed {
+            label: match &lane {
+                Lane::Native { isa, threads: 1 } => format!("native ({})", isa.name()),
+                Lane::Native { isa, threads } => {
+                    format!("native ({}, {threads} threads)", isa.name())
+                }
+                Lane::Peer(e) => e.name().to_string(),
+            },
+            lane,
+            walls: Vec::new(),
+            cpus: Vec::new(),
+            first: None,
+            failed: false,
+        })
+        .collect()
+}
+
+/// One timed run of a lane; a failure is listed in `skipped` and ends the lane.
+fn run_lane(t: &mut Timed, name: &str, scene: &Scene, skipped: &mut Vec<String>) {
+    let (t0, c0) = (Instant::now(), cpu_clocks());
+    let res = match &t.lane {
+        Lane::Native { isa, threads } => {
+            let opts = RunOptions {
+                isa: Some(*isa),
+                threads: *threads,
+                ..Default::default()
+            };
+            solver::run(scene, &opts)
+        }
+        // As the engine must run it (e.g. YADE integrates with leapfrog).
+        Lane::Peer(e) => e.run(&e.adapt(scene), &PeerOptions::default()),
+    };
+    let wall = t0.elapsed().as_secs_f64();
+    let c1 = cpu_clocks();
+    let cpu = match t.lane {
+        Lane::Native { .. } => c1.0 - c0.0,
+        Lane::Peer(_) => c1.1 - c0.1,
+    };
+    match res {
+        Ok(r) => {
+            t.walls.push(wall);
+            t.cpus.push(cpu);
+            if t.first.is_none() {
+                t.first = Some(r);
             }
-            rows.push(PeerRow {
-                engine,
-                scene: name.clone(),
+        }
+        Err(err) => {
+            t.failed = true;
+            skipped.push(format!(
+                "{} on {name}: {}",
+                t.label,
+                err.to_string().lines().next().unwrap_or_default()
+            ));
+        }
+    }
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    if s.is_empty() {
+        return f64::NAN;
+    }
+    s.sort_by(f64::total_cmp);
+    let k = s.len() / 2;
+    if s.len() % 2 == 1 {
+        s[k]
+    } else {
+        0.5 * (s[k - 1] + s[k])
+    }
+}
+
+/// Bit-identical particles, contacts and stresses (Debug prints each f64 in its shortest
+/// round-trip form, so equal text is equal bits).
+fn same_bits(a: &crate::io::ResultSet, b: &crate::io::ResultSet) -> bool {
+    let text = |r: &crate::io::ResultSet| format!("{:?}", (&r.particles, &r.contacts, &r.stress));
+    a.summary.steps == b.summary.steps && text(a) == text(b)
+}
+
+/// The table rows of one scene's lanes; ratios pair each run with native's of its round.
+fn rows_of(name: &str, lanes: &[Timed]) -> Vec<PeerRow> {
+    let Some(base) = lanes.first().filter(|b| !b.walls.is_empty()) else {
+        return Vec::new();
+    };
+    let paired = |mine: &[f64], theirs: &[f64]| -> f64 {
+        let r: Vec<f64> = mine.iter().zip(theirs).map(|(m, n)| m / n).collect();
+        median(&r)
+    };
+    let avx2 = lanes.iter().find(|t| {
+        matches!(
+            t.lane,
+            Lane::Native {
+                isa: crate::force::Isa::Avx2,
+                threads: 1
+            }
+        ) && !t.walls.is_empty()
+    });
+    lanes
+        .iter()
+        .filter_map(|t| {
+            let r = t.first.as_ref()?;
+            let atom_steps = r.summary.steps.max(1) as f64 * r.summary.n_mobile.max(1) as f64;
+            let (wall, cpu) = (median(&t.walls), median(&t.cpus));
+            let identical = match (&t.lane, &base.first) {
+                (Lane::Native { threads, .. }, Some(b)) if *threads > 1 => Some(same_bits(r, b)),
+                _ => None,
+            };
+            Some(PeerRow {
+                engine: t.label.clone(),
+                scene: name.to_string(),
                 particles: r.summary.n_particles,
                 steps: r.summary.steps,
+                runs: t.walls.len(),
                 wall_seconds: wall,
+                wall_min: t.walls.iter().copied().fold(f64::INFINITY, f64::min),
+                wall_max: t.walls.iter().copied().fold(0.0, f64::max),
                 cpu_seconds: cpu,
-                ns_per_atom_step: ns,
-                ns_per_atom_step_cpu: ns_cpu,
-                ratio_to_native: ns / native.0,
-                ratio_to_native_cpu: ns_cpu / native.1,
+                ns_per_atom_step: wall * 1e9 / atom_steps,
+                ns_per_atom_step_cpu: cpu * 1e9 / atom_steps,
+                ratio_to_native: paired(&t.walls, &base.walls),
+                ratio_to_native_cpu: paired(&t.cpus, &base.cpus),
+                ratio_to_avx2: avx2.map(|a| paired(&t.walls, &a.walls)),
+                identical_to_one_thread: identical,
                 note: if r.summary.converged {
                     "static".into()
                 } else {
                     "not converged".into()
                 },
-            });
-        };
-        // One thread per instruction set, then the default set on every core (at most the
-        // two the step uses): the one-core ratio and the threads' speed-up in one table.
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let mut runs: Vec<(crate::force::Isa, usize)> = isas.iter().map(|&i| (i, 1)).collect();
-        if cores > 1 {
-            runs.push((default_isa, cores.min(2)));
-        }
-        for (isa, threads) in runs {
-            let opts = RunOptions {
-                isa: Some(isa),
-                threads,
-                ..Default::default()
-            };
-            let label = match threads {
-                1 => format!("native ({})", isa.name()),
-                t => format!("native ({}, {t} threads)", isa.name()),
-            };
-            let (t0, c0) = (Instant::now(), cpu_clocks().0);
-            match solver::run(scene, &opts) {
-                Ok(r) => push(label, &r, t0.elapsed().as_secs_f64(), cpu_clocks().0 - c0),
-                Err(err) => skipped.push(format!("{label} on {name}: {err}")),
-            }
-        }
-        for e in engines::all() {
-            if e.name() == "native" || !engines_wanted.iter().any(|w| w == e.name()) {
-                continue;
-            }
-            if e.version(None).is_none() {
-                skipped.push(format!("{}: not installed", e.name()));
-                continue;
-            }
-            // As the engine must run it (e.g. YADE integrates with leapfrog).
-            let sc = e.adapt(scene);
-            let (t0, c0) = (Instant::now(), cpu_clocks().1);
-            match e.run(&sc, &PeerOptions::default()) {
-                Ok(r) => push(
-                    e.name().to_string(),
-                    &r,
-                    t0.elapsed().as_secs_f64(),
-                    cpu_clocks().1 - c0,
-                ),
-                Err(err) => skipped.push(format!(
-                    "{} on {name}: {}",
-                    e.name(),
-                    err.to_string().lines().next().unwrap_or_default()
-                )),
-            }
-        }
-    }
-    rows
+            })
+        })
+        .collect()
 }
 
 /// Time to static: native quasi-static, native MD and the installed MD peers, in one run.

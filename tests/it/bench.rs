@@ -210,4 +210,24 @@ fn quick_bench_measures_stability_limits_as_theory_says() {
         native[0]["engine"].contains(pilestress::force::Isa::detect().name()),
         "the default instruction set comes first"
     );
+    // Every native row is the median of paired rounds (three runs each), its ratio to the
+    // default is 1 for the default itself (each run paired with itself), and a run on two
+    // threads is checked bit for bit against one thread: the check must say identical.
+    for r in &native {
+        assert_eq!(r["runs"], "3", "{}", r["engine"]);
+        let (lo, mid, hi): (f64, f64, f64) = (
+            r["wall_min"].parse().unwrap(),
+            r["wall_seconds"].parse().unwrap(),
+            r["wall_max"].parse().unwrap(),
+        );
+        assert!(lo <= mid && mid <= hi, "{}: {lo} {mid} {hi}", r["engine"]);
+    }
+    assert_eq!(native[0]["ratio_to_native"], "1.0");
+    for r in native.iter().filter(|r| r["engine"].contains("threads")) {
+        assert_eq!(r["identical_to_one_thread"], "true", "{}", r["engine"]);
+    }
+    assert!(
+        stdout.contains("output bit-identical") || cores == 1,
+        "{stdout}"
+    );
 }
