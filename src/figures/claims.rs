@@ -137,18 +137,50 @@ pub fn constants(ctx: &Ctx) -> Result<()> {
     Ok(())
 }
 
+/// The linear piles rerun with the Hertz law (tag, scene).
+pub const HERTZ: [(&str, &str); 2] = [
+    ("60", "bumpy60_L1_20_smallg"),
+    ("30", "fig1b_bumpy30_L1_20"),
+];
+
+/// The Hertz rerun of the linear pile `scene` (result `lin`) at matched stiffness, with
+/// its KN and the linear pile's mean pair overlap.
+pub fn hertz_job(scene: &str, lin: &crate::io::ResultSet) -> Result<(super::Job, f64, f64)> {
+    let d0 = lin.summary.d0;
+    let pairs: Vec<f64> = lin
+        .contacts
+        .iter()
+        .filter(|c| c.j >= 0 && c.overlap > 1e-9 * d0)
+        .map(|c| c.overlap)
+        .collect();
+    let mean = pairs.iter().sum::<f64>() / pairs.len().max(1) as f64;
+    let sc = Scene::from_toml_str(&lin.scene_toml, scene, &[])?;
+    let kn = sc.material.k() / (1.5 * (0.25 * d0 * mean).sqrt());
+    let job = super::Job::new(
+        scene,
+        &[
+            "material.law=hertz".into(),
+            format!("material.hertz_kn={kn:e}"),
+        ],
+    );
+    // The 30° pile: the static solver stops after 600 Newton iterations without a
+    // stable state (28 s, measured), and auto then runs MD; go to MD at once.
+    let job = if scene == "fig1b_bumpy30_L1_20" {
+        job.md_under_auto()
+    } else {
+        job
+    };
+    Ok((job, kn, mean))
+}
+
 /// "We checked for some situations that the more realistic Hertz model does not change the
 /// results": each linear pile rerun with the Hertz law at matched stiffness, i.e. KN such that
 /// the Hertz stiffness (3/2) KN √(R δ̄) at the linear pile's mean pair overlap δ̄ (R = d0/4)
 /// equals k. Metrics: KN, the largest change of V(1) and of H(1) over the largest |V(1)| of
 /// the linear pile, and the contacts (overlap above 1e-9 d0) present in only one of the two.
 pub fn hertz(ctx: &Ctx) -> Result<()> {
-    for (tag, scene) in [
-        ("60", "bumpy60_L1_20_smallg"),
-        ("30", "fig1b_bumpy30_L1_20"),
-    ] {
-        let lin_job = super::Job::new(scene, &[]);
-        let lin = ctx.run(&lin_job)?;
+    for (tag, scene) in HERTZ {
+        let lin = ctx.run(&super::Job::new(scene, &[]))?;
         let d0 = lin.summary.d0;
         let over = |r: &crate::io::ResultSet| -> Vec<(i64, i64)> {
             let mut v: Vec<(i64, i64)> = r
@@ -160,22 +192,7 @@ pub fn hertz(ctx: &Ctx) -> Result<()> {
             v.sort();
             v
         };
-        let pairs: Vec<f64> = lin
-            .contacts
-            .iter()
-            .filter(|c| c.j >= 0 && c.overlap > 1e-9 * d0)
-            .map(|c| c.overlap)
-            .collect();
-        let mean = pairs.iter().sum::<f64>() / pairs.len().max(1) as f64;
-        let sc = Scene::from_toml_str(&lin.scene_toml, scene, &[])?;
-        let kn = sc.material.k() / (1.5 * (0.25 * d0 * mean).sqrt());
-        let hz_job = super::Job::new(
-            scene,
-            &[
-                "material.law=hertz".into(),
-                format!("material.hertz_kn={kn:e}"),
-            ],
-        );
+        let (hz_job, kn, mean) = hertz_job(scene, &lin)?;
         let hz = ctx.run(&hz_job)?;
         let (rl, rh) = (super::row(&lin, 1), super::row(&hz, 1));
         let vmax = rl.iter().map(|s| s.v.abs()).fold(0.0, f64::max);

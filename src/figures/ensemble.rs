@@ -1,18 +1,16 @@
-//! Polydisperse ensembles (fdis, fdis2, fdis3). Members run in parallel (rayon); member s
-//! uses `pile.polydispersity.seed = s`. Each finished member's row-1 and row-2 V values are
-//! written atomically to `DIR/ensembles/<name>/<seed>.csv`, and a rerun reads those instead
-//! of running again, so an interrupted ensemble resumes where it stopped.
+//! Polydisperse ensembles (fdis, fdis2, fdis3). Members (`members.rs`) run in the plan's
+//! pool with every other run (`plan.rs`); member s uses `pile.polydispersity.seed = s`.
 
+use super::members::{member_job, members, small, Rec};
 use super::panels::big_bumpy30;
 use super::stats::{
     fits, histogram, interval, ks, mean_of, mean_se, power_exponent, ratios, same_width, t_of,
 };
-use super::{csv_text, f, lock, row, Ctx, Job};
+use super::{csv_text, f, lock, Ctx, Job};
 use crate::draw::network::{self, Crop, NetworkStyle};
 use crate::draw::plot::{Chart, Series};
 use crate::error::{Error, Result};
 use crate::io::ResultSet;
-use rayon::prelude::*;
 use std::collections::BTreeMap;
 
 /// (scene, label, tag, full ensemble size).
@@ -22,15 +20,6 @@ pub const ENSEMBLES: &[(&str, &str, &str, usize)] = &[
     ("fdis_bumpy30_L1_97_r_1_30", "r = 1/30", "r1_30", 100),
 ];
 
-/// One particle of a member's small result.
-#[derive(Debug, Clone, Copy)]
-pub struct Rec {
-    pub row: usize,
-    pub index: usize,
-    pub x: f64,
-    pub v: f64,
-}
-
 fn size(ctx: &Ctx, full: usize) -> usize {
     if ctx.opts.quick {
         4
@@ -39,97 +28,17 @@ fn size(ctx: &Ctx, full: usize) -> usize {
     }
 }
 
-fn member_job(ctx: &Ctx, scene: &str, seed: usize) -> Job {
-    let mut o = vec![format!("pile.polydispersity.seed={seed}")];
-    if ctx.opts.quick {
-        o.push("pile.l0=22".into());
-    }
-    Job::new(scene, &o)
-}
-
-/// Row-1 and row-2 records of a result.
-fn small(r: &ResultSet) -> Vec<Rec> {
-    let mut out = Vec::new();
-    for m in [1, 2] {
-        for s in row(r, m) {
-            out.push(Rec {
-                row: m,
-                index: r.particles[s.id].index,
-                x: s.x_scaled,
-                v: s.v,
-            });
-        }
-    }
-    out
-}
-
-fn to_csv(recs: &[Rec]) -> String {
-    let rows: Vec<Vec<String>> = recs
-        .iter()
-        .map(|r| vec![r.row.to_string(), r.index.to_string(), f(r.x), f(r.v)])
-        .collect();
-    csv_text(&["row", "index", "X", "V"], &rows)
-}
-
-fn parse(text: &str) -> Option<Vec<Rec>> {
-    let mut lines = text.lines();
-    if lines.next()? != "row,index,X,V" {
-        return None;
-    }
-    let mut out = Vec::new();
-    for l in lines.filter(|l| !l.is_empty()) {
-        let c: Vec<&str> = l.split(',').collect();
-        if c.len() != 4 {
-            return None;
-        }
-        out.push(Rec {
-            row: c[0].parse().ok()?,
-            index: c[1].parse().ok()?,
-            x: c[2].parse().ok()?,
-            v: c[3].parse().ok()?,
-        });
-    }
-    (!out.is_empty()).then_some(out)
-}
-
-/// All members of one ensemble, finished ones read back, missing ones run in parallel.
-pub fn members(ctx: &Ctx, scene: &str, n: usize) -> Result<Vec<Vec<Rec>>> {
-    // Quick members are smaller piles: kept apart so a full run never reuses them.
-    let name = if ctx.opts.quick {
-        format!("{scene}_quick")
-    } else {
-        scene.to_string()
+/// The ensembles (scene, members) family `fam` reads.
+pub fn ensembles_of(ctx: &Ctx, fam: &str) -> Vec<(&'static str, usize)> {
+    let from = match fam {
+        "fdis" => 0,
+        "fdis3" => 1,
+        _ => return Vec::new(),
     };
-    let dir = ctx.out.join("ensembles").join(&name);
-    let done: Vec<Option<Vec<Rec>>> = (0..n)
-        .map(|s| {
-            std::fs::read_to_string(dir.join(format!("{s}.csv")))
-                .ok()
-                .and_then(|t| parse(&t))
-        })
-        .collect();
-    let results: Vec<Result<Vec<Rec>>> = done
-        .into_par_iter()
-        .enumerate()
-        .map(|(seed, d)| {
-            if let Some(d) = d {
-                return Ok(d);
-            }
-            let job = member_job(ctx, scene, seed);
-            // Member 0 goes through the cache: fdis2 draws its network.
-            let recs = if seed == 0 {
-                small(&*ctx.run(&job)?)
-            } else {
-                small(&ctx.run_uncached(&job)?)
-            };
-            ctx.write(
-                &format!("ensembles/{name}/{seed}.csv"),
-                to_csv(&recs).as_bytes(),
-            )?;
-            Ok(recs)
-        })
-        .collect();
-    results.into_iter().collect()
+    ENSEMBLES[from..]
+        .iter()
+        .map(|(scene, _, _, full)| (*scene, size(ctx, *full)))
+        .collect()
 }
 
 /// V(1) of the monodisperse pile of the same size, by index.
@@ -380,9 +289,14 @@ fn fdis_disorder(ctx: &Ctx, mono_res: &ResultSet) {
     }
 }
 
+/// The run fdis2 draws: member 0 of the r = 1/30 ensemble.
+pub fn fdis2_job(ctx: &Ctx) -> Job {
+    member_job(ctx, ENSEMBLES[2].0, 0)
+}
+
 pub fn fdis2(ctx: &Ctx) -> Result<()> {
-    let (scene, label, _, _) = ENSEMBLES[2];
-    let r = ctx.run(&member_job(ctx, scene, 0))?;
+    let label = ENSEMBLES[2].1;
+    let r = ctx.run(&fdis2_job(ctx))?;
     let title = format!("fdis2-a: contact network, polydisperse {label}, seed 0 (width ∝ force)");
     let a = network::svg(
         &r,

@@ -69,12 +69,17 @@ fn max_change(r0: &ResultSet, r: &ResultSet, m: usize) -> f64 {
         / vmax
 }
 
-pub fn ffric(ctx: &Ctx) -> Result<()> {
-    let bases = bases(ctx.opts.quick);
-    let jobs: Vec<Job> = bases
+/// The runs of ffric: each base at each mu (MD where mu > 0).
+pub fn jobs(ctx: &Ctx) -> Vec<Job> {
+    bases(ctx.opts.quick)
         .iter()
         .flat_map(|b| MUS.iter().map(|&mu| with_mu(&b.job, mu)))
-        .collect();
+        .collect()
+}
+
+pub fn ffric(ctx: &Ctx) -> Result<()> {
+    let bases = bases(ctx.opts.quick);
+    let jobs = jobs(ctx);
     let rs: Vec<Arc<ResultSet>> = ctx.run_all(&jobs).into_iter().collect::<Result<_>>()?;
     let reduced = ctx.opts.quick;
     let mut dip_chart = Chart::new(

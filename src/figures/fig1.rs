@@ -10,12 +10,20 @@ use crate::io::ResultSet;
 use crate::observe::StressRecord;
 use std::sync::Arc;
 
+/// The runs of fig1: 60° small g, 60° at 9.81, 30° L1 = 20 and the large 30° pile.
+pub fn jobs(ctx: &Ctx) -> Vec<Job> {
+    vec![
+        Job::new("bumpy60_L1_20_smallg", &[]),
+        Job::new("fig1a_bumpy60_L1_20", &[]),
+        Job::new("fig1b_bumpy30_L1_20", &[]),
+        big_bumpy30(ctx),
+    ]
+}
+
 pub fn fig1(ctx: &Ctx) -> Result<()> {
-    let a = Job::new("bumpy60_L1_20_smallg", &[]);
-    let buck = Job::new("fig1a_bumpy60_L1_20", &[]);
-    let b20 = Job::new("fig1b_bumpy30_L1_20", &[]);
-    let b97 = big_bumpy30(ctx);
-    let rs = ctx.run_all(&[a.clone(), buck.clone(), b20.clone(), b97.clone()]);
+    let jobs = jobs(ctx);
+    let (a, buck, b20, b97) = (&jobs[0], &jobs[1], &jobs[2], &jobs[3]);
+    let rs = ctx.run_all(&jobs);
     let mut it = rs.into_iter();
     let (ra, rbuck, r20, r97) = (
         it.next().unwrap_or_else(unreachable_err)?,
@@ -39,7 +47,7 @@ pub fn fig1(ctx: &Ctx) -> Result<()> {
     }
     panel(ctx, "fig1a", &ch, &profile_csv(&items, &[1]))?;
     let l1 = r1.len() as f64;
-    let note = ctx.size_note(&a);
+    let note = ctx.size_note(a);
     ctx.metric("fig1a_v1_mean", mean(r1.iter().map(|s| s.v)), &note);
     ctx.metric("fig1a_v1_spread", spread(&r1), &note);
     ctx.metric("fig1a_l1", l1, &note);
@@ -56,7 +64,7 @@ pub fn fig1(ctx: &Ctx) -> Result<()> {
     );
     from_below(ctx, &ra, &r1, &note);
     ctx.metric("max_overlap_smallg", ra.summary.max_overlap_over_d0, &note);
-    buckling(ctx, &buck, &rbuck, &r1)?;
+    buckling(ctx, buck, &rbuck, &r1)?;
     ctx.metric(
         "horizontal_contacts_smallg",
         horizontal_contacts(&ra) as f64,
@@ -64,7 +72,7 @@ pub fn fig1(ctx: &Ctx) -> Result<()> {
     );
     // (b) 30°: plateau and fall-off.
     let (p20, p97) = (row(&r20, 1), row(&r97, 1));
-    let lab97 = l1_of(&b97);
+    let lab97 = l1_of(b97);
     let ch = Chart::new(
         "fig1b: S(1), 30° bumpy",
         X_LABEL,
@@ -82,7 +90,7 @@ pub fn fig1(ctx: &Ctx) -> Result<()> {
         &ch,
         &profile_csv(&[("L1=20", &r20), (lab97, &r97)], &[1]),
     )?;
-    for (tag, rs, job) in [("20", &p20, &b20), ("97", &p97, &b97)] {
+    for (tag, rs, job) in [("20", &p20, b20), ("97", &p97, b97)] {
         let (_, cv, end) = plateau(rs);
         let small = ctx.opts.quick && tag == "97";
         ctx.metric_sized(

@@ -9,9 +9,10 @@ use crate::io::ResultSet;
 use crate::observe::StressRecord;
 use std::sync::Arc;
 
-pub fn fig2(ctx: &Ctx) -> Result<()> {
+/// The runs of fig2 itself: 60° flat L0 = 20 and 40, 30° flat L0 = 100 and 22, the large
+/// bumpy 30° pile, and the two flat piles at g = 9.81 (last: `static_at_981` pops them).
+fn main_jobs(ctx: &Ctx) -> Vec<Job> {
     let quick = ctx.opts.quick;
-    let a20 = Job::new("fig2a_flat60_L0_20", &[]);
     let a40 = if quick {
         Job::new("fig2a_flat60_L0_40", &["pile.l0=23".into()])
     } else {
@@ -22,20 +23,29 @@ pub fn fig2(ctx: &Ctx) -> Result<()> {
     } else {
         Job::new("fig2b_flat30_L0_100", &[])
     };
-    let b22 = Job::new("fig2b_flat30_L0_22", &[]);
-    let bump = big_bumpy30(ctx);
-    // The paper's g = 9.81 on a flat base: does the pile stay static?
-    let c60 = Job::new("fig2a_flat60_L0_20", &["protocol.g=9.81".into()]);
-    let c30 = Job::new("fig2b_flat30_L0_22", &["protocol.g=9.81".into()]);
-    let jobs = [
-        a20.clone(),
-        a40.clone(),
-        b100.clone(),
-        b22.clone(),
-        bump.clone(),
-        c60,
-        c30,
-    ];
+    vec![
+        Job::new("fig2a_flat60_L0_20", &[]),
+        a40,
+        b100,
+        Job::new("fig2b_flat30_L0_22", &[]),
+        big_bumpy30(ctx),
+        // The paper's g = 9.81 on a flat base: does the pile stay static?
+        Job::new("fig2a_flat60_L0_20", &["protocol.g=9.81".into()]),
+        Job::new("fig2b_flat30_L0_22", &["protocol.g=9.81".into()]),
+    ]
+}
+
+/// Every run of fig2: its own, then the g sweep's.
+pub fn jobs(ctx: &Ctx) -> Vec<Job> {
+    let mut jobs = main_jobs(ctx);
+    jobs.extend(sweep_jobs(&jobs[0], &jobs[1]));
+    jobs
+}
+
+pub fn fig2(ctx: &Ctx) -> Result<()> {
+    let quick = ctx.opts.quick;
+    let jobs = main_jobs(ctx);
+    let (a20, a40, b100, b22, bump) = (&jobs[0], &jobs[1], &jobs[2], &jobs[3], &jobs[4]);
     let mut rs = ctx.run_all(&jobs);
     static_at_981(ctx, &mut rs);
     let rs: Vec<Arc<ResultSet>> = rs.into_iter().collect::<Result<_>>()?;
@@ -60,9 +70,9 @@ pub fn fig2(ctx: &Ctx) -> Result<()> {
         &a,
         &profile_csv(&[("L0=20", &rs[0]), (l40, &rs[1])], &[0]),
     )?;
-    ctx.metric("fig2a_dip_20", centre_dip(&p20), ctx.size_note(&a20));
-    g_sweep(ctx, &a20, &a40);
-    ctx.metric_sized("fig2a_dip_40", centre_dip(&p40), ctx.size_note(&a40), quick);
+    ctx.metric("fig2a_dip_20", centre_dip(&p20), ctx.size_note(a20));
+    g_sweep(ctx, a20, a40);
+    ctx.metric_sized("fig2a_dip_40", centre_dip(&p40), ctx.size_note(a40), quick);
     let hend = |p: &[&StressRecord]| {
         let c = p
             .iter()
@@ -73,13 +83,9 @@ pub fn fig2(ctx: &Ctx) -> Result<()> {
             _ => f64::NAN,
         }
     };
-    ctx.metric(
-        "fig2a_h_end_over_centre_20",
-        hend(&p20),
-        ctx.size_note(&a20),
-    );
+    ctx.metric("fig2a_h_end_over_centre_20", hend(&p20), ctx.size_note(a20));
     let (p100, p22, pb) = (row(&rs[2], 0), row(&rs[3], 0), row(&rs[4], 1));
-    let lb = l1_of(&bump);
+    let lb = l1_of(bump);
     let b = Chart::new(
         "fig2b: V, 30° flat base V(0) against bumpy V(1)",
         X_LABEL,
@@ -99,11 +105,11 @@ pub fn fig2(ctx: &Ctx) -> Result<()> {
     ctx.metric_sized(
         "fig2b_dip_100",
         centre_dip(&p100),
-        ctx.size_note(&b100),
+        ctx.size_note(b100),
         quick,
     );
-    ctx.metric("fig2b_dip_22", centre_dip(&p22), ctx.size_note(&b22));
-    super::structure::flat_zones(ctx, &b100, &rs[2], l100)?;
+    ctx.metric("fig2b_dip_22", centre_dip(&p22), ctx.size_note(b22));
+    super::structure::flat_zones(ctx, b100, &rs[2], l100)?;
     // (c) left half of the bumpy pile, (d) right half of the flat pile, with V over them.
     let vc: Vec<(f64, f64)> = pts(&pb, |s| s.v);
     half_network(
@@ -127,19 +133,26 @@ pub fn fig2(ctx: &Ctx) -> Result<()> {
 }
 
 /// The flat scenes' g = 0.1 is ours (g = 9.81 collapses them): the dip of V(0) against g.
-fn g_sweep(ctx: &Ctx, a20: &Job, a40: &Job) {
-    let quick = ctx.opts.quick;
-    let sweep_g = [0.03, 0.1, 0.3, 1.0, 3.0];
-    let jobs: Vec<Job> = [a20, a40]
+const SWEEP_G: [f64; 5] = [0.03, 0.1, 0.3, 1.0, 3.0];
+
+/// The runs of the g sweep: L0 = 20 at each g, then L0 = 40.
+fn sweep_jobs(a20: &Job, a40: &Job) -> Vec<Job> {
+    [a20, a40]
         .iter()
         .flat_map(|j| {
-            sweep_g.iter().map(move |g| {
+            SWEEP_G.iter().map(move |g| {
                 let mut o = j.overrides.clone();
                 o.push(format!("protocol.g={g:?}"));
                 Job::new(&j.scene, &o)
             })
         })
-        .collect();
+        .collect()
+}
+
+fn g_sweep(ctx: &Ctx, a20: &Job, a40: &Job) {
+    let quick = ctx.opts.quick;
+    let sweep_g = SWEEP_G;
+    let jobs = sweep_jobs(a20, a40);
     let srs = ctx.run_all(&jobs);
     let mut desc = Vec::new();
     let mut dips = std::collections::BTreeMap::new();

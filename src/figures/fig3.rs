@@ -17,11 +17,27 @@ const FIG3: &[(&str, &str, &str, &[&str])] = &[
     ("fig3_flat30_L0_22_c_m2_15", "c = -2/15", "m2_15", &[]),
 ];
 
-pub fn fig3(ctx: &Ctx) -> Result<()> {
-    let jobs: Vec<Job> = FIG3
+/// The end particles of the first guess at the paper's c > 0, 1/15, in the fixed box.
+fn p1_15_job() -> Job {
+    Job::new(
+        "fig3_flat30_L0_22_c_p1_150",
+        &["pile.boundary_c=0.06666666666666667".to_string()],
+    )
+}
+
+/// The runs of fig3: the five piles of FIG3, then c = 1/15.
+pub fn jobs() -> Vec<Job> {
+    let mut jobs: Vec<Job> = FIG3
         .iter()
         .map(|(s, _, _, o)| Job::new(s, &o.iter().map(|x| x.to_string()).collect::<Vec<_>>()))
         .collect();
+    jobs.push(p1_15_job());
+    jobs
+}
+
+pub fn fig3(ctx: &Ctx) -> Result<()> {
+    let mut jobs = jobs();
+    jobs.truncate(FIG3.len());
     let rs: Vec<Arc<ResultSet>> = ctx.run_all(&jobs).into_iter().collect::<Result<_>>()?;
     let items: Vec<(&str, &ResultSet)> = FIG3
         .iter()
@@ -74,10 +90,7 @@ pub fn fig3(ctx: &Ctx) -> Result<()> {
     }
     // The end particles of the first guess at the paper's c > 0, 1/15, in the fixed box: the
     // preload k·2c d0/(L0 − 1) per row-0 contact lifts them out of the row.
-    let job = Job::new(
-        "fig3_flat30_L0_22_c_p1_150",
-        &["pile.boundary_c=0.06666666666666667".to_string()],
-    );
+    let job = p1_15_job();
     let (v, note) = match ctx.run(&job) {
         // Static with the end particles still in row 0 (resting on the floor): the
         // continuation of the quasi-static solver does reach a stable state, with the

@@ -14,9 +14,15 @@ const FIGT: &[(&str, usize)] = &[
     ("figt_bumpy60_L1_20_vacancy_R3", 3),
 ];
 
-pub fn figt(ctx: &Ctx) -> Result<()> {
+/// The runs of figt: the complete pile, then the piles with vacancies.
+pub fn jobs() -> Vec<Job> {
     let mut jobs = vec![Job::new("bumpy60_L1_20_smallg", &[])];
     jobs.extend(FIGT.iter().map(|(s, _)| Job::new(s, &[])));
+    jobs
+}
+
+pub fn figt(ctx: &Ctx) -> Result<()> {
+    let jobs = jobs();
     let rs: Vec<Arc<ResultSet>> = ctx.run_all(&jobs).into_iter().collect::<Result<_>>()?;
     let pristine = &rs[0];
     let p1 = row(pristine, 1);

@@ -27,7 +27,8 @@ fn labelled(rs: &[Arc<ResultSet>]) -> Vec<(&str, &ResultSet)> {
 }
 
 fn fnet_runs(ctx: &Ctx) -> Result<Vec<Arc<ResultSet>>> {
-    let jobs: Vec<Job> = FNET.iter().map(|(s, _, _)| Job::new(s, &[])).collect();
+    let mut jobs = jobs(ctx);
+    jobs.truncate(FNET.len());
     ctx.run_all(&jobs).into_iter().collect()
 }
 
@@ -140,16 +141,23 @@ pub fn fnet(ctx: &Ctx) -> Result<()> {
 const FNET_G: &[f64] = &[9.81, 5.0, 3.0, 2.5, 1.962, 1.5, 1.0, 0.5, 0.2];
 const FNET_G_QUICK: &[f64] = &[9.81, 1.962, 1.0];
 
-/// The paper gives no g, and a static pile depends on g only through g/k: the fnet piles
-/// with c < 0 rerun over g, dip of V(1) against ξ = |c| d0 k/(m g) (fnet-g.svg / .csv).
-fn fnet_g_sweep(ctx: &Ctx) -> Result<()> {
+/// The piles of the g sweep: scene, label, |c|.
+const SWEEP_C: &[(&str, &str, f64)] = &[
+    ("fnet_bumpy30_L1_19_c_0", "c = 0", 0.0),
+    ("fnet_bumpy30_L1_19_c_m1_750", "c = -1/750", 1.0 / 750.0),
+    ("fnet_bumpy30_L1_19_c_m1_150", "c = -1/150", 1.0 / 150.0),
+];
+
+/// The runs of fnet and fphi: the four piles, then the g sweep.
+pub fn jobs(ctx: &Ctx) -> Vec<Job> {
+    let mut jobs: Vec<Job> = FNET.iter().map(|(s, _, _)| Job::new(s, &[])).collect();
+    jobs.extend(sweep_jobs(ctx));
+    jobs
+}
+
+fn sweep_jobs(ctx: &Ctx) -> Vec<Job> {
     let gs = if ctx.opts.quick { FNET_G_QUICK } else { FNET_G };
-    let cs: &[(&str, &str, f64)] = &[
-        ("fnet_bumpy30_L1_19_c_0", "c = 0", 0.0),
-        ("fnet_bumpy30_L1_19_c_m1_750", "c = -1/750", 1.0 / 750.0),
-        ("fnet_bumpy30_L1_19_c_m1_150", "c = -1/150", 1.0 / 150.0),
-    ];
-    let jobs: Vec<Job> = cs
+    SWEEP_C
         .iter()
         .flat_map(|(sc, _, _)| {
             gs.iter().map(move |g| {
@@ -160,7 +168,15 @@ fn fnet_g_sweep(ctx: &Ctx) -> Result<()> {
                 }
             })
         })
-        .collect();
+        .collect()
+}
+
+/// The paper gives no g, and a static pile depends on g only through g/k: the fnet piles
+/// with c < 0 rerun over g, dip of V(1) against ξ = |c| d0 k/(m g) (fnet-g.svg / .csv).
+fn fnet_g_sweep(ctx: &Ctx) -> Result<()> {
+    let gs = if ctx.opts.quick { FNET_G_QUICK } else { FNET_G };
+    let cs = SWEEP_C;
+    let jobs = sweep_jobs(ctx);
     let rs: Vec<Arc<ResultSet>> = ctx.run_all(&jobs).into_iter().collect::<Result<_>>()?;
     let (sc0, _) = ctx.build_scene(cs[0].0, &[])?;
     let mat = &sc0.material;

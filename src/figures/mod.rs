@@ -16,7 +16,9 @@ pub mod fig2;
 pub mod fig3;
 pub mod figt;
 pub mod fnet;
+pub mod members;
 pub mod panels;
+pub mod plan;
 pub mod stats;
 pub mod structure;
 
@@ -28,7 +30,7 @@ use crate::solver::{self, RunOptions};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Instant;
 
 /// How the static states are reached.
@@ -89,6 +91,10 @@ pub struct Job {
     pub key: String,
     pub scene: String,
     pub overrides: Vec<String>,
+    /// Under `--method auto`, go straight to MD: the static solver is known (measured) not
+    /// to reach a stable state here, and auto would fall back to this very MD run after a
+    /// failed attempt. The result is the same; the attempt's time is saved.
+    pub md_under_auto: bool,
 }
 
 impl Job {
@@ -102,16 +108,31 @@ impl Job {
             key,
             scene: scene.into(),
             overrides: overrides.to_vec(),
+            md_under_auto: false,
+        }
+    }
+
+    /// The job run by MD under `--method auto` (see `md_under_auto`).
+    pub fn md_under_auto(self) -> Job {
+        Job {
+            md_under_auto: true,
+            ..self
         }
     }
 }
+
+/// A cached run: filled once, by whichever thread asks first; others asking meanwhile wait
+/// for it instead of running it again.
+type Cell = Arc<OnceLock<std::result::Result<Arc<ResultSet>, String>>>;
 
 /// Shared state of one `figures` invocation: output directory, run cache, metrics, timings.
 pub struct Ctx {
     pub opts: FigureOptions,
     pub out: PathBuf,
-    cache: Mutex<BTreeMap<String, Arc<ResultSet>>>,
-    failures: Mutex<BTreeMap<String, String>>,
+    cache: Mutex<BTreeMap<String, Cell>>,
+    /// Ensemble members run ahead by the plan (ensemble name, seed), taken by the first
+    /// family that reads them (`members::members`).
+    pub members: members::Planned,
     pub metrics: Mutex<BTreeMap<String, Metric>>,
     pub timings: Mutex<Vec<(String, f64)>>,
     /// Which method the runs actually used ("md" or "static").
@@ -126,7 +147,7 @@ impl Ctx {
             opts,
             out: out.to_path_buf(),
             cache: Mutex::new(BTreeMap::new()),
-            failures: Mutex::new(BTreeMap::new()),
+            members: Mutex::new(BTreeMap::new()),
             metrics: Mutex::new(BTreeMap::new()),
             timings: Mutex::new(Vec::new()),
             method_used: Mutex::new(BTreeMap::new()),
@@ -171,26 +192,20 @@ impl Ctx {
         Ok((scene, origin))
     }
 
-    /// Run a job through the solver (cached for the invocation).
+    /// Run a job through the solver (cached for the invocation, failures too: a run is
+    /// deterministic, so a second attempt would fail the same way).
     pub fn run(&self, job: &Job) -> Result<Arc<ResultSet>> {
-        if let Some(r) = lock(&self.cache).get(&job.key) {
-            return Ok(r.clone());
-        }
-        if let Some(e) = lock(&self.failures).get(&job.key) {
-            return Err(Error::Other(e.clone()));
-        }
-        let r = self.run_uncached(job);
-        match r {
-            Ok(r) => {
-                let r = Arc::new(r);
-                lock(&self.cache).insert(job.key.clone(), r.clone());
-                Ok(r)
-            }
-            Err(e) => {
-                lock(&self.failures).insert(job.key.clone(), e.to_string());
-                Err(e)
-            }
-        }
+        let cell = lock(&self.cache)
+            .entry(job.key.clone())
+            .or_default()
+            .clone();
+        cell.get_or_init(|| {
+            self.run_uncached(job)
+                .map(Arc::new)
+                .map_err(|e| e.to_string())
+        })
+        .clone()
+        .map_err(Error::Other)
     }
 
     pub fn run_uncached(&self, job: &Job) -> Result<ResultSet> {
@@ -207,15 +222,17 @@ impl Ctx {
             scene_file: origin.clone(),
             ..Default::default()
         };
-        let mut r = solver::run(&scene, &opts);
         let mut scene = scene;
+        let auto = self.opts.method == MethodChoice::Auto;
+        if auto && job.md_under_auto {
+            scene.protocol.method = crate::scene::Method::Md;
+        }
+        let mut r = solver::run(&scene, &opts);
         // Under `auto` the quasi-static solver is used where it reaches a stable static
         // state, past buckling points too (its continuation relaxes there as MD's damping
         // does; the summary says so, and that the state is one of several). MD only where
         // the static solver still fails.
-        if self.opts.method == MethodChoice::Auto
-            && scene.protocol.method == crate::scene::Method::Static
-        {
+        if auto && scene.protocol.method == crate::scene::Method::Static {
             let valid = matches!(&r, Ok(res) if res.summary.converged
                 && res.summary.static_solver.as_ref().is_some_and(|s| s.stable));
             if !valid {
@@ -379,11 +396,16 @@ pub fn run(opts: &FigureOptions, out: &Path) -> Result<String> {
     Out::new(out, Kind::Figures, opts.force).claim()?;
     let ctx = Ctx::new(opts.clone(), out);
     let t0 = Instant::now();
-    let mut family_times = Vec::new();
-    for fam in FAMILIES {
-        if only.as_ref().is_some_and(|o| !o.contains(fam)) {
-            continue;
-        }
+    let selected: Vec<&str> = FAMILIES
+        .iter()
+        .copied()
+        .filter(|f| only.as_ref().is_none_or(|o| o.contains(f)))
+        .collect();
+    // Every run the selected families need, in one pool, longest first: the families then
+    // draw from the cache (a run they need that the plan missed runs when asked).
+    let planned = plan::prefetch(&ctx, &selected);
+    let mut family_times = vec![("runs".to_string(), planned)];
+    for fam in &selected {
         let t = Instant::now();
         let r = match *fam {
             "fig1" => fig1::fig1(&ctx),
@@ -406,7 +428,9 @@ pub fn run(opts: &FigureOptions, out: &Path) -> Result<String> {
             eprintln!("figures: {fam}: {e}");
             ctx.metric(&format!("{fam}_error"), f64::NAN, e.to_string());
         }
-        family_times.push((fam.to_string(), t.elapsed().as_secs_f64()));
+        let s = t.elapsed().as_secs_f64();
+        eprintln!("figures: {fam} drawn ({s:.1} s)");
+        family_times.push((fam.to_string(), s));
     }
     let total = t0.elapsed().as_secs_f64();
     let mut timing = String::from("what,wall_seconds\n");

@@ -1,7 +1,7 @@
 //! Statistics of the polydisperse ensembles: ratios to the monodisperse pile, quantile fits
 //! of P(T), histograms, Kolmogorov–Smirnov distances, means and standard errors.
 
-use super::ensemble::Rec;
+use super::members::Rec;
 use std::collections::BTreeMap;
 
 /// V^(r)/V^(0) over the given (row, index range), one vector per member (run).

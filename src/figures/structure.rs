@@ -567,11 +567,11 @@ pub fn particle_counts(ctx: &Ctx) -> Result<()> {
     Ok(())
 }
 
-/// Results depend on g/k only: the fnet c = 0 pile with g and k/m both scaled by λ = 2 and
-/// 1/2 (and, for MD, γ by √λ and dt by 1/√λ: the same trajectory in time t √λ), against
-/// the reference; a control doubles g alone.
-pub fn g_over_k(ctx: &Ctx) -> Result<()> {
-    let scene = "fnet_bumpy30_L1_19_c_0";
+const GK_SCENE: &str = "fnet_bumpy30_L1_19_c_0";
+
+/// The runs of `g_over_k`: the reference, λ = 2, 1/2, 3 (g, k/m, γ and dt scaled), and g × 2.
+pub fn g_over_k_jobs(ctx: &Ctx) -> Result<Vec<Job>> {
+    let scene = GK_SCENE;
     let (base, _) = ctx.build_scene(scene, &[])?;
     let (g, k, gam, dt) = (
         base.protocol.g,
@@ -588,13 +588,23 @@ pub fn g_over_k(ctx: &Ctx) -> Result<()> {
         }
         Job::new(scene, &o)
     };
-    let jobs = vec![
+    Ok(vec![
         Job::new(scene, &[]),
         scaled(2.0, true),
         scaled(0.5, true),
         scaled(3.0, true),
         scaled(2.0, false),
-    ];
+    ])
+}
+
+/// Results depend on g/k only: the fnet c = 0 pile with g and k/m both scaled by λ = 2 and
+/// 1/2 (and, for MD, γ by √λ and dt by 1/√λ: the same trajectory in time t √λ), against
+/// the reference; a control doubles g alone.
+pub fn g_over_k(ctx: &Ctx) -> Result<()> {
+    let scene = GK_SCENE;
+    let jobs = g_over_k_jobs(ctx)?;
+    let (base, _) = ctx.build_scene(scene, &[])?;
+    let (g, k) = (base.protocol.g, base.material.k_over_m);
     let rs = ctx.run_all(&jobs);
     let ok: Vec<&ResultSet> = rs
         .iter()
