@@ -90,10 +90,16 @@ pub struct PairLoop {
     /// serial. Chosen after each neighbour-list build (`cut_for`: that build count and n).
     cut: usize,
     cut_for: Option<(u64, usize)>,
+    /// The pairs of each thread for `cut`: the calling thread's `..split.0`, the helper's
+    /// `split.1..` (the pairs between split.1 and split.0 are computed by both).
+    split: (usize, usize),
     rec: Vec<Rec>,
     /// Force on j of each pair, [f n_x, f n_z]: interleaved so pass 2 reads one 16-byte
     /// value per slot.
     pf: Vec<[f64; 2]>,
+    /// The helper's pair forces, indexed as `pf` (only its pairs are written and read), so
+    /// that the two threads never write one cache line.
+    pf1: Vec<[f64; 2]>,
     /// Effective radius r_i r_j/(r_i + r_j) of each pair, filled only for a law that reads
     /// it (Hertz); zeros otherwise, never read (the linear kernel's loads of it are dead).
     reff: Vec<f64>,
@@ -107,8 +113,10 @@ impl Default for PairLoop {
             team: None,
             cut: usize::MAX,
             cut_for: None,
+            split: (0, 0),
             rec: Vec::new(),
             pf: Vec::new(),
+            pf1: Vec::new(),
             reff: Vec::new(),
         }
     }
@@ -123,8 +131,10 @@ impl Clone for PairLoop {
             team: None,
             cut: self.cut,
             cut_for: self.cut_for,
+            split: self.split,
             rec: self.rec.clone(),
             pf: self.pf.clone(),
+            pf1: self.pf1.clone(),
             reff: self.reff.clone(),
         }
     }
@@ -149,7 +159,9 @@ impl PairLoop {
 
     /// Bytes held by the buffers.
     pub fn memory_bytes(&self) -> usize {
-        32 * self.rec.capacity() + 16 * self.pf.capacity() + 8 * self.reff.capacity()
+        32 * self.rec.capacity()
+            + 16 * (self.pf.capacity() + self.pf1.capacity())
+            + 8 * self.reff.capacity()
     }
 
     /// Sets `p.fx`, `p.fz` to gravity (`g` on the mobile particles) plus every pair contact
@@ -165,7 +177,17 @@ impl PairLoop {
         {
             *r = Rec([*x, *z, *vx, *vz]);
         }
-        self.pass1(nl, law, m, usize::MAX);
+        law.visit(Pass1 {
+            isa: self.isa,
+            a: &Inputs {
+                rec: &self.rec,
+                pi: nl.pi(),
+                pj: nl.pj(),
+                reach: nl.reach(),
+                reff: &self.reff,
+            },
+            pf: &mut self.pf[..m],
+        });
         let out = Store {
             fx: &mut p.fx[..n],
             fz: &mut p.fz[..n],
@@ -207,6 +229,7 @@ impl PairLoop {
 }
 
 /// What pass 1 reads.
+#[derive(Clone, Copy)]
 struct Inputs<'a> {
     rec: &'a [Rec],
     pi: &'a [u32],

@@ -19,7 +19,9 @@ use std::thread::{JoinHandle, Thread};
 /// reaches its generation (`run` does not return before).
 struct Shared {
     generation: AtomicU64,
-    done: AtomicU64,
+    /// On a cache line of its own: the helper writes it while the caller spins on it, and
+    /// the caller writes `generation` while the helper spins on that.
+    done: Line<AtomicU64>,
     job: AtomicUsize,
     job_meta: AtomicUsize,
     stop: AtomicBool,
@@ -30,6 +32,10 @@ struct Shared {
     caller_parked: AtomicBool,
     caller: Mutex<Option<Thread>>,
 }
+
+/// A value alone on its (pair of) cache line(s).
+#[repr(align(128))]
+struct Line<T>(T);
 
 /// Spins of a wait before it parks (a pause is ~10–50 ns: ~10–50 ms in all). Measured on
 /// the 1717-particle pile, two threads, quiet machine: 2048 spins (~50 µs) 6.4 s, 2^16 6.1 s,
@@ -55,7 +61,7 @@ impl Team {
     pub fn new() -> Team {
         let shared = Arc::new(Shared {
             generation: AtomicU64::new(0),
-            done: AtomicU64::new(0),
+            done: Line(AtomicU64::new(0)),
             job: AtomicUsize::new(0),
             job_meta: AtomicUsize::new(0),
             stop: AtomicBool::new(false),
@@ -100,7 +106,7 @@ impl Team {
                 if std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).is_err() {
                     s.panicked.store(true, Ordering::Release);
                 }
-                s.done.store(g, Ordering::SeqCst);
+                s.done.0.store(g, Ordering::SeqCst);
                 if s.caller_parked.load(Ordering::SeqCst) {
                     if let Some(t) = s.caller.lock().ok().and_then(|c| c.clone()) {
                         t.unpark();
@@ -133,7 +139,7 @@ impl Team {
         // panics, and only then let the panic go on.
         let mine = std::panic::catch_unwind(std::panic::AssertUnwindSafe(a));
         let mut spins = 0u32;
-        while s.done.load(Ordering::SeqCst) != g {
+        while s.done.0.load(Ordering::SeqCst) != g {
             spins += 1;
             if spins < SPINS {
                 std::hint::spin_loop();
@@ -144,7 +150,7 @@ impl Team {
                 *c = Some(std::thread::current());
             }
             s.caller_parked.store(true, Ordering::SeqCst);
-            if s.done.load(Ordering::SeqCst) != g {
+            if s.done.0.load(Ordering::SeqCst) != g {
                 std::thread::park();
             }
             s.caller_parked.store(false, Ordering::SeqCst);

@@ -9,10 +9,12 @@
 //! so the bits are those of the unfused step (`tests/it/determinism.rs`).
 //!
 //! On two threads the particles are split once per neighbour-list build at `cut`: each
-//! thread drifts, gathers and kicks its own particles and computes the pairs whose first
-//! particle is its own, so only the records and pair forces along the boundary cross cores
-//! (the pile's particles are numbered row by row, so the two parts are horizontal slabs).
-//! Which thread computes a value never changes the value, so the bits do not depend on it.
+//! thread drifts, gathers and kicks its own particles and computes, into a pair buffer of
+//! its own, every pair its gather reads (the pairs along the boundary on both threads), so
+//! only the records of the boundary rows cross cores, and a step has two hand-offs: after
+//! pass A (the list's displacement check needs both halves) and at its end (the pile's
+//! particles are numbered row by row, so the two parts are horizontal slabs). Which thread
+//! computes a value never changes the value, so the bits do not depend on it.
 
 use super::{gather, Inputs, PairLoop, Pass1, Rec, Rows, Store};
 use crate::force::team::Team;
@@ -33,7 +35,6 @@ struct Slab<'a> {
     vz: &'a mut [f64],
     fx: &'a mut [f64],
     fz: &'a mut [f64],
-    rec: &'a mut [Rec],
 }
 
 /// What every thread reads, of all particles.
@@ -47,7 +48,7 @@ struct Shared<'a> {
 }
 
 /// All particles as one slab, and what is shared.
-fn parts<'a>(p: &'a mut Particles, rec: &'a mut [Rec]) -> (Slab<'a>, Shared<'a>) {
+fn parts(p: &mut Particles) -> (Slab<'_>, Shared<'_>) {
     let n = p.x.len();
     (
         Slab {
@@ -58,7 +59,6 @@ fn parts<'a>(p: &'a mut Particles, rec: &'a mut [Rec]) -> (Slab<'a>, Shared<'a>)
             vz: &mut p.vz[..n],
             fx: &mut p.fx[..n],
             fz: &mut p.fz[..n],
-            rec: &mut rec[..n],
         },
         Shared {
             inv_mx: &p.inv_mx[..n],
@@ -80,7 +80,6 @@ impl<'a> Slab<'a> {
         let (vz0, vz1) = self.vz.split_at_mut(k);
         let (fx0, fx1) = self.fx.split_at_mut(k);
         let (fz0, fz1) = self.fz.split_at_mut(k);
-        let (r0, r1) = self.rec.split_at_mut(k);
         let s0 = Slab {
             lo: self.lo,
             x: x0,
@@ -89,7 +88,6 @@ impl<'a> Slab<'a> {
             vz: vz0,
             fx: fx0,
             fz: fz0,
-            rec: r0,
         };
         let s1 = Slab {
             lo: at,
@@ -99,7 +97,6 @@ impl<'a> Slab<'a> {
             vz: vz1,
             fx: fx1,
             fz: fz1,
-            rec: r1,
         };
         (s0, s1)
     }
@@ -110,11 +107,12 @@ impl<'a> Slab<'a> {
 /// displacement of its mobile particles from the list's reference positions, computed as
 /// `NeighborList::moved_too_far` does (NaN ignored; a max is exact, so the order of the
 /// lanes and threads does not matter).
-fn drift(s: &mut Slab, c: Shared, reference: (&[f64], &[f64]), k: Kick) -> f64 {
+fn drift(s: &mut Slab, rec: &mut [Rec], c: Shared, reference: (&[f64], &[f64]), k: Kick) -> f64 {
     let (lo, len) = (s.lo, s.x.len());
+    assert!(rec.len() == len);
     let f = c.first.clamp(lo, lo + len) - lo;
-    for q in 0..f {
-        s.rec[q] = Rec([s.x[q], s.z[q], s.vx[q], s.vz[q]]);
+    for (q, r) in rec[..f].iter_mut().enumerate() {
+        *r = Rec([s.x[q], s.z[q], s.vx[q], s.vz[q]]);
     }
     let r = lo + f..lo + len;
     let m = Mobile {
@@ -128,7 +126,7 @@ fn drift(s: &mut Slab, c: Shared, reference: (&[f64], &[f64]), k: Kick) -> f64 {
         imz: &c.inv_mz[r.clone()],
         x0: &reference.0[r.clone()],
         z0: &reference.1[r],
-        rec: &mut s.rec[f..],
+        rec: &mut rec[f..],
     };
     #[cfg(target_arch = "x86_64")]
     if k.simd {
@@ -260,13 +258,18 @@ struct Kick {
     simd: bool,
 }
 
-/// Pass B on a slab, for the concrete law: the rows' forces (`gather`), the bottom wall's
-/// on its mobile particles as `PileField`'s wall pass adds it, then the second half kick
-/// (h F/m) as the Verlet integrator's: each a loop of its own over the slab, which is in
-/// this core's L1 (a single fused loop was measured slower: it does not vectorise).
+/// Pass 1 on the pairs `from..to` (into `pf`, indexed by pair) and pass B on a slab, for
+/// the concrete law: the rows' forces (`gather`), the bottom wall's on its mobile particles
+/// as `PileField`'s wall pass adds it, then the second half kick (h F/m) as the Verlet
+/// integrator's: each a loop of its own over the slab, which is in this core's L1 (a single
+/// fused loop was measured slower: it does not vectorise). The rows of the slab read only
+/// pairs of `from..to` and the padding slot (see `PairLoop::split`).
 struct Finish<'a, 'b, 'c> {
+    isa: super::Isa,
+    a: Inputs<'a>,
+    pairs: (usize, usize),
     nl: &'a NeighborList,
-    pf: &'a [[f64; 2]],
+    pf: &'b mut [[f64; 2]],
     s: &'b mut Slab<'c>,
     c: Shared<'a>,
     g: f64,
@@ -279,6 +282,9 @@ impl Visit for Finish<'_, '_, '_> {
     #[inline]
     fn visit<L: NormalLaw>(self, law: L) {
         let Finish {
+            isa,
+            a,
+            pairs: (from, to),
             nl,
             pf,
             s,
@@ -287,6 +293,13 @@ impl Visit for Finish<'_, '_, '_> {
             wall,
             h,
         } = self;
+        let a = a.range(from, to);
+        Pass1 {
+            isa,
+            a: &a,
+            pf: &mut pf[from..to],
+        }
+        .visit(law);
         let (lo, len) = (s.lo, s.x.len());
         let rows = Rows {
             lo,
@@ -345,15 +358,17 @@ impl PairLoop {
         // Pass A, split where the last step's pass B was (the particles stay in one cache).
         let cut = self.cut;
         let max2 = {
-            let (slab, c) = parts(p, &mut self.rec);
+            let (slab, c) = parts(p);
+            let rec = &mut self.rec[..];
             let reference = nl.reference();
             if cut < n {
                 let (mut s0, mut s1) = slab.split(cut);
+                let (r0, r1) = rec.split_at_mut(cut);
                 let team = self.team.get_or_insert_with(Team::new);
                 let (m0, m1) = both(
                     team,
-                    || drift(&mut s0, c, reference, kick),
-                    || drift(&mut s1, c, reference, kick),
+                    || drift(&mut s0, r0, c, reference, kick),
+                    || drift(&mut s1, r1, c, reference, kick),
                 );
                 if m1 > m0 {
                     m1
@@ -362,7 +377,7 @@ impl PairLoop {
                 }
             } else {
                 let mut slab = slab;
-                drift(&mut slab, c, reference, kick)
+                drift(&mut slab, rec, c, reference, kick)
             }
         };
         nl.prepare_moved(p, Some(max2));
@@ -370,15 +385,38 @@ impl PairLoop {
         if self.cut_for != Some((nl.builds, n)) {
             self.cut = self.choose_cut(nl, p.first_mobile);
             self.cut_for = Some((nl.builds, n));
+            // The pairs the rows before the cut read are those whose first particle is
+            // before it; the rows from it read only pairs whose second particle is from it,
+            // all at or after the first such pair (the list is in order of first particle).
+            let (pi, pj) = (nl.pi(), nl.pj());
+            let q = pi.partition_point(|&i| (i as usize) < self.cut);
+            let q1 = pj.iter().position(|&j| j as usize >= self.cut).unwrap_or(m);
+            self.split = (q, q1);
         }
         let cut = self.cut;
-        self.pass1(nl, k.law, m, cut);
-        // Pass B.
-        let pf = &self.pf[..];
-        let (slab, c) = parts(p, &mut self.rec);
+        if cut < n {
+            self.pf1.resize(m + 1, [0.0; 2]);
+            self.pf1[m] = [-0.0; 2];
+        }
+        // Pass 1 and pass B: each thread computes every pair its rows read (the pairs of
+        // the boundary rows on both, the same operations, so the same bits) into a buffer of
+        // its own, so no pair force crosses cores and one hand-off remains.
+        let isa = self.isa;
+        let (pf, pf1) = (&mut self.pf[..], &mut self.pf1[..]);
+        let (slab, c) = parts(p);
         let nl = &*nl;
-        let finish = |s: &mut Slab| {
+        let a = Inputs {
+            rec: &[],
+            pi: nl.pi(),
+            pj: nl.pj(),
+            reach: nl.reach(),
+            reff: &self.reff,
+        };
+        let finish = |s: &mut Slab, rec: &[Rec], pf: &mut [[f64; 2]], pairs| {
             k.law.visit(Finish {
+                isa,
+                a: Inputs { rec, ..a },
+                pairs,
                 nl,
                 pf,
                 s,
@@ -389,54 +427,17 @@ impl PairLoop {
             })
         };
         if cut < n {
+            let (split, rec) = (self.split, &self.rec);
             let (mut s0, mut s1) = slab.split(cut);
-            let team = self.team.get_or_insert_with(Team::new);
-            both(team, || finish(&mut s0), || finish(&mut s1));
-        } else {
-            let mut slab = slab;
-            finish(&mut slab);
-        }
-    }
-
-    /// Pass 1 of the fused step: the pairs whose first particle is below `cut` here, the
-    /// others on the helper (all here when `cut` is n or more).
-    pub(super) fn pass1(&mut self, nl: &NeighborList, law: &ContactLaw, m: usize, cut: usize) {
-        let isa = self.isa;
-        let a = Inputs {
-            rec: &self.rec,
-            pi: nl.pi(),
-            pj: nl.pj(),
-            reach: nl.reach(),
-            reff: &self.reff,
-        };
-        if cut < self.rec.len() {
-            let q = nl.pi().partition_point(|&i| (i as usize) < cut);
-            let (a0, a1) = (a.range(0, q), a.range(q, m));
-            let (pf0, pf1) = self.pf[..m].split_at_mut(q);
             let team = self.team.get_or_insert_with(Team::new);
             both(
                 team,
-                || {
-                    law.visit(Pass1 {
-                        isa,
-                        a: &a0,
-                        pf: pf0,
-                    })
-                },
-                || {
-                    law.visit(Pass1 {
-                        isa,
-                        a: &a1,
-                        pf: pf1,
-                    })
-                },
+                || finish(&mut s0, rec, pf, (0, split.0)),
+                || finish(&mut s1, rec, pf1, (split.1, m)),
             );
         } else {
-            law.visit(Pass1 {
-                isa,
-                a: &a,
-                pf: &mut self.pf[..m],
-            });
+            let mut slab = slab;
+            finish(&mut slab, &self.rec, pf, (0, m));
         }
     }
 
@@ -444,7 +445,7 @@ impl PairLoop {
     /// `PARALLEL_MIN_PAIRS`; else where the work before it is half of the step's, by the
     /// costs measured on the 30° L1 = 97 pile (per pair of pass 1: 10; per row of the gather:
     /// 11; per mobile particle's kicks and drift: 12), so that neither thread waits long at
-    /// the three joins of a step.
+    /// the two joins of a step.
     fn choose_cut(&self, nl: &NeighborList, first: usize) -> usize {
         let (pi, n) = (nl.pi(), self.rec.len());
         if self.threads < 2 || pi.len() < PARALLEL_MIN_PAIRS {
