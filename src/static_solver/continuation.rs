@@ -62,6 +62,12 @@ pub(super) fn relax(sys: &mut System, g: f64, residual: f64, stats: &mut Stats) 
     let r = fire::relax(sys, g, tol, FIRE_MAX);
     stats.fire_runs += 1;
     stats.fire_iterations += r.iterations;
+    if super::report::tracing() {
+        super::report::trace(format_args!(
+            "FIRE g {g:.4e} residual {residual:.3e} -> {:.3e} in {} steps",
+            r.residual, r.iterations
+        ));
+    }
     sys.eval(g, true)
 }
 

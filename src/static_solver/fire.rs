@@ -50,30 +50,39 @@ impl Fire {
     /// Relax at gravity g from the current positions until the residual (in m_i g) is
     /// below `tol`, or `max_iter` force evaluations.
     pub fn run(&mut self, sys: &mut System, g: f64, tol: f64, max_iter: usize) -> FireResult {
-        let mut ev = sys.eval(g, false);
+        let mut grad = Vec::with_capacity(sys.ndof);
+        let mut step = vec![0.0; sys.ndof];
+        let mut residual = sys.gradient_into(g, &mut grad);
         for it in 0..max_iter {
-            if ev.residual < tol {
+            if residual < tol {
                 return FireResult {
                     iterations: it,
-                    residual: ev.residual,
+                    residual,
                     converged: true,
                 };
             }
-            self.step(sys, &ev.grad);
-            ev = sys.eval(g, false);
+            self.step(&grad, &mut step);
+            sys.displace(&step, 1.0);
+            residual = sys.gradient_into(g, &mut grad);
         }
         FireResult {
             iterations: max_iter,
-            residual: ev.residual,
+            residual,
             converged: false,
         }
     }
 
-    /// One FIRE step with the gradient `grad` of the current positions.
-    fn step(&mut self, sys: &mut System, grad: &[f64]) {
+    /// One FIRE step with the gradient `grad` of the current positions: the displacement
+    /// into `step`. Sums run in index order (the bits do not depend on the buffers).
+    fn step(&mut self, grad: &[f64], step: &mut [f64]) {
         let v = &mut self.v;
-        let f: Vec<f64> = grad.iter().map(|x| -x).collect();
-        let p: f64 = f.iter().zip(v.iter()).map(|(a, b)| a * b).sum();
+        // P = F·v and |F|² in one pass: two sequential sums interleaved, each in index
+        // order as before (the latency of one chain hides the other's).
+        let (mut p, mut f2) = (-0.0f64, -0.0f64);
+        for (a, b) in grad.iter().zip(v.iter()) {
+            p += -a * b;
+            f2 += a * a;
+        }
         if p > 0.0 {
             self.since_neg += 1;
             if self.since_neg > N_MIN {
@@ -87,19 +96,21 @@ impl Fire {
             v.iter_mut().for_each(|x| *x = 0.0);
         }
         let dt = self.dt;
-        for ((vi, fi), mi) in v.iter_mut().zip(&f).zip(&self.m) {
-            *vi += dt * fi / mi;
+        let mut v2 = -0.0f64;
+        for ((vi, gi), mi) in v.iter_mut().zip(grad).zip(&self.m) {
+            *vi += dt * -gi / mi;
+            v2 += *vi * *vi;
         }
-        let vn = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-        let fnorm = f.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let (vn, fnorm) = (v2.sqrt(), f2.sqrt());
         if fnorm > 0.0 {
             let a = self.alpha;
-            for (vi, fi) in v.iter_mut().zip(&f) {
-                *vi = (1.0 - a) * *vi + a * vn * fi / fnorm;
+            for (vi, gi) in v.iter_mut().zip(grad) {
+                *vi = (1.0 - a) * *vi + a * vn * -gi / fnorm;
             }
         }
-        let step: Vec<f64> = v.iter().map(|x| x * dt).collect();
-        sys.displace(&step, 1.0);
+        for (s, vi) in step.iter_mut().zip(v.iter()) {
+            *s = vi * dt;
+        }
     }
 }
 

@@ -122,13 +122,19 @@ pub fn run_continuation(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
     run_with(scene, opts, false, Instant::now())
 }
 
+/// The shifted-Newton path alone (what `run` tries first), for tests.
+pub fn run_shifted(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
+    run_with(scene, opts, true, Instant::now())
+}
+
 fn stable_and_converged(r: &ResultSet) -> bool {
     r.summary.converged && r.summary.static_solver.as_ref().is_some_and(|s| s.stable)
 }
 
 /// Newton iterations the shifted path may spend before the continuation takes over.
 /// Measured on the shifted path: 24 (30° L0 = 100, g = 0.5), 61 (L0 = 200), 62 (L1 = 97
-/// at g = 9.81); L0 = 400 needs several hundred, linearly convergent.
+/// at g = 9.81); on L0 = 400 it cannot solve the first stage (see `ramp`) and hands over
+/// at 60.
 const LEGACY_BUDGET: usize = 150;
 
 fn run_with(scene: &Scene, opts: &RunOptions, legacy: bool, t0: Instant) -> Result<ResultSet> {
@@ -272,6 +278,16 @@ fn ramp(
         let final_stage = last && state.target_diameter.is_none();
         let s = newton(sys, g_try, scene, final_stage, stats);
         if !s.converged {
+            // A stage the shifted path cannot solve in MAX_NEWTON iterations: its shift
+            // (1e-3 k on the 30° L0 = 400 pile, against λ_min ≈ 1e-5 k) makes it linearly
+            // convergent on the soft modes, and halving does not change that (measured: 60
+            // iterations at g/8, then 16 at g/16, then 60 again at g/8). No reference run
+            // that the shifted path solves ever halves: hand over to the continuation.
+            if stats.legacy {
+                converged = false;
+                solve = Some(s);
+                break;
+            }
             if step > MIN_STAGE * g {
                 sys.set_positions(&x0, &z0);
                 step *= 0.5;
@@ -571,7 +587,7 @@ fn newton(
             if res_ok {
                 let sig = sigma_of(sys);
                 stress_change = match &prev_sigma {
-                    Some(prev) => change(prev, &sig),
+                    Some(prev) => report::change(prev, &sig),
                     None => f64::INFINITY,
                 };
                 prev_sigma = Some(sig);
@@ -617,9 +633,19 @@ fn newton(
             }
             None => break,
         };
+        let cuts0 = stats.line_search_cuts;
+        let act0 = ev.active;
         line_search(sys, &ev, &d, g_stage, stats);
         stats.newton += 1;
+        let r0 = ev.residual;
         ev = sys.eval(g_stage, true);
+        if report::tracing() {
+            let dmax = d.iter().fold(0.0f64, |a, v| a.max(v.abs())) / d0;
+            report::trace(format_args!(
+                "newton {} g {g_stage:.4e} shifted-path {} residual {r0:.3e} -> {:.3e} max|step| {dmax:.3e} d0 cuts {} active {act0} -> {} shift {:.1e} k",
+                stats.newton, stats.legacy, ev.residual, stats.line_search_cuts - cuts0, ev.active, sys.last_shift / sys.k_ref()
+            ));
+        }
     }
     Solve {
         converged: false,
@@ -662,20 +688,4 @@ fn sigma_of(sys: &System) -> Vec<[f64; 3]> {
 fn pair_contacts(sys: &System) -> Vec<Contact> {
     // At rest (v = 0) the law's force is its elastic part, whatever its dashpot and clip.
     observe::contacts(&sys.p, &sys.nl, &sys.law, &sys.walls, &sys.info)
-}
-
-fn change(prev: &[[f64; 3]], sig: &[[f64; 3]]) -> f64 {
-    let scale = sig
-        .iter()
-        .flat_map(|s| s.iter())
-        .map(|v| v.abs())
-        .fold(0.0, f64::max);
-    if scale == 0.0 || prev.len() != sig.len() {
-        return f64::INFINITY;
-    }
-    sig.iter()
-        .zip(prev)
-        .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs()))
-        .fold(0.0, f64::max)
-        / scale
 }

@@ -238,3 +238,37 @@ pub(super) fn record_changes(
         .push(format!("{label}: {} (+{closed} −{opened})", now.len()));
     *prev = now;
 }
+
+/// `PILESTRESS_STATIC_TRACE` set: one line per Newton iterate and FIRE run on stderr, with
+/// the seconds since the first line (how the large-pile diagnosis was made; the results
+/// do not depend on it).
+pub(super) fn tracing() -> bool {
+    static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *ON.get_or_init(|| std::env::var_os("PILESTRESS_STATIC_TRACE").is_some())
+}
+
+pub(super) fn trace(line: std::fmt::Arguments) {
+    static T0: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+    let t = T0
+        .get_or_init(std::time::Instant::now)
+        .elapsed()
+        .as_secs_f64();
+    eprintln!("{t:9.3} s  {line}");
+}
+
+/// Largest change of a stress component between two iterates over the largest component.
+pub(super) fn change(prev: &[[f64; 3]], sig: &[[f64; 3]]) -> f64 {
+    let scale = sig
+        .iter()
+        .flat_map(|s| s.iter())
+        .map(|v| v.abs())
+        .fold(0.0, f64::max);
+    if scale == 0.0 || prev.len() != sig.len() {
+        return f64::INFINITY;
+    }
+    sig.iter()
+        .zip(prev)
+        .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs()))
+        .fold(0.0, f64::max)
+        / scale
+}

@@ -350,8 +350,20 @@ impl System {
                 }
             }
         }
+        let residual = self.residual_of(&grad, g);
+        Eval {
+            energy: e,
+            energy_scale: 8.0 * f64::EPSILON * escale,
+            grad,
+            residual,
+            active,
+        }
+    }
+
+    /// Largest |net force| on a mobile particle over its weight, from the gradient.
+    fn residual_of(&self, grad: &[f64], g: f64) -> f64 {
         let mut residual: f64 = 0.0;
-        for i in first..self.p.len() {
+        for i in self.p.first_mobile..self.p.len() {
             let w = self.p.mass[i] * g;
             let rx = if self.dof_x[i] != NONE {
                 grad[self.dof_x[i]]
@@ -361,13 +373,58 @@ impl System {
             let rz = grad[self.dof_z[i]];
             residual = residual.max((rx * rx + rz * rz).sqrt() / w);
         }
-        Eval {
-            energy: e,
-            energy_scale: 8.0 * f64::EPSILON * escale,
-            grad,
-            residual,
-            active,
+        residual
+    }
+
+    /// The gradient of `eval(g, false)` into `grad` (same terms in the same order, so the
+    /// same bits) and the residual, without the energy: FIRE needs only the forces, and
+    /// thousands of them (measured on the 30° L0 = 400 pile: 1.5 ms an evaluation with the
+    /// energy and its rounding scale, a new gradient vector each time).
+    pub fn gradient_into(&mut self, g: f64, grad: &mut Vec<f64>) -> f64 {
+        self.evaluations += 1;
+        self.refresh_neighbors();
+        let law = self.law;
+        grad.clear();
+        grad.resize(self.ndof, 0.0);
+        let first = self.p.first_mobile;
+        for i in first..self.p.len() {
+            grad[self.dof_z[i]] += self.p.mass[i] * g;
         }
+        let (pi, pj) = (self.nl.pi(), self.nl.pj());
+        for (&i, &j) in pi.iter().zip(pj) {
+            let (i, j) = (i as usize, j as usize);
+            let dx = self.p.x[j] - self.p.x[i];
+            let dz = self.p.z[j] - self.p.z[i];
+            let reach = self.p.radius[i] + self.p.radius[j];
+            let r2 = dx * dx + dz * dz;
+            let overlapping = r2 < reach * reach;
+            if !overlapping {
+                continue;
+            }
+            let r = r2.sqrt();
+            let reff = crate::model::law::reff(self.p.radius[i], self.p.radius[j]);
+            let f = law.normal_force(reach - r, 0.0, reff);
+            let fv = [f * (dx / r), f * (dz / r)];
+            let (di, dj) = (self.dofs(i), self.dofs(j));
+            for c in 0..2 {
+                if di[c] != NONE {
+                    grad[di[c]] += fv[c];
+                }
+                if dj[c] != NONE {
+                    grad[dj[c]] -= fv[c];
+                }
+            }
+        }
+        if let Some(zw) = self.walls.bottom {
+            for i in first..self.p.len() {
+                let pen = self.p.radius[i] - (self.p.z[i] - zw);
+                if pen > 0.0 {
+                    let reff = crate::model::law::reff_wall(self.p.radius[i]);
+                    grad[self.dof_z[i]] -= law.normal_force(pen, 0.0, reff);
+                }
+            }
+        }
+        self.residual_of(grad, g)
     }
 
     /// Add s·h to the block of the dofs `da` × `db` (both directions when da ≠ db).

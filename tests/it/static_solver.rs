@@ -361,3 +361,39 @@ fn mid_size_pile_converges_in_few_newton_iterations() {
     assert!(rep.newton_iterations <= 40, "{rep:?}");
     assert!(rep.stable, "{rep:?}");
 }
+
+/// A stage the shifted-Newton path cannot solve in its 60 iterations per stage ends it:
+/// the continuation takes over at once. On the 30° L1 = 19 pile with the row-0 spacing
+/// d0 (1 − 1/150) at g = 9.81 the shifted path stalls at a residual of one weight in its
+/// first stage (measured); it used to halve that stage and go on to its budget of 150
+/// iterations (on the 27 000-particle L0 = 400 pile: 12 s of 64 there before the hand-over).
+/// The shifted run must stop within one stage's 60 iterations, unconverged, and `run` must
+/// return the continuation's state: stable, converged, with the hand-over in its notes.
+#[test]
+fn shifted_path_hands_over_at_the_first_stage_it_cannot_solve() {
+    let name = "fnet_bumpy30_L1_19_c_m1_150";
+    let sc = common::load(name, &["protocol.method=static"]);
+    let opts = pilestress::run::RunOptions::default();
+    let shifted = pilestress::static_solver::run_shifted(&sc, &opts).expect("shifted path");
+    assert!(
+        !shifted.summary.converged,
+        "{}",
+        shifted.summary.converged_by
+    );
+    let rep = shifted
+        .summary
+        .static_solver
+        .as_ref()
+        .expect("static report");
+    assert!(rep.newton_iterations <= 60, "{rep:?}");
+    let r = pilestress::static_solver::run(&sc, &opts).expect("static");
+    assert!(r.summary.converged, "{}", r.summary.converged_by);
+    check_invariants(&r, name);
+    let rep = r.summary.static_solver.as_ref().expect("static report");
+    assert!(rep.stable && rep.continuation == "fire", "{rep:?}");
+    assert!(r
+        .summary
+        .notes
+        .iter()
+        .any(|n| n.contains("did not converge within its budget")));
+}
