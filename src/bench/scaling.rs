@@ -114,18 +114,46 @@ pub fn time_to_static(quick: bool, engines: &[String]) -> (Vec<TimeToStaticRow>,
                 continue;
             };
             let over = row.wall_seconds > budget || !row.converged;
+            // The next size's time on the trend of the last two (a native run has no time
+            // limit: an MD run of 10⁵ particles to static would take hours).
+            let next = predicted_next(rows.last(), &row, sizes.get(k + 1));
+            let (took, particles) = (row.wall_seconds, row.particles);
             rows.push(row);
-            if over {
-                for &l in &sizes[k + 1..] {
-                    not_run.push(format!(
-                        "time to static, {lane}, L0 = {l}: not run (L0 = {l0} took over the {budget:.0} s budget or did not reach the static state)"
-                    ));
-                }
-                break;
+            let why = if over {
+                format!("L0 = {l0} took over the {budget:.0} s budget or did not reach the static state")
+            } else if let Some(t) = next.filter(|&t| t > 4.0 * budget) {
+                format!(
+                    "on the trend of the last two sizes (L0 = {l0}: {took:.1} s for {particles} particles) it would take ~{t:.0} s, over 4 × the {budget:.0} s budget"
+                )
+            } else {
+                continue;
+            };
+            for &l in &sizes[k + 1..] {
+                not_run.push(format!("time to static, {lane}, L0 = {l}: not run ({why})"));
             }
+            break;
         }
     }
     (rows, not_run)
+}
+
+/// The wall time of the next size on the power law through the last two rows of a lane
+/// (exponent at least 1: the cost never grows slower than the particle count), None
+/// without two rows. Only decides what is not run; the chart plots measurements only.
+fn predicted_next(
+    prev: Option<&TimeToStaticRow>,
+    last: &TimeToStaticRow,
+    next_l0: Option<&usize>,
+) -> Option<f64> {
+    let (prev, &next_l0) = (prev?, next_l0?);
+    if prev.engine != last.engine || prev.wall_seconds <= 0.0 || last.wall_seconds <= 0.0 {
+        return None;
+    }
+    let ratio = last.particles as f64 / prev.particles as f64;
+    let p = ((last.wall_seconds / prev.wall_seconds).ln() / ratio.ln()).max(1.0);
+    // The pile's particle count grows as L0²: the next size's ratio from the base lengths.
+    let next_ratio = (next_l0 as f64 / last.l0 as f64).powi(2);
+    Some(last.wall_seconds * next_ratio.powf(p))
 }
 
 /// One timed run of `lane` on the 30° bumpy pile of base length `l0` at `CHART_G`.
@@ -167,4 +195,36 @@ fn time_one(lane: &str, l0: usize, budget: f64) -> Option<TimeToStaticRow> {
         converged,
         note,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(l0: usize, particles: usize, wall_seconds: f64) -> TimeToStaticRow {
+        TimeToStaticRow {
+            engine: "native static".into(),
+            l0,
+            particles,
+            wall_seconds,
+            converged: true,
+            note: String::new(),
+        }
+    }
+
+    #[test]
+    fn the_next_size_follows_the_power_law_of_the_last_two() {
+        // t ∝ N² from 1 s to 16 s over four times the particles: the next doubling of L0
+        // (four times the particles again) predicts 16 · 4² = 256 s.
+        let (a, b) = (row(200, 6767, 1.0), row(400, 4 * 6767, 16.0));
+        let t = predicted_next(Some(&a), &b, Some(&800)).unwrap();
+        approx::assert_relative_eq!(t, 256.0, max_relative = 1e-12);
+        // A cost growing slower than N (start-up dominated) is taken as linear: 4 · 2 s.
+        let (a, b) = (row(25, 100, 1.9), row(50, 400, 2.0));
+        let t = predicted_next(Some(&a), &b, Some(&100)).unwrap();
+        approx::assert_relative_eq!(t, 8.0, max_relative = 1e-12);
+        // No previous row, or no next size: no prediction.
+        assert!(predicted_next(None, &b, Some(&100)).is_none());
+        assert!(predicted_next(Some(&a), &b, None).is_none());
+    }
 }
