@@ -178,6 +178,12 @@ fn quick_bench_measures_stability_limits_as_theory_says() {
             r["integrator"]
         );
     }
+    check_peers(&out, &stdout);
+}
+
+/// The peers table of the quick bench: one native row per instruction set plus the
+/// two-thread row, medians of three paired rounds, and the two-thread run's bits.
+fn check_peers(out: &std::path::Path, stdout: &str) {
     // Native runs once per instruction set of its pair kernel, and on two threads; the results
     // are bit-identical, so every row stops at the same step, and each has a real (positive,
     // finite) cost.
