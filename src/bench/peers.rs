@@ -212,11 +212,18 @@ fn median(v: &[f64]) -> f64 {
     }
 }
 
-/// Bit-identical particles, contacts and stresses (Debug prints each f64 in its shortest
-/// round-trip form, so equal text is equal bits).
+/// The same output bytes: every file `run` writes (`ResultSet::files`, the project's own
+/// definition of the output) except summary.json, which holds the wall time.
 fn same_bits(a: &crate::io::ResultSet, b: &crate::io::ResultSet) -> bool {
-    let text = |r: &crate::io::ResultSet| format!("{:?}", (&r.particles, &r.contacts, &r.stress));
-    a.summary.steps == b.summary.steps && text(a) == text(b)
+    let bytes = |r: &crate::io::ResultSet| {
+        r.files().ok().map(|f| {
+            f.into_iter()
+                .filter(|(n, _)| *n != "summary.json")
+                .collect::<Vec<_>>()
+        })
+    };
+    let (fa, fb) = (bytes(a), bytes(b));
+    a.summary.steps == b.summary.steps && fa.is_some() && fa == fb
 }
 
 /// The table rows of one scene's lanes; ratios pair each run with native's of its round.
