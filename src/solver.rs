@@ -20,6 +20,10 @@ use crate::scene::Scene;
 use std::io::IsTerminal;
 use std::time::Instant;
 
+/// Most steps `settle` runs fused between two looks at the state (its batch's length does
+/// not change the bits, only the size of the gravity table).
+const BATCH: u64 = 4096;
+
 /// Largest overlap (in d0) before a run is declared blown up.
 const BLOWUP_OVERLAP: f64 = 0.2;
 
@@ -111,6 +115,20 @@ impl Pile {
         self.step += 1;
         self.field.g = g;
         self.integ.step(&mut self.p, &mut self.field, self.dt);
+    }
+
+    /// `gs.len()` steps, step s at gravity `gs[s]`, with no observation between them: the
+    /// velocity-Verlet integrator of a frictionless pile fuses them (one pass over the
+    /// particles per step instead of two, the same bits as as many `advance`).
+    pub fn advance_steps(&mut self, gs: &[f64]) {
+        let verlet = self.integ.kind() == crate::scene::IntegratorKind::Verlet;
+        if verlet && self.field.verlet_steps(&mut self.p, self.dt, gs) {
+            self.step += gs.len() as u64;
+            return;
+        }
+        for &g in gs {
+            self.advance(g);
+        }
     }
 
     /// Contacts of the current state (positive overlap), side-wall reactions included.
@@ -358,15 +376,24 @@ fn settle(
     bar: &indicatif::ProgressBar,
 ) -> Result<bool> {
     let start = pile.step;
+    let mut gs = Vec::new();
     while pile.step < max_steps {
-        let n = pile.step + 1 - start;
-        let gn = if n >= ramp {
-            g
-        } else {
-            g * n as f64 / ramp as f64
-        };
-        pile.advance(gn);
+        // The steps up to the next check (or the last step) run as one batch, of at most
+        // BATCH steps (the gravities are stored: a check every 10⁹ steps needs no 8 GB).
+        let end = (pile.step / every + 1).saturating_mul(every).min(max_steps);
+        let end = end.min(pile.step + BATCH);
+        gs.clear();
+        gs.extend((pile.step + 1..=end).map(|s| {
+            let n = s - start;
+            if n >= ramp {
+                g
+            } else {
+                g * n as f64 / ramp as f64
+            }
+        }));
+        pile.advance_steps(&gs);
         if pile.step.is_multiple_of(every) {
+            let n = pile.step - start;
             let contacts = pile.contacts();
             pile.check_sane(&contacts)?;
             if n >= ramp && det.check(&pile.p, &pile.field, pile.step, &contacts, g) {

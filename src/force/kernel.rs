@@ -94,6 +94,9 @@ pub struct PairLoop {
     /// `split.1..` (the pairs between split.1 and split.0 are computed by both).
     split: (usize, usize),
     rec: Vec<Rec>,
+    /// The records the fused step writes on two threads while the other thread may still
+    /// read `rec` (swapped with it after each step).
+    next: Vec<Rec>,
     /// Force on j of each pair, [f n_x, f n_z]: interleaved so pass 2 reads one 16-byte
     /// value per slot.
     pf: Vec<[f64; 2]>,
@@ -115,6 +118,7 @@ impl Default for PairLoop {
             cut_for: None,
             split: (0, 0),
             rec: Vec::new(),
+            next: Vec::new(),
             pf: Vec::new(),
             pf1: Vec::new(),
             reff: Vec::new(),
@@ -133,6 +137,7 @@ impl Clone for PairLoop {
             cut_for: self.cut_for,
             split: self.split,
             rec: self.rec.clone(),
+            next: self.next.clone(),
             pf: self.pf.clone(),
             pf1: self.pf1.clone(),
             reff: self.reff.clone(),
@@ -159,7 +164,7 @@ impl PairLoop {
 
     /// Bytes held by the buffers.
     pub fn memory_bytes(&self) -> usize {
-        32 * self.rec.capacity()
+        32 * (self.rec.capacity() + self.next.capacity())
             + 16 * (self.pf.capacity() + self.pf1.capacity())
             + 8 * self.reff.capacity()
     }

@@ -25,6 +25,11 @@ pub trait ForceField {
     fn verlet_step(&mut self, _p: &mut Particles, _dt: f64) -> bool {
         false
     }
+    /// `gs.len()` such steps, step s at gravity `gs[s]`, if the field has them fused across
+    /// steps (one pass over the particles per step, not two); false: nothing done.
+    fn verlet_steps(&mut self, _p: &mut Particles, _dt: f64, _gs: &[f64]) -> bool {
+        false
+    }
     /// The rotation the integrator advances with v, if the field has one (friction).
     fn spin(&mut self) -> Option<&mut Spin> {
         None
@@ -102,17 +107,25 @@ impl ForceField for PileField {
     /// Frictionless: the fused step (one or two threads). Friction steps serially through
     /// the integrator.
     fn verlet_step(&mut self, p: &mut Particles, dt: f64) -> bool {
+        let g = self.g;
+        self.verlet_steps(p, dt, &[g])
+    }
+
+    /// Frictionless: the fused steps; `g` is left at the last step's.
+    fn verlet_steps(&mut self, p: &mut Particles, dt: f64, gs: &[f64]) -> bool {
         if self.friction.is_some() || !self.neighbors.built_for(p.len()) {
             return false;
         }
-        self.evaluations += 1;
+        self.evaluations += gs.len() as u64;
         let k = kernel::StepConsts {
             law: &self.law,
             wall: self.walls.bottom,
-            g: self.g,
             dt,
         };
-        self.pairs.verlet_step(p, &mut self.neighbors, k);
+        self.pairs.verlet_steps(p, &mut self.neighbors, k, gs);
+        if let Some(&g) = gs.last() {
+            self.g = g;
+        }
         true
     }
 }

@@ -106,8 +106,15 @@ impl<'a> Slab<'a> {
 /// `integrate::kick_drift`, the records of all its particles, and the largest squared
 /// displacement of its mobile particles from the list's reference positions, computed as
 /// `NeighborList::moved_too_far` does (NaN ignored; a max is exact, so the order of the
-/// lanes and threads does not matter).
-fn drift(s: &mut Slab, rec: &mut [Rec], c: Shared, reference: (&[f64], &[f64]), k: Kick) -> f64 {
+/// lanes and threads does not matter). `TWICE`: the last step's second half kick first, the
+/// same product h F/m added once more (two additions, as the two passes did).
+fn drift<const TWICE: bool>(
+    s: &mut Slab,
+    rec: &mut [Rec],
+    c: Shared,
+    reference: (&[f64], &[f64]),
+    k: Kick,
+) -> f64 {
     let (lo, len) = (s.lo, s.x.len());
     assert!(rec.len() == len);
     let f = c.first.clamp(lo, lo + len) - lo;
@@ -131,9 +138,9 @@ fn drift(s: &mut Slab, rec: &mut [Rec], c: Shared, reference: (&[f64], &[f64]), 
     #[cfg(target_arch = "x86_64")]
     if k.simd {
         // SAFETY: `simd` only when the CPU has AVX2 (the pair kernel's instruction set).
-        return unsafe { simd::drift(m, k.h, k.dt) };
+        return unsafe { simd::drift::<TWICE>(m, k.h, k.dt) };
     }
-    drift_scalar(m, k.h, k.dt)
+    drift_scalar::<TWICE>(m, k.h, k.dt)
 }
 
 /// The mobile part of a slab in pass A, every slice as long as `x`.
@@ -152,7 +159,7 @@ struct Mobile<'a> {
 }
 
 /// Pass A without SIMD: `kick_drift`'s loop writing the records, then the displacements.
-fn drift_scalar(m: Mobile, h: f64, dt: f64) -> f64 {
+fn drift_scalar<const TWICE: bool>(m: Mobile, h: f64, dt: f64) -> f64 {
     for (((((x, z), (vx, vz)), (fx, fz)), (imx, imz)), r) in
         m.x.iter_mut()
             .zip(m.z.iter_mut())
@@ -161,6 +168,10 @@ fn drift_scalar(m: Mobile, h: f64, dt: f64) -> f64 {
             .zip(m.imx.iter().zip(m.imz))
             .zip(m.rec.iter_mut())
     {
+        if TWICE {
+            *vx += h * fx * imx;
+            *vz += h * fz * imz;
+        }
         *vx += h * fx * imx;
         *vz += h * fz * imz;
         *x += dt * *vx;
@@ -182,7 +193,7 @@ mod simd {
     /// # Safety
     /// The CPU must have AVX2.
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn drift(m: Mobile, h: f64, dt: f64) -> f64 {
+    pub(super) unsafe fn drift<const TWICE: bool>(m: Mobile, h: f64, dt: f64) -> f64 {
         let n = m.x.len();
         assert!([m.z.len(), m.vx.len(), m.vz.len(), m.fx.len(), m.fz.len()] == [n; 5]);
         assert!(
@@ -205,8 +216,13 @@ mod simd {
                 let q = 4 * b;
                 let fx = _mm256_mul_pd(_mm256_mul_pd(hv, ld(m.fx, q)), ld(m.imx, q));
                 let fz = _mm256_mul_pd(_mm256_mul_pd(hv, ld(m.fz, q)), ld(m.imz, q));
-                let vx = _mm256_add_pd(ld(m.vx, q), fx);
-                let vz = _mm256_add_pd(ld(m.vz, q), fz);
+                let (mut vx, mut vz) = (ld(m.vx, q), ld(m.vz, q));
+                if TWICE {
+                    vx = _mm256_add_pd(vx, fx);
+                    vz = _mm256_add_pd(vz, fz);
+                }
+                let vx = _mm256_add_pd(vx, fx);
+                let vz = _mm256_add_pd(vz, fz);
                 let x = _mm256_add_pd(ld(m.x, q), _mm256_mul_pd(dtv, vx));
                 let z = _mm256_add_pd(ld(m.z, q), _mm256_mul_pd(dtv, vz));
                 _mm256_storeu_pd(m.vx.as_mut_ptr().add(q), vx);
@@ -245,7 +261,7 @@ mod simd {
             z0: &m.z0[q..],
             rec: &mut m.rec[q..],
         };
-        let rest = super::drift_scalar(tail, h, dt);
+        let rest = super::drift_scalar::<TWICE>(tail, h, dt);
         lanes.iter().copied().fold(rest, f64::max)
     }
 }
@@ -261,9 +277,10 @@ struct Kick {
 /// Pass 1 on the pairs `from..to` (into `pf`, indexed by pair) and pass B on a slab, for
 /// the concrete law: the rows' forces (`gather`), the bottom wall's on its mobile particles
 /// as `PileField`'s wall pass adds it, then the second half kick (h F/m) as the Verlet
-/// integrator's: each a loop of its own over the slab, which is in this core's L1 (a single
-/// fused loop was measured slower: it does not vectorise). The rows of the slab read only
-/// pairs of `from..to` and the padding slot (see `PairLoop::split`).
+/// integrator's unless the next step's pass A follows (`h` None: it does that kick): each a
+/// loop of its own over the slab, which is in this core's L1 (a single fused loop was
+/// measured slower: it does not vectorise). The rows of the slab read only pairs of
+/// `from..to` and the padding slot (see `PairLoop::split`).
 struct Finish<'a, 'b, 'c> {
     isa: super::Isa,
     a: Inputs<'a>,
@@ -274,7 +291,7 @@ struct Finish<'a, 'b, 'c> {
     c: Shared<'a>,
     g: f64,
     wall: Option<f64>,
-    h: f64,
+    h: Option<f64>,
 }
 
 impl Visit for Finish<'_, '_, '_> {
@@ -318,9 +335,11 @@ impl Visit for Finish<'_, '_, '_> {
             let radius = &c.radius[r.clone()];
             super::super::wall_forces(&law, &mut s.fz[f..], &s.z[f..], &s.vz[f..], radius, zw);
         }
-        let (imx, imz) = (&c.inv_mx[r.clone()], &c.inv_mz[r]);
-        let (vx, vz) = (&mut s.vx[f..], &mut s.vz[f..]);
-        crate::integrate::kick(vx, vz, &s.fx[f..], &s.fz[f..], imx, imz, h);
+        if let Some(h) = h {
+            let (imx, imz) = (&c.inv_mx[r.clone()], &c.inv_mz[r]);
+            let (vx, vz) = (&mut s.vx[f..], &mut s.vz[f..]);
+            crate::integrate::kick(vx, vz, &s.fx[f..], &s.fz[f..], imx, imz, h);
+        }
     }
 }
 
@@ -340,71 +359,110 @@ fn both<A, B: Send>(team: &Team, a: impl FnOnce() -> A, b: impl FnOnce() -> B + 
 }
 
 impl PairLoop {
-    /// One velocity-Verlet step of a frictionless pile (`Integrator::step` of `Verlet` with
-    /// `PileField::compute_forces`, the same bits): the list is prepared for `p` (it was,
-    /// at the set-up evaluation, for this particle count).
-    pub fn verlet_step(&mut self, p: &mut Particles, nl: &mut NeighborList, k: StepConsts) {
+    /// `gs.len()` velocity-Verlet steps of a frictionless pile, step s at gravity `gs[s]`
+    /// (each `Integrator::step` of `Verlet` with `PileField::compute_forces`, the same bits):
+    /// the list is prepared for `p` (it was, at the set-up evaluation, for this particle
+    /// count). Pass B of a step and pass A of the next are one pass over the particles (and
+    /// one hand-off on two threads); the last step ends with a plain pass B, so `p` is the
+    /// state after the last step, as after as many single steps.
+    pub fn verlet_steps(
+        &mut self,
+        p: &mut Particles,
+        nl: &mut NeighborList,
+        k: StepConsts,
+        gs: &[f64],
+    ) {
         let n = p.len();
         assert!(
             nl.built_for(n),
             "neighbour list not built for {n} particles"
         );
+        if gs.is_empty() {
+            return;
+        }
         let kick = Kick {
             h: 0.5 * k.dt,
             dt: k.dt,
             simd: self.isa != super::Isa::Scalar,
         };
         self.rec.resize(n, Rec::default());
-        // Pass A, split where the last step's pass B was (the particles stay in one cache).
-        let cut = self.cut;
-        let max2 = {
-            let (slab, c) = parts(p);
-            let rec = &mut self.rec[..];
-            let reference = nl.reference();
-            if cut < n {
-                let (mut s0, mut s1) = slab.split(cut);
-                let (r0, r1) = rec.split_at_mut(cut);
-                let team = self.team.get_or_insert_with(Team::new);
-                let (m0, m1) = both(
-                    team,
-                    || drift(&mut s0, r0, c, reference, kick),
-                    || drift(&mut s1, r1, c, reference, kick),
-                );
-                if m1 > m0 {
-                    m1
-                } else {
-                    m0
-                }
+        self.next.resize(n, Rec::default());
+        let mut max2 = self.pass_a(p, nl, kick);
+        for (s, &g) in gs.iter().enumerate() {
+            nl.prepare_moved(p, Some(max2));
+            let m = self.buffers(p, nl, k.law);
+            self.update_cut(nl, p.first_mobile, m);
+            let next = (s + 1 < gs.len()).then_some(kick);
+            max2 = self.pass_1b(p, nl, k, g, m, next);
+        }
+    }
+
+    /// Pass A of the first step of a batch, split where the last step's pass B was (the
+    /// particles stay in one cache); returns the largest squared displacement.
+    fn pass_a(&mut self, p: &mut Particles, nl: &NeighborList, kick: Kick) -> f64 {
+        let (n, cut) = (p.len(), self.cut);
+        let (slab, c) = parts(p);
+        let rec = &mut self.rec[..];
+        let reference = nl.reference();
+        if cut < n {
+            let (mut s0, mut s1) = slab.split(cut);
+            let (r0, r1) = rec.split_at_mut(cut);
+            let team = self.team.get_or_insert_with(Team::new);
+            let (m0, m1) = both(
+                team,
+                || drift::<false>(&mut s0, r0, c, reference, kick),
+                || drift::<false>(&mut s1, r1, c, reference, kick),
+            );
+            if m1 > m0 {
+                m1
             } else {
-                let mut slab = slab;
-                drift(&mut slab, rec, c, reference, kick)
+                m0
             }
-        };
-        nl.prepare_moved(p, Some(max2));
-        let m = self.buffers(p, nl, k.law);
+        } else {
+            let mut slab = slab;
+            drift::<false>(&mut slab, rec, c, reference, kick)
+        }
+    }
+
+    /// After a list build (or a new particle count): the particle split and each thread's
+    /// pairs. The pairs the rows before the cut read are those whose first particle is
+    /// before it; the rows from it read only pairs whose second particle is from it, all at
+    /// or after the first such pair (the list is in order of first particle).
+    fn update_cut(&mut self, nl: &NeighborList, first: usize, m: usize) {
+        let n = self.rec.len();
         if self.cut_for != Some((nl.builds, n)) {
-            self.cut = self.choose_cut(nl, p.first_mobile);
+            self.cut = self.choose_cut(nl, first);
             self.cut_for = Some((nl.builds, n));
-            // The pairs the rows before the cut read are those whose first particle is
-            // before it; the rows from it read only pairs whose second particle is from it,
-            // all at or after the first such pair (the list is in order of first particle).
             let (pi, pj) = (nl.pi(), nl.pj());
             let q = pi.partition_point(|&i| (i as usize) < self.cut);
             let q1 = pj.iter().position(|&j| j as usize >= self.cut).unwrap_or(m);
             self.split = (q, q1);
         }
-        let cut = self.cut;
-        if cut < n {
+        if self.cut < n {
             self.pf1.resize(m + 1, [0.0; 2]);
             self.pf1[m] = [-0.0; 2];
         }
-        // Pass 1 and pass B: each thread computes every pair its rows read (the pairs of
-        // the boundary rows on both, the same operations, so the same bits) into a buffer of
-        // its own, so no pair force crosses cores and one hand-off remains.
-        let isa = self.isa;
+    }
+
+    /// Pass 1 and pass B of a step at gravity `g`, then, when `next` is given, pass A of the
+    /// next step in the same pass (its largest squared displacement is returned; 0 without).
+    /// Each thread computes every pair its rows read (the pairs of the boundary rows on
+    /// both, the same operations, so the same bits) into a buffer of its own, so no pair
+    /// force crosses cores and one hand-off remains. On two threads the next records go to
+    /// a second buffer: the other thread may still read this step's.
+    fn pass_1b(
+        &mut self,
+        p: &mut Particles,
+        nl: &NeighborList,
+        k: StepConsts,
+        g: f64,
+        m: usize,
+        next: Option<Kick>,
+    ) -> f64 {
+        let (n, cut, isa) = (p.len(), self.cut, self.isa);
         let (pf, pf1) = (&mut self.pf[..], &mut self.pf1[..]);
         let (slab, c) = parts(p);
-        let nl = &*nl;
+        let reference = nl.reference();
         let a = Inputs {
             rec: &[],
             pi: nl.pi(),
@@ -412,6 +470,7 @@ impl PairLoop {
             reach: nl.reach(),
             reff: &self.reff,
         };
+        let h = 0.5 * k.dt;
         let finish = |s: &mut Slab, rec: &[Rec], pf: &mut [[f64; 2]], pairs| {
             k.law.visit(Finish {
                 isa,
@@ -421,23 +480,43 @@ impl PairLoop {
                 pf,
                 s,
                 c,
-                g: k.g,
+                g,
                 wall: k.wall,
-                h: kick.h,
+                h: if next.is_some() { None } else { Some(h) },
             })
+        };
+        let then = |s: &mut Slab, out: &mut [Rec]| match next {
+            Some(kick) => drift::<true>(s, out, c, reference, kick),
+            None => 0.0,
         };
         if cut < n {
             let (split, rec) = (self.split, &self.rec);
+            let (r0, r1) = self.next.split_at_mut(cut);
             let (mut s0, mut s1) = slab.split(cut);
             let team = self.team.get_or_insert_with(Team::new);
-            both(
+            let (m0, m1) = both(
                 team,
-                || finish(&mut s0, rec, pf, (0, split.0)),
-                || finish(&mut s1, rec, pf1, (split.1, m)),
+                || {
+                    finish(&mut s0, rec, pf, (0, split.0));
+                    then(&mut s0, r0)
+                },
+                || {
+                    finish(&mut s1, rec, pf1, (split.1, m));
+                    then(&mut s1, r1)
+                },
             );
+            if next.is_some() {
+                std::mem::swap(&mut self.rec, &mut self.next);
+            }
+            if m1 > m0 {
+                m1
+            } else {
+                m0
+            }
         } else {
             let mut slab = slab;
             finish(&mut slab, &self.rec, pf, (0, m));
+            then(&mut slab, &mut self.rec)
         }
     }
 
@@ -468,11 +547,10 @@ impl PairLoop {
     }
 }
 
-/// What a step needs besides the state: the law, the bottom wall's height, gravity and dt.
+/// What a step needs besides the state and gravity: the law, the bottom wall's height, dt.
 #[derive(Clone, Copy)]
 pub struct StepConsts<'a> {
     pub law: &'a ContactLaw,
     pub wall: Option<f64>,
-    pub g: f64,
     pub dt: f64,
 }
