@@ -153,6 +153,13 @@ impl NeighborList {
         }
     }
 
+    /// Whether `prepare_moved(p, Some(max2))` would rebuild, for a `p` of the last
+    /// `prepare`'s length and radii (the fused steps then skip the call, and keep the
+    /// positions off `p` until it is due).
+    pub fn beyond_skin(&self, max2: f64) -> bool {
+        self.beyond(max2, self.growth)
+    }
+
     /// Positions at the last build, from which displacements are measured.
     pub fn reference(&self) -> (&[f64], &[f64]) {
         (&self.x_ref, &self.z_ref)

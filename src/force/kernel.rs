@@ -17,6 +17,7 @@ use crate::model::law::{ContactLaw, NormalLaw, Visit};
 use crate::model::Particles;
 use crate::neighbor::NeighborList;
 
+mod pages;
 mod step;
 pub use step::StepConsts;
 
@@ -93,10 +94,12 @@ pub struct PairLoop {
     /// The pairs of each thread for `cut`: the calling thread's `..split.0`, the helper's
     /// `split.1..` (the pairs between split.1 and split.0 are computed by both).
     split: (usize, usize),
-    rec: Vec<Rec>,
+    rec: pages::Records,
     /// The records the fused step writes on two threads while the other thread may still
     /// read `rec` (swapped with it after each step).
-    next: Vec<Rec>,
+    next: pages::Records,
+    /// Each thread's particle state on two threads, between list builds (`pages`).
+    work: [pages::SlabStore; 2],
     /// Force on j of each pair, [f n_x, f n_z]: interleaved so pass 2 reads one 16-byte
     /// value per slot.
     pf: Vec<[f64; 2]>,
@@ -117,8 +120,9 @@ impl Default for PairLoop {
             cut: usize::MAX,
             cut_for: None,
             split: (0, 0),
-            rec: Vec::new(),
-            next: Vec::new(),
+            rec: Default::default(),
+            next: Default::default(),
+            work: Default::default(),
             pf: Vec::new(),
             pf1: Vec::new(),
             reff: Vec::new(),
@@ -138,6 +142,7 @@ impl Clone for PairLoop {
             split: self.split,
             rec: self.rec.clone(),
             next: self.next.clone(),
+            work: self.work.clone(),
             pf: self.pf.clone(),
             pf1: self.pf1.clone(),
             reff: self.reff.clone(),
@@ -164,7 +169,9 @@ impl PairLoop {
 
     /// Bytes held by the buffers.
     pub fn memory_bytes(&self) -> usize {
-        32 * (self.rec.capacity() + self.next.capacity())
+        self.rec.memory_bytes()
+            + self.next.memory_bytes()
+            + self.work.iter().map(|w| w.memory_bytes()).sum::<usize>()
             + 16 * (self.pf.capacity() + self.pf1.capacity())
             + 8 * self.reff.capacity()
     }
@@ -174,9 +181,10 @@ impl PairLoop {
     pub fn forces(&mut self, p: &mut Particles, nl: &NeighborList, law: &ContactLaw, g: f64) {
         let n = p.len();
         let m = self.buffers(p, nl, law);
-        self.rec.resize(n, Rec::default());
+        self.rec.place(n, self.cut);
         for (r, (((x, z), vx), vz)) in self
             .rec
+            .get_mut()
             .iter_mut()
             .zip(p.x.iter().zip(&p.z).zip(&p.vx).zip(&p.vz))
         {
@@ -185,7 +193,7 @@ impl PairLoop {
         law.visit(Pass1 {
             isa: self.isa,
             a: &Inputs {
-                rec: &self.rec,
+                rec: self.rec.get(),
                 pi: nl.pi(),
                 pj: nl.pj(),
                 reach: nl.reach(),

@@ -16,6 +16,7 @@
 //! particles are numbered row by row, so the two parts are horizontal slabs). Which thread
 //! computes a value never changes the value, so the bits do not depend on it.
 
+use super::pages::SlabStore;
 use super::{gather, Inputs, PairLoop, Pass1, Rec, Rows, Store};
 use crate::force::team::Team;
 use crate::model::law::{ContactLaw, NormalLaw, Visit};
@@ -50,6 +51,8 @@ struct Shared<'a> {
 /// All particles as one slab, and what is shared.
 fn parts(p: &mut Particles) -> (Slab<'_>, Shared<'_>) {
     let n = p.x.len();
+    let (inv_mx, inv_mz) = (&p.inv_mx[..n], &p.inv_mz[..n]);
+    let (mass, radius, first) = (&p.mass[..n], &p.radius[..n], p.first_mobile);
     (
         Slab {
             lo: 0,
@@ -61,13 +64,40 @@ fn parts(p: &mut Particles) -> (Slab<'_>, Shared<'_>) {
             fz: &mut p.fz[..n],
         },
         Shared {
-            inv_mx: &p.inv_mx[..n],
-            inv_mz: &p.inv_mz[..n],
-            mass: &p.mass[..n],
-            radius: &p.radius[..n],
-            first: p.first_mobile,
+            inv_mx,
+            inv_mz,
+            mass,
+            radius,
+            first,
         },
     )
+}
+
+/// What is shared, when the slabs are elsewhere.
+fn shared(p: &Particles) -> Shared<'_> {
+    let n = p.x.len();
+    Shared {
+        inv_mx: &p.inv_mx[..n],
+        inv_mz: &p.inv_mz[..n],
+        mass: &p.mass[..n],
+        radius: &p.radius[..n],
+        first: p.first_mobile,
+    }
+}
+
+/// A thread's own storage as its slab.
+fn slab(w: &mut SlabStore) -> Slab<'_> {
+    let lo = w.lo;
+    let [x, z, vx, vz, fx, fz] = w.arrays();
+    Slab {
+        lo,
+        x,
+        z,
+        vx,
+        vz,
+        fx,
+        fz,
+    }
 }
 
 impl<'a> Slab<'a> {
@@ -385,24 +415,36 @@ impl PairLoop {
             dt: k.dt,
             simd: self.isa != super::Isa::Scalar,
         };
-        self.rec.resize(n, Rec::default());
-        self.next.resize(n, Rec::default());
+        self.rec.place(n, self.cut);
+        self.next.place(n, self.cut);
         let mut max2 = self.pass_a(p, nl, kick);
+        let mut m = 0;
         for (s, &g) in gs.iter().enumerate() {
-            nl.prepare_moved(p, Some(max2));
-            let m = self.buffers(p, nl, k.law);
-            self.update_cut(nl, p.first_mobile, m);
+            // The radii do not change within the batch, so after its first step the list
+            // is only rebuilt, and `p` only read, when a particle moved too far.
+            if s == 0 || nl.beyond_skin(max2) {
+                // From the second step on, the threads' pages hold the state (`update_cut`).
+                if s > 0 && self.cut < n {
+                    self.work.iter().for_each(|w| w.store(p));
+                }
+                nl.prepare_moved(p, Some(max2));
+                m = self.buffers(p, nl, k.law);
+                self.update_cut(nl, p, m);
+            }
             let next = (s + 1 < gs.len()).then_some(kick);
             max2 = self.pass_1b(p, nl, k, g, m, next);
         }
+        if self.cut < n {
+            self.work.iter().for_each(|w| w.store(p));
+        }
     }
 
-    /// Pass A of the first step of a batch, split where the last step's pass B was (the
-    /// particles stay in one cache); returns the largest squared displacement.
+    /// Pass A of the first step of a batch, on `p`, split where the last step's pass B was
+    /// (the particles stay in one cache); returns the largest squared displacement.
     fn pass_a(&mut self, p: &mut Particles, nl: &NeighborList, kick: Kick) -> f64 {
         let (n, cut) = (p.len(), self.cut);
         let (slab, c) = parts(p);
-        let rec = &mut self.rec[..];
+        let rec = self.rec.get_mut();
         let reference = nl.reference();
         if cut < n {
             let (mut s0, mut s1) = slab.split(cut);
@@ -424,23 +466,30 @@ impl PairLoop {
         }
     }
 
-    /// After a list build (or a new particle count): the particle split and each thread's
-    /// pairs. The pairs the rows before the cut read are those whose first particle is
-    /// before it; the rows from it read only pairs whose second particle is from it, all at
-    /// or after the first such pair (the list is in order of first particle).
-    fn update_cut(&mut self, nl: &NeighborList, first: usize, m: usize) {
+    /// After `prepare_moved` (`m` pairs): on a list build or a new particle count, the
+    /// particle split and each thread's pairs (the pairs the rows before the cut read are
+    /// those whose first particle is before it; the rows from it read only pairs whose
+    /// second particle is from it, all at or after the first such pair: the list is in
+    /// order of first particle), the records placed for it; then on two threads each
+    /// thread's state copied from `p` into its own pages (`pages`).
+    fn update_cut(&mut self, nl: &NeighborList, p: &Particles, m: usize) {
         let n = self.rec.len();
         if self.cut_for != Some((nl.builds, n)) {
-            self.cut = self.choose_cut(nl, first);
+            self.cut = self.choose_cut(nl, p.first_mobile);
             self.cut_for = Some((nl.builds, n));
             let (pi, pj) = (nl.pi(), nl.pj());
             let q = pi.partition_point(|&i| (i as usize) < self.cut);
             let q1 = pj.iter().position(|&j| j as usize >= self.cut).unwrap_or(m);
             self.split = (q, q1);
+            self.rec.place(n, self.cut);
+            self.next.place(n, self.cut);
         }
         if self.cut < n {
             self.pf1.resize(m + 1, [0.0; 2]);
             self.pf1[m] = [-0.0; 2];
+            let [w0, w1] = &mut self.work;
+            w0.load(p, 0, self.cut);
+            w1.load(p, self.cut, n);
         }
     }
 
@@ -448,8 +497,9 @@ impl PairLoop {
     /// next step in the same pass (its largest squared displacement is returned; 0 without).
     /// Each thread computes every pair its rows read (the pairs of the boundary rows on
     /// both, the same operations, so the same bits) into a buffer of its own, so no pair
-    /// force crosses cores and one hand-off remains. On two threads the next records go to
-    /// a second buffer: the other thread may still read this step's.
+    /// force crosses cores and one hand-off remains. On two threads the state is in the
+    /// threads' own pages, and the next records go to a second buffer: the other thread may
+    /// still read this step's.
     fn pass_1b(
         &mut self,
         p: &mut Particles,
@@ -461,7 +511,6 @@ impl PairLoop {
     ) -> f64 {
         let (n, cut, isa) = (p.len(), self.cut, self.isa);
         let (pf, pf1) = (&mut self.pf[..], &mut self.pf1[..]);
-        let (slab, c) = parts(p);
         let reference = nl.reference();
         let a = Inputs {
             rec: &[],
@@ -471,7 +520,7 @@ impl PairLoop {
             reff: &self.reff,
         };
         let h = 0.5 * k.dt;
-        let finish = |s: &mut Slab, rec: &[Rec], pf: &mut [[f64; 2]], pairs| {
+        let finish = |s: &mut Slab, rec: &[Rec], c, pf: &mut [[f64; 2]], pairs| {
             k.law.visit(Finish {
                 isa,
                 a: Inputs { rec, ..a },
@@ -485,24 +534,25 @@ impl PairLoop {
                 h: if next.is_some() { None } else { Some(h) },
             })
         };
-        let then = |s: &mut Slab, out: &mut [Rec]| match next {
+        let then = |s: &mut Slab, out: &mut [Rec], c| match next {
             Some(kick) => drift::<true>(s, out, c, reference, kick),
             None => 0.0,
         };
         if cut < n {
-            let (split, rec) = (self.split, &self.rec);
-            let (r0, r1) = self.next.split_at_mut(cut);
-            let (mut s0, mut s1) = slab.split(cut);
+            let (split, rec, c) = (self.split, self.rec.get(), shared(p));
+            let (r0, r1) = self.next.get_mut().split_at_mut(cut);
+            let [w0, w1] = &mut self.work;
+            let (mut s0, mut s1) = (slab(w0), slab(w1));
             let team = self.team.get_or_insert_with(Team::new);
             let (m0, m1) = both(
                 team,
                 || {
-                    finish(&mut s0, rec, pf, (0, split.0));
-                    then(&mut s0, r0)
+                    finish(&mut s0, rec, c, pf, (0, split.0));
+                    then(&mut s0, r0, c)
                 },
                 || {
-                    finish(&mut s1, rec, pf1, (split.1, m));
-                    then(&mut s1, r1)
+                    finish(&mut s1, rec, c, pf1, (split.1, m));
+                    then(&mut s1, r1, c)
                 },
             );
             if next.is_some() {
@@ -514,9 +564,9 @@ impl PairLoop {
                 m0
             }
         } else {
-            let mut slab = slab;
-            finish(&mut slab, &self.rec, pf, (0, m));
-            then(&mut slab, &mut self.rec)
+            let (mut slab, c) = parts(p);
+            finish(&mut slab, self.rec.get(), c, pf, (0, m));
+            then(&mut slab, self.rec.get_mut(), c)
         }
     }
 
