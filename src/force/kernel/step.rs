@@ -11,10 +11,12 @@
 //! On two threads the particles are split once per neighbour-list build at `cut`: each
 //! thread drifts, gathers and kicks its own particles and computes, into a pair buffer of
 //! its own, every pair its gather reads (the pairs along the boundary on both threads), so
-//! only the records of the boundary rows cross cores, and a step has two hand-offs: after
-//! pass A (the list's displacement check needs both halves) and at its end (the pile's
-//! particles are numbered row by row, so the two parts are horizontal slabs). Which thread
-//! computes a value never changes the value, so the bits do not depend on it.
+//! only the records of the boundary rows cross cores (the pile's particles are numbered row
+//! by row, so the two parts are horizontal slabs). In a batch of steps (`verlet_steps`) pass
+//! B of a step and pass A of the next are one pass, so a step has one hand-off, after it (the
+//! list's displacement check needs both halves); each thread's state is then on pages of its
+//! own (`pages`). Which thread computes a value never changes the value, so the bits do not
+//! depend on it.
 
 use super::pages::SlabStore;
 use super::{gather, Inputs, PairLoop, Pass1, Rec, Rows, Store};
