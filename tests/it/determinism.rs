@@ -197,3 +197,58 @@ fn an_instruction_set_the_cpu_lacks_is_refused_by_name() {
     );
     assert!(!tmp.path().join("o").exists());
 }
+
+/// A batch of steps (`Pile::advance_steps`, passes B and A fused across steps) must leave the
+/// bits of as many single steps (`Pile::advance`, each with its own pass A and plain pass B),
+/// on one thread and on two, whatever the batch lengths. A skin of 0.002 d0 rebuilds the list
+/// within the first few hundred steps of the 1717-particle pile (asserted: the rebuild path of
+/// a batch, which stores the threads' pages back before the build, is what must run), and
+/// gravity changes at every step of the ramp, so each step's g must go to that step.
+#[test]
+fn batches_of_steps_give_the_bits_of_single_steps() {
+    use pilestress::scene::{build, Scene};
+    use pilestress::solver::Pile;
+    let path = common::scene_path("fig1b_bumpy30_L1_97");
+    let over = ["neighbor.skin=0.002".to_string()];
+    let scene = Scene::load(&path, &over).expect("scene");
+    let make = |threads: usize| {
+        let state = build::initial_state(&scene).expect("state");
+        let mut p = Pile::new(&scene, state, false).expect("pile");
+        p.field.pairs.set_threads(threads);
+        p
+    };
+    let steps = 1500u64;
+    let g = |s: u64| 9.81 * s as f64 / 10_000.0;
+    let mut single = make(1);
+    for s in 1..=steps {
+        single.advance(g(s));
+    }
+    let builds = single.field.neighbors.builds;
+    assert!(
+        builds >= 3,
+        "only {builds} list builds: the test misses rebuilds"
+    );
+    for threads in [1, 2] {
+        let mut batched = make(threads);
+        let mut s = 0;
+        for len in [1u64, 7, 500, 2, 990] {
+            let gs: Vec<f64> = (s + 1..=s + len).map(g).collect();
+            batched.advance_steps(&gs);
+            s += len;
+        }
+        assert_eq!((s, batched.step), (steps, steps));
+        assert_eq!(batched.field.neighbors.builds, builds, "{threads} threads");
+        let (a, b) = (&single.p, &batched.p);
+        for (name, x, y) in [
+            ("x", &a.x, &b.x),
+            ("z", &a.z, &b.z),
+            ("vx", &a.vx, &b.vx),
+            ("vz", &a.vz, &b.vz),
+            ("fx", &a.fx, &b.fx),
+            ("fz", &a.fz, &b.fz),
+        ] {
+            let bits = |v: &Vec<f64>| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+            assert!(bits(x) == bits(y), "{name} differs on {threads} threads");
+        }
+    }
+}
