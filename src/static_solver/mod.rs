@@ -24,6 +24,7 @@ pub mod eigen;
 pub mod fire;
 mod report;
 pub mod sparse;
+mod spectrum;
 pub mod system;
 
 use crate::error::Result;
@@ -33,6 +34,7 @@ use crate::run::RunOptions;
 use crate::scene::build::{self, InitialState};
 use crate::scene::Scene;
 use continuation::{leave_saddle, relax, Dir, STALL};
+use spectrum::{factor_shifted, negative_direction, saddle, smallest_eigenvalue, NEGATIVE};
 use std::time::Instant;
 use system::{Eval, System};
 
@@ -52,6 +54,12 @@ const MIN_STAGE: f64 = 1.0 / 4096.0;
 pub const NEAR_BUCKLING: f64 = 0.1;
 /// Lanczos steps for the smallest eigenvalue.
 const LANCZOS_STEPS: usize = 40;
+/// Lanczos steps for λ_min at the intermediate stages of a large pile (`LARGE_PILE`): each
+/// step is a solve with the factor (9 ms on the 30° L0 = 400 pile, 4.8e6 entries), and the
+/// 40-step runs took ~3.5 s of its 23. Only the report reads these values (the path does
+/// not depend on them); Lanczos approaches λ_min from above, so fewer steps could only
+/// overstate it (measured on that pile: all seven equal the 40-step ones to four digits).
+const STAGE_LANCZOS_LARGE: usize = 20;
 
 /// Counters of the whole path.
 #[derive(Debug, Default, Clone)]
@@ -81,6 +89,8 @@ pub(super) struct Stats {
     first_lambda: Option<f64>,
     /// Residual accepted at the rounding floor (above `static.residual`).
     rounding_floor: Option<f64>,
+    /// A pile of at least `LARGE_PILE` particles: fewer Lanczos steps at its stages.
+    large: bool,
 }
 
 /// Outcome of one Newton solve.
@@ -97,6 +107,13 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
     // FIRE continuation leaves a saddle at g = 3.7 for another stable state 7.8e-2 away.
     // Where the shifted path does not reach a stable state within `LEGACY_BUDGET` Newton
     // iterations (big piles, buckling paths, most polydisperse members), the continuation.
+    if build::initial_state(scene)?.len() >= LARGE_PILE {
+        let mut res = run_with(scene, opts, false, t0)?;
+        res.summary.notes.push(format!(
+            "the Gauss–Newton/FIRE continuation alone: from {LARGE_PILE} particles the shifted-Newton path is not tried (its shift damps the soft modes of a big pile and it cannot solve the first stage)"
+        ));
+        return Ok(res);
+    }
     let old = run_with(scene, opts, true, t0)?;
     if stable_and_converged(&old) {
         return Ok(old);
@@ -131,6 +148,12 @@ fn stable_and_converged(r: &ResultSet) -> bool {
     r.summary.converged && r.summary.static_solver.as_ref().is_some_and(|s| s.stable)
 }
 
+/// Piles from this size go straight to the continuation. The shifted path never solved
+/// the first stage of the 30° L0 = 400 pile (26 867 particles: 60 iterations, 12 s of 35,
+/// then the continuation anyway); every reference scene is below 2 000 particles and the
+/// L0 = 200 pile (6 767) is still solved by it, so their results do not change.
+const LARGE_PILE: usize = 10_000;
+
 /// Newton iterations the shifted path may spend before the continuation takes over.
 /// Measured on the shifted path: 24 (30° L0 = 100, g = 0.5), 61 (L0 = 200), 62 (L1 = 97
 /// at g = 9.81); on L0 = 400 it cannot solve the first stage (see `ramp`) and hands over
@@ -144,6 +167,7 @@ fn run_with(scene: &Scene, opts: &RunOptions, legacy: bool, t0: Instant) -> Resu
     let k = sys.k_ref();
     let mut stats = Stats {
         legacy,
+        large: state.len() >= LARGE_PILE,
         ..Stats::default()
     };
     let mut notes = Vec::new();
@@ -165,7 +189,7 @@ fn run_with(scene: &Scene, opts: &RunOptions, legacy: bool, t0: Instant) -> Resu
     });
 
     // Smallest eigenvalue of the final stiffness (the buckling indicator).
-    let lambda_over_k = smallest_eigenvalue(&mut sys, g) / k;
+    let lambda_over_k = smallest_eigenvalue(&mut sys, LANCZOS_STEPS) / k;
     let (path_min, path_min_g) = match stats.path_min {
         Some((l, gl)) if l < lambda_over_k => (l, gl),
         _ => (lambda_over_k, g),
@@ -303,7 +327,12 @@ fn ramp(
         // λ_min of every equilibrium on the path: it falls towards zero as g nears a
         // buckling point of the branch.
         if !last {
-            let lam = smallest_eigenvalue(sys, g_try) / k;
+            let steps = if stats.large {
+                STAGE_LANCZOS_LARGE
+            } else {
+                LANCZOS_STEPS
+            };
+            let lam = smallest_eigenvalue(sys, steps) / k;
             stats.first_lambda.get_or_insert(lam);
             if let Some(last) = stats.per_stage.last_mut() {
                 last.push_str(&format!(" λmin {lam:.3e} k"));
@@ -354,13 +383,6 @@ fn grow(
     (converged, solve)
 }
 
-/// Smallest eigenvalue of the stiffness of the current state (N/m). Newton returns with
-/// the stiffness of its last iterate assembled, so it is not assembled again.
-fn smallest_eigenvalue(sys: &mut System, _g: f64) -> f64 {
-    let (shift, _) = factor_shifted(sys);
-    eigen::smallest(&sys.l, shift, LANCZOS_STEPS).0
-}
-
 /// The energy system of a scene's initial state (for the FIRE comparison in the tests).
 pub fn system_of(scene: &Scene) -> Result<System> {
     let state = build::initial_state(scene)?;
@@ -376,35 +398,6 @@ fn make_system(scene: &Scene, state: &InitialState) -> System {
         scene.neighbor.skin * scene.material.d0,
     )
 }
-
-/// Factor the assembled stiffness, shifting it until it is positive definite. Returns the
-/// shift (0 when the stiffness itself is positive definite) and whether it was needed.
-fn factor_shifted(sys: &mut System) -> (f64, bool) {
-    if sys.factor() {
-        return (0.0, false);
-    }
-    // Coarse steps: each failed try costs a partial factorisation. 1e-8 k covers rounding
-    // on a singular stiffness; compressed contacts lower eigenvalues by at most f/r, about
-    // the largest overlap/d0 (≈ 1e-2) times k.
-    // Start near the shift that worked last time (the spectrum moves little between
-    // iterates), above any shift already known to fail on this same stiffness: each failed
-    // try costs a factorisation.
-    let mut shift = (sys.last_shift * 0.01).max(1e-10 * sys.k_ref());
-    while sys.known_to_fail(shift) {
-        shift *= 10.0;
-    }
-    loop {
-        if sys.factor_shift(shift) || shift > 1e6 * sys.k_ref() {
-            sys.last_shift = shift;
-            return (shift, true);
-        }
-        shift *= 10.0;
-    }
-}
-
-/// λ/k below which the stiffness has a genuinely negative direction (not rounding on a
-/// singular one).
-const NEGATIVE: f64 = -1e-8;
 
 /// The Newton step −K⁻¹∇E. If K (overlapping contacts) is not positive definite: with a
 /// clearly negative eigenvalue, add the direction of negative curvature (buckling); if
@@ -513,28 +506,6 @@ const GN_WEAK: f64 = 1e-2;
 const UNSTABLE_NEAR: f64 = 1e-2;
 /// The same for the shifted-Newton path (its value before the continuation existed).
 const UNSTABLE_NEAR_LEGACY: f64 = 1e-3;
-
-/// The assembled stiffness has a clearly negative eigenvalue (confirmed by its Rayleigh
-/// quotient).
-fn saddle(sys: &mut System) -> bool {
-    if sys.factor() {
-        return false;
-    }
-    let (shift, _) = factor_shifted(sys);
-    negative_direction(sys, shift).is_some()
-}
-
-/// Direction of most negative curvature of the assembled stiffness, given the factor of
-/// K + shift·I, if its eigenvalue is clearly negative.
-fn negative_direction(sys: &System, shift: f64) -> Option<Vec<f64>> {
-    let (lam, v) = eigen::smallest(&sys.l, shift, 20);
-    // Confirm with the Rayleigh quotient on K itself: the Lanczos value of a singular K
-    // factored with a shift carries the shift's rounding.
-    let mut kv = vec![0.0; v.len()];
-    sys.a.matvec(&v, &mut kv);
-    let rayleigh = sparse::dot(&v, &kv) / sparse::dot(&v, &v).max(f64::MIN_POSITIVE);
-    (lam < NEGATIVE * sys.k_ref() && rayleigh < NEGATIVE * sys.k_ref()).then_some(v)
-}
 
 /// Pairs within this distance (in d0) of touching join a singular stiffness.
 const NEAR: f64 = 1e-6;

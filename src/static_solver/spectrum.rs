@@ -1,0 +1,65 @@
+//! The bottom of the stiffness's spectrum on the current state: the shifted factorisation
+//! that makes an indefinite stiffness factor, its smallest eigenvalue (the buckling
+//! indicator) and the direction of negative curvature at a saddle.
+
+use super::eigen;
+use super::sparse;
+use super::system::System;
+
+/// Smallest eigenvalue of the stiffness of the current state (N/m). Newton returns with
+/// the stiffness of its last iterate assembled, so it is not assembled again.
+pub(super) fn smallest_eigenvalue(sys: &mut System, steps: usize) -> f64 {
+    let (shift, _) = factor_shifted(sys);
+    eigen::smallest(&sys.l, shift, steps).0
+}
+
+/// Factor the assembled stiffness, shifting it until it is positive definite. Returns the
+/// shift (0 when the stiffness itself is positive definite) and whether it was needed.
+pub(super) fn factor_shifted(sys: &mut System) -> (f64, bool) {
+    if sys.factor() {
+        return (0.0, false);
+    }
+    // Coarse steps: each failed try costs a partial factorisation. 1e-8 k covers rounding
+    // on a singular stiffness; compressed contacts lower eigenvalues by at most f/r, about
+    // the largest overlap/d0 (≈ 1e-2) times k.
+    // Start near the shift that worked last time (the spectrum moves little between
+    // iterates), above any shift already known to fail on this same stiffness: each failed
+    // try costs a factorisation.
+    let mut shift = (sys.last_shift * 0.01).max(1e-10 * sys.k_ref());
+    while sys.known_to_fail(shift) {
+        shift *= 10.0;
+    }
+    loop {
+        if sys.factor_shift(shift) || shift > 1e6 * sys.k_ref() {
+            sys.last_shift = shift;
+            return (shift, true);
+        }
+        shift *= 10.0;
+    }
+}
+
+/// λ/k below which the stiffness has a genuinely negative direction (not rounding on a
+/// singular one).
+pub(super) const NEGATIVE: f64 = -1e-8;
+
+/// The assembled stiffness has a clearly negative eigenvalue (confirmed by its Rayleigh
+/// quotient).
+pub(super) fn saddle(sys: &mut System) -> bool {
+    if sys.factor() {
+        return false;
+    }
+    let (shift, _) = factor_shifted(sys);
+    negative_direction(sys, shift).is_some()
+}
+
+/// Direction of most negative curvature of the assembled stiffness, given the factor of
+/// K + shift·I, if its eigenvalue is clearly negative.
+pub(super) fn negative_direction(sys: &System, shift: f64) -> Option<Vec<f64>> {
+    let (lam, v) = eigen::smallest(&sys.l, shift, 20);
+    // Confirm with the Rayleigh quotient on K itself: the Lanczos value of a singular K
+    // factored with a shift carries the shift's rounding.
+    let mut kv = vec![0.0; v.len()];
+    sys.a.matvec(&v, &mut kv);
+    let rayleigh = sparse::dot(&v, &kv) / sparse::dot(&v, &v).max(f64::MIN_POSITIVE);
+    (lam < NEGATIVE * sys.k_ref() && rayleigh < NEGATIVE * sys.k_ref()).then_some(v)
+}
