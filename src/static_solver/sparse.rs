@@ -16,8 +16,18 @@ use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
     SymbolicCholeskyRaw, SymmetricOrdering,
 };
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side, Spec};
+
+/// From this order on the factorisation is supernodal (dense blocks, SIMD) whatever faer's
+/// flop-per-entry rule would pick. Measured on the polydisperse 30° L1 = 97 pile (3434
+/// degrees of freedom, 138 factorisations): simplicial 1.08–1.20 s, supernodal 0.65–0.69 s
+/// for the whole static run, the same result files; from about 27 000 particles faer picks
+/// supernodal itself. Below it the simplicial factor stays: those factorisations take under
+/// a millisecond, and the static states of the small marginal piles follow the last bits of
+/// the path (the flat 30° L0 = 22 pile with c = −1/15 reaches another state, MD's no more).
+pub const SUPERNODAL_FROM: usize = 2000;
 
 /// Lower triangle of a symmetric n×n matrix in compressed columns; every column starts
 /// with its diagonal, rows sorted.
@@ -139,7 +149,14 @@ impl Factor {
                 a.symbolic(),
                 Side::Lower,
                 SymmetricOrdering::Amd,
-                CholeskySymbolicParams::default(),
+                CholeskySymbolicParams {
+                    supernodal_flop_ratio_threshold: if a.n >= SUPERNODAL_FROM {
+                        SupernodalThreshold::FORCE_SUPERNODAL
+                    } else {
+                        SupernodalThreshold::AUTO
+                    },
+                    ..Default::default()
+                },
             );
             let Ok(sym) = sym else { return false };
             self.l_vals = vec![0.0; sym.len_val()];

@@ -71,6 +71,28 @@ pub struct System {
     pub failed: Option<(u64, f64)>,
 }
 
+/// A pair's geometry (`System::gap`).
+struct Gap {
+    dx: f64,
+    dz: f64,
+    reach: f64,
+    r2: f64,
+}
+
+/// Force `fv` on j (f n), −fv on i, into the gradient (minus the force) of their free
+/// degrees of freedom.
+#[inline]
+fn add_pair_force(grad: &mut [f64], di: [usize; 2], dj: [usize; 2], fv: [f64; 2]) {
+    for c in 0..2 {
+        if di[c] != NONE {
+            grad[di[c]] += fv[c];
+        }
+        if dj[c] != NONE {
+            grad[dj[c]] -= fv[c];
+        }
+    }
+}
+
 impl System {
     pub fn new(
         p: Particles,
@@ -130,6 +152,21 @@ impl System {
 
     fn dofs(&self, i: usize) -> [usize; 2] {
         [self.dof_x[i], self.dof_z[i]]
+    }
+
+    /// The centre offset i → j, the touching distance and the squared distance of a pair:
+    /// the one place `eval_near` and `gradient_into` compute them, so both have its bits.
+    #[inline]
+    fn gap(&self, i: usize, j: usize) -> Gap {
+        let dx = self.p.x[j] - self.p.x[i];
+        let dz = self.p.z[j] - self.p.z[i];
+        let reach = self.p.radius[i] + self.p.radius[j];
+        Gap {
+            dx,
+            dz,
+            reach,
+            r2: dx * dx + dz * dz,
+        }
     }
 
     /// Pattern of the stiffness from every pair of the Verlet list (potential contacts), so
@@ -276,10 +313,7 @@ impl System {
         let k_weak = self.weak_weight * self.k_ref();
         for pi in 0..self.nl.pi().len() {
             let (i, j) = (self.nl.pi()[pi] as usize, self.nl.pj()[pi] as usize);
-            let dx = self.p.x[j] - self.p.x[i];
-            let dz = self.p.z[j] - self.p.z[i];
-            let reach = self.p.radius[i] + self.p.radius[j];
-            let r2 = dx * dx + dz * dz;
+            let Gap { dx, dz, reach, r2 } = self.gap(i, j);
             let overlapping = r2 < reach * reach;
             let near_pair = reach_weak > 0.0 && r2 < (reach + reach_weak) * (reach + reach_weak);
             if !(overlapping || near_pair) {
@@ -298,17 +332,8 @@ impl System {
             e += ei;
             escale +=
                 f * (self.p.x[i].abs() + self.p.z[i].abs() + self.p.x[j].abs() + self.p.z[j].abs());
-            // Force on j is f n, on i −f n; the gradient is minus the force.
             let (di, dj) = (self.dofs(i), self.dofs(j));
-            let fv = [f * nx, f * nz];
-            for c in 0..2 {
-                if di[c] != NONE {
-                    grad[di[c]] += fv[c];
-                }
-                if dj[c] != NONE {
-                    grad[dj[c]] -= fv[c];
-                }
-            }
+            add_pair_force(&mut grad, di, dj, [f * nx, f * nz]);
             if hessian {
                 // Touching to within `near`: the contact's own spring; farther: the weak one.
                 let k = if overlapping || r2 < (reach + touch) * (reach + touch) {
@@ -393,10 +418,7 @@ impl System {
         let (pi, pj) = (self.nl.pi(), self.nl.pj());
         for (&i, &j) in pi.iter().zip(pj) {
             let (i, j) = (i as usize, j as usize);
-            let dx = self.p.x[j] - self.p.x[i];
-            let dz = self.p.z[j] - self.p.z[i];
-            let reach = self.p.radius[i] + self.p.radius[j];
-            let r2 = dx * dx + dz * dz;
+            let Gap { dx, dz, reach, r2 } = self.gap(i, j);
             let overlapping = r2 < reach * reach;
             if !overlapping {
                 continue;
@@ -404,16 +426,12 @@ impl System {
             let r = r2.sqrt();
             let reff = crate::model::law::reff(self.p.radius[i], self.p.radius[j]);
             let f = law.normal_force(reach - r, 0.0, reff);
-            let fv = [f * (dx / r), f * (dz / r)];
-            let (di, dj) = (self.dofs(i), self.dofs(j));
-            for c in 0..2 {
-                if di[c] != NONE {
-                    grad[di[c]] += fv[c];
-                }
-                if dj[c] != NONE {
-                    grad[dj[c]] -= fv[c];
-                }
-            }
+            add_pair_force(
+                grad,
+                self.dofs(i),
+                self.dofs(j),
+                [f * (dx / r), f * (dz / r)],
+            );
         }
         if let Some(zw) = self.walls.bottom {
             for i in first..self.p.len() {
@@ -452,10 +470,8 @@ impl System {
     pub fn contact_set(&self) -> Vec<(i64, i64)> {
         let mut out = Vec::new();
         for (i, j) in self.nl.pairs() {
-            let dx = self.p.x[j] - self.p.x[i];
-            let dz = self.p.z[j] - self.p.z[i];
-            let reach = self.p.radius[i] + self.p.radius[j];
-            if dx * dx + dz * dz < reach * reach {
+            let Gap { reach, r2, .. } = self.gap(i, j);
+            if r2 < reach * reach {
                 out.push((i as i64, j as i64));
             }
         }
