@@ -22,6 +22,7 @@
 mod continuation;
 pub mod eigen;
 pub mod fire;
+mod forces;
 mod report;
 pub mod sparse;
 pub mod system;

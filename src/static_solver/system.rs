@@ -12,6 +12,7 @@
 //! second term is the geometric (prestress) stiffness. It is negative for compressed
 //! contacts, which is what lets a frictionless pile buckle as g/k grows.
 
+use super::forces::PairForces;
 use super::sparse::{Factor, SymMatrix};
 use crate::model::{ContactLaw, ParticleInfo, Particles, Walls};
 use crate::neighbor::NeighborList;
@@ -64,6 +65,8 @@ pub struct System {
     /// that the same stiffness is never factored twice).
     pub a_version: u64,
     pub l_version: u64,
+    /// FIRE's pair-force buffers (`gradient_into`).
+    forces: PairForces,
     /// (assembly, shift) of the last shifted factorisation that `l` holds.
     l_shifted: Option<(u64, f64)>,
     /// Largest shift known not to make assembly `.0` positive definite (0 = unshifted), so
@@ -138,6 +141,7 @@ impl System {
             last_shift: 0.0,
             a_version: 0,
             l_version: u64::MAX,
+            forces: PairForces::default(),
             l_shifted: None,
             failed: None,
         };
@@ -401,48 +405,57 @@ impl System {
         residual
     }
 
-    /// The gradient of `eval(g, false)` into `grad` (same terms in the same order, so the
-    /// same bits) and the residual, without the energy: FIRE needs only the forces, and
-    /// thousands of them (measured on the 30° L0 = 400 pile: 1.5 ms an evaluation with the
-    /// energy and its rounding scale, a new gradient vector each time).
+    /// The gradient of `eval(g, false)` into `grad` and the residual (`residual_of`'s),
+    /// without the energy: FIRE needs only the forces, and hundreds of thousands of them.
+    /// The pair forces come from `forces` (SIMD lanes), then each particle sums its pairs
+    /// from the list's rows: first those it is the second particle of, then those it is the
+    /// first of, each in list order, then the wall. Because the list is sorted by first
+    /// particle and j > i, that is the order in which `eval` adds them pair by pair, so the
+    /// bits are `eval`'s; the pair-by-pair scatter waited on its own read-modify-writes and
+    /// was 45 % of a FIRE iteration on the flat 60° L0 = 40 pile.
     pub fn gradient_into(&mut self, g: f64, grad: &mut Vec<f64>) -> f64 {
         self.evaluations += 1;
         self.refresh_neighbors();
         let law = self.law;
         grad.clear();
         grad.resize(self.ndof, 0.0);
-        let first = self.p.first_mobile;
-        for i in first..self.p.len() {
-            grad[self.dof_z[i]] += self.p.mass[i] * g;
-        }
-        let (pi, pj) = (self.nl.pi(), self.nl.pj());
-        for (&i, &j) in pi.iter().zip(pj) {
-            let (i, j) = (i as usize, j as usize);
-            let Gap { dx, dz, reach, r2 } = self.gap(i, j);
-            let overlapping = r2 < reach * reach;
-            if !overlapping {
-                continue;
+        let nl = &self.nl;
+        self.forces.compute(&self.p, nl, &law);
+        // The rows' padding slot: −0.0 changes no sum (they start at +0.0).
+        self.forces.fv.push([-0.0; 2]);
+        let fv = &self.forces.fv;
+        let ((ins, wi), (outs, wo)) = (nl.in_slots(), nl.out_slots());
+        // Four running maxima, one per i mod 4: a max is exact and ignores NaN in any
+        // order, so this is `residual_of`'s value without its chain of dependent maxsd.
+        let mut residual = [0.0f64; 4];
+        for i in self.p.first_mobile..self.p.len() {
+            let (mut gx, mut gz) = (0.0, 0.0 + self.p.mass[i] * g);
+            for &q in &ins[i * wi..(i + 1) * wi] {
+                gx -= fv[q as usize][0];
+                gz -= fv[q as usize][1];
             }
-            let r = r2.sqrt();
-            let reff = crate::model::law::reff(self.p.radius[i], self.p.radius[j]);
-            let f = law.normal_force(reach - r, 0.0, reff);
-            add_pair_force(
-                grad,
-                self.dofs(i),
-                self.dofs(j),
-                [f * (dx / r), f * (dz / r)],
-            );
-        }
-        if let Some(zw) = self.walls.bottom {
-            for i in first..self.p.len() {
+            for &q in &outs[i * wo..(i + 1) * wo] {
+                gx += fv[q as usize][0];
+                gz += fv[q as usize][1];
+            }
+            if let Some(zw) = self.walls.bottom {
                 let pen = self.p.radius[i] - (self.p.z[i] - zw);
                 if pen > 0.0 {
                     let reff = crate::model::law::reff_wall(self.p.radius[i]);
-                    grad[self.dof_z[i]] -= law.normal_force(pen, 0.0, reff);
+                    gz -= law.normal_force(pen, 0.0, reff);
                 }
             }
+            let rx = if self.dof_x[i] != NONE {
+                grad[self.dof_x[i]] = gx;
+                gx
+            } else {
+                0.0
+            };
+            grad[self.dof_z[i]] = gz;
+            let w = self.p.mass[i] * g;
+            residual[i % 4] = residual[i % 4].max((rx * rx + gz * gz).sqrt() / w);
         }
-        self.residual_of(grad, g)
+        residual.iter().fold(0.0, |a, &b| a.max(b))
     }
 
     /// Add s·h to the block of the dofs `da` × `db` (both directions when da ≠ db).
