@@ -151,6 +151,11 @@ impl PairLoop {
         }
     }
 
+    /// The instruction set it runs on (the frictional pass runs on the same).
+    pub fn isa(&self) -> Isa {
+        self.isa
+    }
+
     /// Split the fused Verlet step over `threads` threads (at most 2 halves are used; 0
     /// counts as 1; small piles stay serial, see `step::PARALLEL_MIN_PAIRS`).
     pub fn set_threads(&mut self, threads: usize) {

@@ -82,7 +82,8 @@ impl ForceField for PileField {
         self.evaluations += 1;
         self.neighbors.prepare(p);
         if let Some(f) = &mut self.friction {
-            f.forces(p, &self.neighbors, &self.law, &self.walls, self.g);
+            let isa = self.pairs.isa();
+            f.forces(p, &self.neighbors, &self.law, &self.walls, self.g, isa);
             return;
         }
         let n = p.len();

@@ -33,6 +33,9 @@
 //! (dt = 0) do not advance the history, as LAMMPS's setup. Scalar and serial: the same
 //! operations on every CPU, and the pile's bits do not depend on `--isa` or `--threads`.
 
+mod pass;
+
+use crate::force::Isa;
 use crate::integrate::rotation::{ContactModes, Spin};
 use crate::model::law::{reff, reff_wall, ContactLaw, NormalLaw, Visit};
 use crate::model::{ParticleInfo, Particles, Walls, WALL_BOTTOM};
@@ -66,6 +69,8 @@ pub struct Friction {
     /// Bottom-wall history per particle.
     wall_xi: Vec<f64>,
     wall_slid: Vec<bool>,
+    /// The pair pass's records and per-pair shares (kept: no allocation in the step).
+    bufs: pass::Buffers,
 }
 
 /// One contact's result.
@@ -75,6 +80,33 @@ struct Out {
     ft: f64,
     xi: f64,
     slid: bool,
+}
+
+/// The tangential step of one contact from its history `xi`, normal force `fnorm` and
+/// relative tangential velocity `vt`; `dt` = 0 does not advance the history. (The AVX2 pass
+/// does these operations lane-wise: `pass::avx2`.)
+#[inline(always)]
+fn tangential(law: Tangential, xi: f64, fnorm: f64, vt: f64, dt: f64) -> Out {
+    let Tangential { mu, kt, gamma_t } = law;
+    let mut xi = xi + vt * dt;
+    let mut ft = -kt * xi - gamma_t * vt;
+    let fscrit = mu * fnorm.abs();
+    let a = ft.abs();
+    let slid = a > fscrit;
+    if slid {
+        if xi != 0.0 {
+            xi = -1.0 / kt * (fscrit * ft / a + gamma_t * vt);
+            ft *= fscrit / a;
+        } else {
+            ft = 0.0;
+        }
+    }
+    Out {
+        fnorm,
+        ft,
+        xi,
+        slid,
+    }
 }
 
 /// The frictional state of a scene with mu > 0 and `n` particles (None: frictionless).
@@ -116,32 +148,7 @@ impl Friction {
             built: u64::MAX,
             wall_xi: vec![0.0; n],
             wall_slid: vec![false; n],
-        }
-    }
-
-    /// The tangential step of one contact from its history `xi`, normal force `fnorm` and
-    /// relative tangential velocity `vt`; `dt` = 0 does not advance the history.
-    #[inline]
-    fn tangential(&self, xi: f64, fnorm: f64, vt: f64, dt: f64) -> Out {
-        let Tangential { mu, kt, gamma_t } = self.law;
-        let mut xi = xi + vt * dt;
-        let mut ft = -kt * xi - gamma_t * vt;
-        let fscrit = mu * fnorm.abs();
-        let a = ft.abs();
-        let slid = a > fscrit;
-        if slid {
-            if xi != 0.0 {
-                xi = -1.0 / kt * (fscrit * ft / a + gamma_t * vt);
-                ft *= fscrit / a;
-            } else {
-                ft = 0.0;
-            }
-        }
-        Out {
-            fnorm,
-            ft,
-            xi,
-            slid,
+            bufs: pass::Buffers::default(),
         }
     }
 
@@ -174,7 +181,8 @@ impl Friction {
     }
 
     /// Forces and torques of the current state into `p.fx`, `p.fz` and `spin.torque`,
-    /// gravity `g` on the mobile particles, advancing the history by `dt`.
+    /// gravity `g` on the mobile particles, advancing the history by `dt`; the pair pass runs
+    /// on `isa` (the same bits on every set, `pass`).
     pub fn forces(
         &mut self,
         p: &mut Particles,
@@ -182,6 +190,7 @@ impl Friction {
         law: &ContactLaw,
         walls: &Walls,
         g: f64,
+        isa: Isa,
     ) {
         self.follow_rebuild(nl);
         self.spin.omega.resize(p.len(), 0.0);
@@ -194,6 +203,7 @@ impl Friction {
             nl,
             walls,
             g,
+            isa,
         });
     }
 
@@ -264,6 +274,7 @@ struct Pass<'a> {
     nl: &'a NeighborList,
     walls: &'a Walls,
     g: f64,
+    isa: Isa,
 }
 
 impl Visit for Pass<'_> {
@@ -275,33 +286,22 @@ impl Visit for Pass<'_> {
             nl,
             walls,
             g,
+            isa,
         } = self;
         let n = p.len();
         let first = p.first_mobile;
-        for i in 0..n {
-            p.fx[i] = 0.0;
-            p.fz[i] = if i < first { 0.0 } else { -p.mass[i] * g };
-            fr.spin.torque[i] = 0.0;
-        }
         let dt = fr.dt;
-        for (q, (i, j)) in nl.pairs().enumerate() {
-            let Some(c) = pair_geometry(p, &fr.spin.omega, i, j) else {
-                (fr.xi[q], fr.slid[q]) = (0.0, false);
-                continue;
-            };
-            let fnorm = law.force(c.delta, c.vn, reff(p.radius[i], p.radius[j]));
-            let o = fr.tangential(fr.xi[q], fnorm, c.vt, dt);
-            (fr.xi[q], fr.slid[q]) = (o.xi, o.slid);
-            // Force on i: −f_n n + f_t t.
-            let fx = -o.fnorm * c.nx - o.ft * c.nz;
-            let fz = -o.fnorm * c.nz + o.ft * c.nx;
-            p.fx[i] += fx;
-            p.fz[i] += fz;
-            p.fx[j] -= fx;
-            p.fz[j] -= fz;
-            fr.spin.torque[i] += (p.radius[i] - 0.5 * c.delta) * o.ft;
-            fr.spin.torque[j] += (p.radius[j] - 0.5 * c.delta) * o.ft;
-        }
+        let k = pass::Consts { law: fr.law, dt };
+        let Friction {
+            bufs,
+            spin,
+            xi,
+            slid,
+            ..
+        } = &mut *fr;
+        bufs.prepare(p, &spin.omega, nl.pi().len());
+        bufs.pass1(isa, &law, k, nl, xi, slid);
+        bufs.gather(nl, p, &mut spin.torque, g);
         let Some(zw) = walls.bottom else { return };
         for i in first..n {
             let Some(c) = wall_geometry(p, &fr.spin.omega, i, zw) else {
@@ -309,7 +309,7 @@ impl Visit for Pass<'_> {
                 continue;
             };
             let fnorm = law.force(c.delta, c.vn, reff_wall(p.radius[i]));
-            let o = fr.tangential(fr.wall_xi[i], fnorm, c.vt, dt);
+            let o = tangential(fr.law, fr.wall_xi[i], fnorm, c.vt, dt);
             (fr.wall_xi[i], fr.wall_slid[i]) = (o.xi, o.slid);
             p.fx[i] += o.ft;
             p.fz[i] += o.fnorm;
@@ -355,7 +355,7 @@ impl Visit for Observe<'_> {
             if let Some(c) = pair_geometry(p, omega, i, j) {
                 let (xi, slid) = fr.history_of(i as u32, j as u32);
                 let fnorm = law.force(c.delta, c.vn, reff(p.radius[i], p.radius[j]));
-                let o = fr.tangential(xi, fnorm, c.vt, 0.0);
+                let o = tangential(fr.law, xi, fnorm, c.vt, 0.0);
                 out.push(contact(i, j as i64, &c, &o, slid));
             }
         };
@@ -364,7 +364,7 @@ impl Visit for Observe<'_> {
             for i in p.first_mobile..p.len() {
                 if let Some(c) = wall_geometry(p, omega, i, zw) {
                     let fnorm = law.force(c.delta, c.vn, reff_wall(p.radius[i]));
-                    let o = fr.tangential(fr.wall_xi[i], fnorm, c.vt, 0.0);
+                    let o = tangential(fr.law, fr.wall_xi[i], fnorm, c.vt, 0.0);
                     let mut w = contact(i, WALL_BOTTOM, &c, &o, fr.wall_slid[i]);
                     // n = (0, −1): the normal force on i is +f_n along z, f_t along x.
                     (w.fx, w.fz) = (o.ft, o.fnorm);
