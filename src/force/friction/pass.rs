@@ -100,6 +100,10 @@ impl Buffers {
         xi: &mut [f64],
         slid: &mut [bool],
     ) {
+        // Every index of a list prepared for these particles is below their count
+        // (`NeighborList::prepare`, as the frictionless kernel relies on): the SIMD loads of
+        // the records are unchecked.
+        assert!(nl.built_for(self.rec.len()));
         let a = Pairs {
             rec: &self.rec,
             pi: nl.pi(),
@@ -111,9 +115,11 @@ impl Buffers {
         };
         match isa {
             #[cfg(target_arch = "x86_64")]
-            // SAFETY: `isa` is Avx2 or Avx512 only if the CPU has AVX2 (`Isa::detect`,
-            // `PairLoop::set_isa`; AVX-512F CPUs have AVX2).
-            Isa::Avx2 | Isa::Avx512 => unsafe { avx2::pass(a, law, k) },
+            // SAFETY: `isa` is Avx2 only if the CPU has AVX2 (`Isa::detect`, `set_isa`).
+            Isa::Avx2 => unsafe { avx2::pass(a, law, k) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `isa` is Avx512 only if the CPU has AVX-512F (and so AVX2).
+            Isa::Avx512 => unsafe { avx512::pass(a, law, k) },
             _ => scalar_pass(a, law, k, 0),
         }
     }
@@ -231,3 +237,7 @@ fn scalar_pass<L: NormalLaw>(a: Pairs, law: &L, k: Consts, from: usize) {
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;
+#[cfg(target_arch = "x86_64")]
+mod avx512;
+#[cfg(target_arch = "x86_64")]
+mod wide;
