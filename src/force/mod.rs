@@ -4,7 +4,7 @@
 //! and on the analytic test oscillators (`integrate::oscillator`).
 //!
 //! A frictionless scene runs the SIMD pair kernel (`kernel`) and has no rotation; a
-//! frictional one (mu > 0) runs `friction`, scalar and serial, with spins and history.
+//! frictional one (mu > 0) runs `friction`, serial (SIMD pairs), with spins and history.
 
 pub mod friction;
 mod kernel;

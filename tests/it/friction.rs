@@ -317,3 +317,54 @@ fn frictional_determinism_and_skin() {
     assert_eq!(c1, c2, "contacts depend on the skin");
     assert_eq!(p1, p2, "particles depend on the skin");
 }
+
+/// The frictional pair pass runs on AVX2 and AVX-512 where the CPU has them and scalar
+/// otherwise (`--isa`); every lane does the scalar step's IEEE operations in its order, so
+/// the results must be the same bits, compared through `{:?}` (which tells −0.0 from 0.0
+/// and writes every f64 so that it reads back exactly). The cases: the bumpy pile mid-ramp
+/// with a small mu (contacts at the Coulomb limit, so the sliding lanes are selected), the
+/// flat base (wall friction) with the clipped law, and friction on the Hertz law (the
+/// pairs' effective radii), each short (3000 steps of under 100 particles).
+#[test]
+fn every_instruction_set_gives_the_same_frictional_bits() {
+    use pilestress::force::Isa;
+    use pilestress::run::RunOptions;
+    // Short runs (2000 ramp steps, 3000 in all): in motion, contacts at the Coulomb limit
+    // (measured: 8 and 4 sliding at the end of the first two cases).
+    let cases: [(&str, &[&str]); 3] = [
+        ("fric_bumpy30_L1_19_mu_0_1", &["friction.mu=0.02"]),
+        (
+            "fig2b_flat30_L0_22",
+            &["friction.mu=0.2", "material.clip_attractive=true"],
+        ),
+        ("hertz_bumpy60_L1_8_smallg", &["friction.mu=0.3"]),
+    ];
+    let isas = Isa::available();
+    if isas.len() < 2 {
+        eprintln!("note: this CPU runs only {isas:?}; nothing to compare across");
+    }
+    let mut sliding = 0;
+    for (scene, set) in cases {
+        let mut set = set.to_vec();
+        set.extend(["protocol.ramp_steps=2000", "protocol.max_steps=3000"]);
+        let sc = common::load(scene, &set);
+        let mut runs = Vec::new();
+        for &isa in &isas {
+            let opts = RunOptions {
+                isa: Some(isa),
+                ..Default::default()
+            };
+            let r = pilestress::run::run(&sc, &opts).unwrap();
+            sliding += r.contacts.iter().filter(|c| c.sliding).count();
+            runs.push(format!("{:?}", (&r.contacts, &r.particles, &r.omega)));
+        }
+        for (isa, r) in isas.iter().zip(&runs).skip(1) {
+            assert!(r == &runs[0], "{scene}: {} differs from scalar", isa.name());
+        }
+    }
+    println!("sliding contacts at the end, all cases and sets: {sliding}");
+    assert!(
+        sliding > 0,
+        "no contact slides: the sliding lanes were not compared"
+    );
+}

@@ -30,8 +30,9 @@
 //! opens loses it. The Verlet list is sorted by (i, j), so at a rebuild the old keys are
 //! merged into the new order: the history does not depend on the list (a small and a large
 //! skin give the same bits, `tests/it/friction.rs`). Evaluations before the first step
-//! (dt = 0) do not advance the history, as LAMMPS's setup. Scalar and serial: the same
-//! operations on every CPU, and the pile's bits do not depend on `--isa` or `--threads`.
+//! (dt = 0) do not advance the history, as LAMMPS's setup. Serial; the pair pass (`pass`)
+//! runs on `--isa` with the same IEEE operations on every set, so the pile's bits do not
+//! depend on `--isa` or `--threads`.
 
 mod pass;
 
