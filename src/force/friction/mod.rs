@@ -173,8 +173,13 @@ impl Friction {
         (self.keys, self.xi, self.slid, self.built) = (keys, xi, slid, nl.builds);
     }
 
-    /// History of pair (i, j), i < j (0 if it has none).
-    fn history_of(&self, i: u32, j: u32) -> (f64, bool) {
+    /// History of pair (i, j), i < j (0 if it has none), `q` its guessed place: the list
+    /// index when the pairs come in list order from the list the keys follow (the common
+    /// case: one comparison), else a search.
+    fn history_of(&self, q: usize, i: u32, j: u32) -> (f64, bool) {
+        if self.keys.get(q) == Some(&(i, j)) {
+            return (self.xi[q], self.slid[q]);
+        }
         match self.keys.binary_search(&(i, j)) {
             Ok(q) => (self.xi[q], self.slid[q]),
             Err(_) => (0.0, false),
@@ -352,9 +357,11 @@ impl Visit for Observe<'_> {
             ft: o.ft,
             sliding: slid,
         };
+        let mut q = 0;
         let mut pair = |i: usize, j: usize| {
+            q += 1;
             if let Some(c) = pair_geometry(p, omega, i, j) {
-                let (xi, slid) = fr.history_of(i as u32, j as u32);
+                let (xi, slid) = fr.history_of(q - 1, i as u32, j as u32);
                 let fnorm = law.force(c.delta, c.vn, reff(p.radius[i], p.radius[j]));
                 let o = tangential(fr.law, xi, fnorm, c.vt, 0.0);
                 out.push(contact(i, j as i64, &c, &o, slid));
