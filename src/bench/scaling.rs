@@ -121,9 +121,10 @@ pub fn time_to_static(quick: bool, engines: &[String]) -> (Vec<TimeToStaticRow>,
             rows.push(row);
             let why = if over {
                 format!("L0 = {l0} took over the {budget:.0} s budget or did not reach the static state")
-            } else if let Some(t) = next.filter(|&t| t > 4.0 * budget) {
+            } else if let Some(t) = next.filter(|&t| t > trend_limit(lane) * budget) {
                 format!(
-                    "on the trend of the last two sizes (L0 = {l0}: {took:.1} s for {particles} particles) it would take ~{t:.0} s, over 4 × the {budget:.0} s budget"
+                    "on the trend of the last two sizes (L0 = {l0}: {took:.1} s for {particles} particles) it would take ~{t:.0} s, over {} × the {budget:.0} s budget",
+                    trend_limit(lane)
                 )
             } else {
                 continue;
@@ -135,6 +136,20 @@ pub fn time_to_static(quick: bool, engines: &[String]) -> (Vec<TimeToStaticRow>,
         }
     }
     (rows, not_run)
+}
+
+/// How many budgets a lane's trend may predict for its next size before that size is not
+/// started. MD lanes: 4 (their cost is steps × particles, which the trend follows; a peer
+/// is stopped at 4 budgets anyway). The static solver: 1, because its Newton iterates and
+/// FIRE steps grow with the size too, faster than its last two sizes say (measured: the
+/// 30° L0 = 800 pile ran past 900 s where the trend through L0 = 200 and 400 said ~220 s),
+/// and a native run has no time limit.
+fn trend_limit(lane: &str) -> f64 {
+    if lane == "native static" {
+        1.0
+    } else {
+        4.0
+    }
 }
 
 /// The wall time of the next size on the power law through the last two rows of a lane
