@@ -21,12 +21,14 @@ struct Rec([f64; 4]);
 #[derive(Debug, Default)]
 pub(super) struct PairForces {
     rec: Vec<Rec>,
-    /// Force on j of each listed pair, [f n_x, f n_z] (−0.0 when not in contact).
+    /// Force on j of each listed pair, [f n_x, f n_z] (−0.0 when not in contact), and one
+    /// more entry, −0.0: the padding slot of the list's rows (it changes no sum).
     pub fv: Vec<[f64; 2]>,
 }
 
 impl PairForces {
-    /// The force of every pair of `nl` (built for `p`) at rest, into `fv`.
+    /// The force of every pair of `nl` (built for `p`) at rest, into `fv`, then the padding
+    /// slot.
     pub fn compute(&mut self, p: &Particles, nl: &NeighborList, law: &ContactLaw) {
         let n = p.len();
         // A list built for n particles holds only indices below n (the lanes' loads
@@ -48,6 +50,7 @@ impl PairForces {
             pj,
             fv: &mut self.fv,
         });
+        self.fv.push([-0.0; 2]);
     }
 }
 

@@ -421,8 +421,6 @@ impl System {
         grad.resize(self.ndof, 0.0);
         let nl = &self.nl;
         self.forces.compute(&self.p, nl, &law);
-        // The rows' padding slot: −0.0 changes no sum (they start at +0.0).
-        self.forces.fv.push([-0.0; 2]);
         let fv = &self.forces.fv;
         let ((ins, wi), (outs, wo)) = (nl.in_slots(), nl.out_slots());
         // Four running maxima, one per i mod 4: a max is exact and ignores NaN in any
