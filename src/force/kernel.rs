@@ -94,6 +94,9 @@ pub struct PairLoop {
     /// The pairs of each thread for `cut`: the calling thread's `..split.0`, the helper's
     /// `split.1..` (the pairs between split.1 and split.0 are computed by both).
     split: (usize, usize),
+    /// The boundary rows whose records the other thread reads: `halo.0..cut` (the calling
+    /// thread's) and `cut..halo.1` (the helper's).
+    halo: (usize, usize),
     rec: pages::Records,
     /// The records the fused step writes on two threads while the other thread may still
     /// read `rec` (swapped with it after each step).
@@ -120,6 +123,7 @@ impl Default for PairLoop {
             cut: usize::MAX,
             cut_for: None,
             split: (0, 0),
+            halo: (0, 0),
             rec: Default::default(),
             next: Default::default(),
             work: Default::default(),
@@ -140,6 +144,7 @@ impl Clone for PairLoop {
             cut: self.cut,
             cut_for: self.cut_for,
             split: self.split,
+            halo: self.halo,
             rec: self.rec.clone(),
             next: self.next.clone(),
             work: self.work.clone(),

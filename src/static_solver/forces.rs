@@ -41,16 +41,18 @@ impl PairForces {
         self.rec.clear();
         self.rec
             .extend((0..n).map(|i| Rec([p.x[i], p.z[i], p.radius[i], 0.0])));
-        self.fv.clear();
-        self.fv.resize(pi.len(), [0.0; 2]);
-        assert!(pj.len() == pi.len());
+        // Every pair's slot is written by the pass, so the buffer is only resized (FIRE on
+        // a 27 000-particle pile spent 3.5 % of its time zeroing it at every evaluation).
+        let m = pi.len();
+        self.fv.resize(m + 1, [0.0; 2]);
+        assert!(pj.len() == m);
         law.visit(Pass {
             rec: &self.rec,
             pi,
             pj,
-            fv: &mut self.fv,
+            fv: &mut self.fv[..m],
         });
-        self.fv.push([-0.0; 2]);
+        self.fv[m] = [-0.0; 2];
     }
 }
 

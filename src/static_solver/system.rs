@@ -417,7 +417,7 @@ impl System {
         self.evaluations += 1;
         self.refresh_neighbors();
         let law = self.law;
-        grad.clear();
+        // Every degree of freedom is assigned below: no zeroing (see `PairForces::compute`).
         grad.resize(self.ndof, 0.0);
         let nl = &self.nl;
         self.forces.compute(&self.p, nl, &law);

@@ -483,6 +483,14 @@ impl PairLoop {
             let q = pi.partition_point(|&i| (i as usize) < self.cut);
             let q1 = pj.iter().position(|&j| j as usize >= self.cut).unwrap_or(m);
             self.split = (q, q1);
+            let cut = self.cut;
+            self.halo = if cut < n {
+                let below = pi.get(q1).map_or(cut, |&i| (i as usize).min(cut));
+                let above = pj[..q].iter().map(|&j| j as usize + 1).max();
+                (below, above.unwrap_or(cut).clamp(cut, n))
+            } else {
+                (0, 0)
+            };
             self.rec.place(n, self.cut);
             self.next.place(n, self.cut);
         }
@@ -543,16 +551,19 @@ impl PairLoop {
         if cut < n {
             let (split, rec, c) = (self.split, self.rec.get(), shared(p));
             let (r0, r1) = self.next.get_mut().split_at_mut(cut);
+            let halo = self.halo;
             let [w0, w1] = &mut self.work;
             let (mut s0, mut s1) = (slab(w0), slab(w1));
             let team = self.team.get_or_insert_with(Team::new);
             let (m0, m1) = both(
                 team,
                 || {
+                    own_for_writing(&r0[halo.0..]);
                     finish(&mut s0, rec, c, pf, (0, split.0));
                     then(&mut s0, r0, c)
                 },
                 || {
+                    own_for_writing(&r1[..halo.1 - cut]);
                     finish(&mut s1, rec, c, pf1, (split.1, m));
                     then(&mut s1, r1, c)
                 },
@@ -598,6 +609,34 @@ impl PairLoop {
         usize::MAX
     }
 }
+
+/// Ask for the cache lines of the records `r` in the exclusive state (PREFETCHW) before the
+/// step's forces, so that the drift writing them later does not wait: these are the boundary
+/// rows' lines of the buffer the other thread read in the last step, i.e. shared with its
+/// core, and each write to one waited for the other core to give it up. Measured on the
+/// 1717-particle pile (two threads, 72 boundary records a side): pass A of each thread
+/// ~5 500 → ~3 800 cycles a step (3 400 on one core). A hint: no value changes.
+fn own_for_writing(r: &[Rec]) {
+    #[cfg(target_arch = "x86_64")]
+    if *PREFETCHW {
+        for rec in r.iter().step_by(2) {
+            // SAFETY: a prefetch reads nothing and cannot fault; the CPU has the
+            // instruction (CPUID, `PREFETCHW`).
+            unsafe {
+                std::arch::asm!("prefetchw [{0}]", in(reg) rec as *const Rec, options(nostack, preserves_flags, readonly));
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = r;
+}
+
+/// The CPU has PREFETCHW (CPUID 8000_0001h, ECX bit 8): records are 32 bytes, two a line.
+#[cfg(target_arch = "x86_64")]
+static PREFETCHW: std::sync::LazyLock<bool> = std::sync::LazyLock::new(|| {
+    let max = std::arch::x86_64::__cpuid(0x8000_0000).eax;
+    max >= 0x8000_0001 && std::arch::x86_64::__cpuid(0x8000_0001).ecx & (1 << 8) != 0
+});
 
 /// What a step needs besides the state and gravity: the law, the bottom wall's height, dt.
 #[derive(Clone, Copy)]
