@@ -35,12 +35,20 @@
 # - The contacts written at the end are YADE's own (geometry and forces from its
 #   InteractionLoop), evaluated once more at the final state without integrating.
 # ---------------------------------------------------------------------------------------
+import atexit
 import csv
 import json
 import math
 import os
+import shutil
 import sys
 import time
+
+# YADE makes a folder /tmp/yade-XXXXXX for every run and leaves it behind in batch mode (one
+# per run: hundreds after a test suite or a bench). This run's own is removed when the
+# script exits, by any path (an error's sys.exit included); status.json names it.
+YADE_TMP = os.path.dirname(O.tmpFilename())
+atexit.register(shutil.rmtree, YADE_TMP, ignore_errors=True)
 
 T_START = time.time()
 HERE = os.path.abspath(sys.argv[2]) if len(sys.argv) > 2 else os.path.dirname(os.path.abspath(sys.argv[0]))
@@ -441,6 +449,7 @@ status = {
     "criteria": det.criteria(),
     "wall_seconds": repr(time.time() - T_START),
     "notes": notes,
+    "yade_tmp_dir": YADE_TMP,
 }
 write_atomic("status.json", json.dumps(status, indent=1) + "\n")
 print("pilestress-yade: %s: %d steps, %s" % (SCENE, step, "static" if converged else "NOT CONVERGED"))

@@ -179,6 +179,21 @@ fn native_leapfrog_matches_pinned_yade_results() {
     }
 }
 
+/// YADE leaves a folder /tmp/yade-XXXXXX behind after every batch run; the driver removes
+/// its own when it exits and names it in status.json: that folder must be gone.
+fn assert_no_yade_folder_left(status: &Path) {
+    let text = std::fs::read_to_string(status).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let dir = v["yade_tmp_dir"]
+        .as_str()
+        .expect("status.json names yade_tmp_dir");
+    assert!(dir.contains("yade-"), "{dir}");
+    assert!(
+        !Path::new(dir).exists(),
+        "YADE's folder {dir} was left behind"
+    );
+}
+
 #[test]
 fn yade_runs_agree_with_native_leapfrog() {
     let Some(bin) = yade_binary() else { return };
@@ -187,13 +202,17 @@ fn yade_runs_agree_with_native_leapfrog() {
     for case in PINNED.iter().filter(|c| c.name != "bumpy60_L1_20_smallg") {
         let name = case.name;
         let (sc, origin) = scene(name);
+        // The work folder is kept, so that status.json says which folder YADE made.
+        let work = tempfile::tempdir().unwrap();
         let opts = PeerOptions {
             binary: Some(bin.clone()),
             time_limit: Duration::from_secs(900),
             scene_file: origin.clone(),
+            work_dir: Some(work.path().to_path_buf()),
             ..PeerOptions::default()
         };
         let y = yade::Yade.run(&sc, &opts).unwrap();
+        assert_no_yade_folder_left(&work.path().join("out/status.json"));
         let nat = native(&sc);
         assert_agree(&nat, &y, case, &format!("{name}: native leapfrog vs yade"));
         // YADE's contact forces are the pilestress law at YADE's own overlaps, and its
@@ -287,7 +306,8 @@ fn native_collision_e() -> f64 {
 const YADE_COLLISION_E: f64 = 0.19619883973485053;
 
 fn collision_script() -> &'static str {
-    r#"k = 6.67e6 * 1e-5; mu = 1.67e3 * 1e-5; m = 1e-5; d = 1.5e-3; v0 = 0.1
+    r#"import atexit, os, shutil; atexit.register(shutil.rmtree, os.path.dirname(O.tmpFilename()), ignore_errors=True)
+k = 6.67e6 * 1e-5; mu = 1.67e3 * 1e-5; m = 1e-5; d = 1.5e-3; v0 = 0.1
 mat = O.materials.append(LudingMat(k1=k, kp=k * (1 + 1e-6), kc=0.0, ks=k, PhiF=1.0, G0=mu, frictionAngle=0.0, density=1.0))
 for x, v in ((0.0, 0.5 * v0), (d + 1e-9, -0.5 * v0)):
     b = sphere((x, 0, 0), 0.5 * d, material=mat)
