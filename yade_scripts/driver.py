@@ -46,13 +46,18 @@ import time
 
 # YADE makes a folder /tmp/yade-XXXXXX for every run and leaves it behind in batch mode (one
 # per run: hundreds after a test suite or a bench). This run's own is removed when the
-# script exits, by any path (an error's sys.exit included); status.json names it.
+# script exits, by any path (an error's sys.exit included); status.json names it, and so
+# does OUTDIR/yade_tmp_dir from the start, for pilestress to remove it after a run it had
+# to kill (at its time limit), which never reaches the exit.
 YADE_TMP = os.path.dirname(O.tmpFilename())
 atexit.register(shutil.rmtree, YADE_TMP, ignore_errors=True)
 
 T_START = time.time()
 HERE = os.path.abspath(sys.argv[2]) if len(sys.argv) > 2 else os.path.dirname(os.path.abspath(sys.argv[0]))
 OUT = os.path.abspath(sys.argv[1]) if len(sys.argv) > 1 else os.path.join(HERE, "yade_out")
+os.makedirs(OUT, exist_ok=True)
+with open(os.path.join(OUT, "yade_tmp_dir"), "w") as f:
+    f.write(YADE_TMP + "\n")
 
 
 def fail(message, code=3):

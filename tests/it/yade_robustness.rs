@@ -144,6 +144,31 @@ fn a_hang_is_killed_at_the_time_limit() {
     assert!(tail.contains("step 1000"), "{tail}");
 }
 
+/// A run killed at its time limit never reaches the driver's cleanup at exit: pilestress
+/// removes the folder YADE made for it (the driver names it in out/yade_tmp_dir at once).
+#[test]
+fn a_killed_run_leaves_no_yade_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let made = dir.path().join("made");
+    let body = format!(
+        "T=$(mktemp -d /tmp/yade-XXXXXX)\nmkdir -p \"$4\"\necho \"$T\" > \"$4/yade_tmp_dir\"\necho \"$T\" > {}\nsleep 300 &\nwait",
+        made.display()
+    );
+    let bin = fake(dir.path(), &body);
+    let (msg, _) = engine_error(run(&bin, Duration::from_millis(1500)));
+    assert!(
+        msg.contains("did not finish within the time limit"),
+        "{msg}"
+    );
+    let t = std::fs::read_to_string(&made).unwrap();
+    assert!(t.trim().starts_with("/tmp/yade-"), "{t}");
+    assert!(
+        !Path::new(t.trim()).exists(),
+        "{} was left behind",
+        t.trim()
+    );
+}
+
 #[test]
 fn exit_zero_without_outputs_is_an_error() {
     let dir = tempfile::tempdir().unwrap();
