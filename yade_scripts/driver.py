@@ -46,9 +46,9 @@ import time
 
 # YADE makes a folder /tmp/yade-XXXXXX for every run and leaves it behind in batch mode (one
 # per run: hundreds after a test suite or a bench). This run's own is removed when the
-# script exits, by any path (an error's sys.exit included); status.json names it, and so
-# does OUTDIR/yade_tmp_dir from the start, for pilestress to remove it after a run it had
-# to kill (at its time limit), which never reaches the exit.
+# script exits, by any path (an error's sys.exit included); OUTDIR/yade_tmp_dir names it
+# from the start, for pilestress to remove it after a run it had to kill (at its time
+# limit), which never reaches the exit.
 YADE_TMP = os.path.dirname(O.tmpFilename())
 atexit.register(shutil.rmtree, YADE_TMP, ignore_errors=True)
 
@@ -454,7 +454,6 @@ status = {
     "criteria": det.criteria(),
     "wall_seconds": repr(time.time() - T_START),
     "notes": notes,
-    "yade_tmp_dir": YADE_TMP,
 }
 write_atomic("status.json", json.dumps(status, indent=1) + "\n")
 print("pilestress-yade: %s: %d steps, %s" % (SCENE, step, "static" if converged else "NOT CONVERGED"))

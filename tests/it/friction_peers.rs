@@ -521,8 +521,7 @@ const YADE_BAND: (f64, f64) = (1.79e-4 / 3.0, 1.79e-4 * 3.0);
 fn yade_impact(bin: &Path, sc: &Scene, vt: f64, vn: f64) -> [f64; 3] {
     let deck = pilestress::engines::yade::deck(sc).expect("yade deck");
     let params = &deck.iter().find(|(n, _)| *n == "params.py").unwrap().1;
-    // YADE's own /tmp/yade-XXXXXX folder of this run goes when it exits.
-    let mut s = String::from("import atexit, math, os, shutil\natexit.register(shutil.rmtree, os.path.dirname(O.tmpFilename()), ignore_errors=True)\n");
+    let mut s = crate::common::YADE_CLEANUP.to_string() + "import math\n";
     s += &lines(
         params,
         &["K = ", "MU_F = ", "KT = ", "INERTIA_F = ", "DT = "],

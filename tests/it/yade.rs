@@ -180,14 +180,11 @@ fn native_leapfrog_matches_pinned_yade_results() {
 }
 
 /// YADE leaves a folder /tmp/yade-XXXXXX behind after every batch run; the driver removes
-/// its own when it exits and names it in status.json: that folder must be gone.
-fn assert_no_yade_folder_left(status: &Path) {
-    let text = std::fs::read_to_string(status).unwrap();
-    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let dir = v["yade_tmp_dir"]
-        .as_str()
-        .expect("status.json names yade_tmp_dir");
-    assert!(dir.contains("yade-"), "{dir}");
+/// its own when it exits and names it in out/yade_tmp_dir: that folder must be gone.
+fn assert_no_yade_folder_left(named_in: &Path) {
+    let text = std::fs::read_to_string(named_in).unwrap();
+    let dir = text.trim();
+    assert!(dir.starts_with("/tmp/yade-"), "{dir}");
     assert!(
         !Path::new(dir).exists(),
         "YADE's folder {dir} was left behind"
@@ -202,7 +199,7 @@ fn yade_runs_agree_with_native_leapfrog() {
     for case in PINNED.iter().filter(|c| c.name != "bumpy60_L1_20_smallg") {
         let name = case.name;
         let (sc, origin) = scene(name);
-        // The work folder is kept, so that status.json says which folder YADE made.
+        // The work folder is kept, so that out/yade_tmp_dir says which folder YADE made.
         let work = tempfile::tempdir().unwrap();
         let opts = PeerOptions {
             binary: Some(bin.clone()),
@@ -212,7 +209,7 @@ fn yade_runs_agree_with_native_leapfrog() {
             ..PeerOptions::default()
         };
         let y = yade::Yade.run(&sc, &opts).unwrap();
-        assert_no_yade_folder_left(&work.path().join("out/status.json"));
+        assert_no_yade_folder_left(&work.path().join("out/yade_tmp_dir"));
         let nat = native(&sc);
         assert_agree(&nat, &y, case, &format!("{name}: native leapfrog vs yade"));
         // YADE's contact forces are the pilestress law at YADE's own overlaps, and its
@@ -305,9 +302,9 @@ fn native_collision_e() -> f64 {
 /// YADE's value, measured with the script in `collision_script` on Debian's YADE 2023.02a.
 const YADE_COLLISION_E: f64 = 0.19619883973485053;
 
-fn collision_script() -> &'static str {
-    r#"import atexit, os, shutil; atexit.register(shutil.rmtree, os.path.dirname(O.tmpFilename()), ignore_errors=True)
-k = 6.67e6 * 1e-5; mu = 1.67e3 * 1e-5; m = 1e-5; d = 1.5e-3; v0 = 0.1
+fn collision_script() -> String {
+    crate::common::YADE_CLEANUP.to_string()
+        + r#"k = 6.67e6 * 1e-5; mu = 1.67e3 * 1e-5; m = 1e-5; d = 1.5e-3; v0 = 0.1
 mat = O.materials.append(LudingMat(k1=k, kp=k * (1 + 1e-6), kc=0.0, ks=k, PhiF=1.0, G0=mu, frictionAngle=0.0, density=1.0))
 for x, v in ((0.0, 0.5 * v0), (d + 1e-9, -0.5 * v0)):
     b = sphere((x, 0, 0), 0.5 * d, material=mat)

@@ -222,11 +222,18 @@ fn pair_step<L: NormalLaw>(
     ([fx, fz, ti, -fx, -fz, tj], o.xi, o.slid)
 }
 
-/// Pass 1 on the pairs `from..`, one at a time.
-fn scalar_pass<L: NormalLaw>(a: Pairs, law: &L, k: Consts, from: usize) {
+/// Checks the lengths every pass relies on (the indices are below the record count: `pass1`
+/// asserts that the list was prepared for these particles); returns the pair count m.
+fn check(a: &Pairs) -> usize {
     let m = a.pi.len();
     assert!(a.pj.len() == m && a.reach.len() == m && a.xi.len() == m && a.slid.len() == m);
     assert!(a.shares.0.iter().all(|c| c.len() == m + 1));
+    m
+}
+
+/// Pass 1 on the pairs `from..`, one at a time.
+fn scalar_pass<L: NormalLaw>(a: Pairs, law: &L, k: Consts, from: usize) {
+    let m = check(&a);
     for q in from..m {
         let (i, j) = (a.pi[q] as usize, a.pj[q] as usize);
         let (s, xi, slid) = pair_step(law, k, &a.rec[i], &a.rec[j], a.reach[q], a.xi[q]);

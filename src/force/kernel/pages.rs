@@ -34,14 +34,13 @@ impl SlabStore {
     fn layout(&self) -> (usize, usize) {
         let addr = self.buf.as_ptr() as usize;
         let off = F64S + (PAGE - addr % PAGE) % PAGE / 8;
-        (off, self.len.next_multiple_of(8).max(8))
+        (off, stride(self.len))
     }
 
     /// Copies the particles `lo..hi` of `p` in.
     pub fn load(&mut self, p: &Particles, lo: usize, hi: usize) {
         (self.lo, self.len) = (lo, hi - lo);
-        let stride = self.len.next_multiple_of(8).max(8);
-        self.buf.resize(6 * stride + 3 * F64S, 0.0);
+        self.buf.resize(6 * stride(self.len) + 3 * F64S, 0.0);
         let (off, stride) = self.layout();
         let from = [&p.x, &p.z, &p.vx, &p.vz, &p.fx, &p.fz];
         for (dst, src) in self.buf[off..].chunks_exact_mut(stride).zip(from) {
@@ -74,6 +73,11 @@ impl SlabStore {
     pub fn memory_bytes(&self) -> usize {
         8 * self.buf.capacity()
     }
+}
+
+/// The distance between the arrays of a slab of `len` particles: whole 64-byte lines.
+fn stride(len: usize) -> usize {
+    len.next_multiple_of(8).max(8)
 }
 
 /// The particle records, with a chosen record (the second thread's first) starting a page

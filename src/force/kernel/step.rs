@@ -457,11 +457,8 @@ impl PairLoop {
                 || drift::<false>(&mut s0, r0, c, reference, kick),
                 || drift::<false>(&mut s1, r1, c, reference, kick),
             );
-            if m1 > m0 {
-                m1
-            } else {
-                m0
-            }
+            // Neither is NaN (`drift`'s maxima start at 0 and ignore NaN).
+            m0.max(m1)
         } else {
             let mut slab = slab;
             drift::<false>(&mut slab, rec, c, reference, kick)
@@ -571,11 +568,8 @@ impl PairLoop {
             if next.is_some() {
                 std::mem::swap(&mut self.rec, &mut self.next);
             }
-            if m1 > m0 {
-                m1
-            } else {
-                m0
-            }
+            // Neither is NaN (`drift`'s maxima start at 0 and ignore NaN).
+            m0.max(m1)
         } else {
             let (mut slab, c) = parts(p);
             finish(&mut slab, self.rec.get(), c, pf, (0, m));

@@ -14,6 +14,11 @@ pub fn required(what: &str) -> bool {
     })
 }
 
+/// The first line of a YADE script written by a test: YADE makes a folder /tmp/yade-XXXXXX
+/// for every batch run and leaves it behind; this removes the run's own when it exits (as
+/// the driver does, `yade_scripts/driver.py`).
+pub const YADE_CLEANUP: &str = "import atexit, os, shutil; atexit.register(shutil.rmtree, os.path.dirname(O.tmpFilename()), ignore_errors=True)\n";
+
 use pilestress::io::ResultSet;
 use pilestress::observe::{contact_key, profile};
 use pilestress::scene::Scene;

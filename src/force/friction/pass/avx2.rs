@@ -1,8 +1,8 @@
 //! Pass 1 on AVX2, four pairs per iteration (`wide::step` on the lanes); the remainder goes
 //! through the scalar step.
 
-use super::wide::{block, check, four};
-use super::{scalar_pass, Consts, Pairs};
+use super::wide::{block, four};
+use super::{check, scalar_pass, Consts, Pairs};
 use crate::model::law::lanes::F64x4;
 use crate::model::law::NormalLaw;
 use std::arch::x86_64::*;

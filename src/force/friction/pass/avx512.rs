@@ -3,8 +3,8 @@
 //! divider alone (measured: ×1.1 on the whole frictional step). The remainder goes through
 //! the scalar step.
 
-use super::wide::{block, check, four};
-use super::{scalar_pass, Consts, Pairs};
+use super::wide::{block, four};
+use super::{check, scalar_pass, Consts, Pairs};
 use crate::model::law::lanes::F64x8;
 use crate::model::law::NormalLaw;
 use std::arch::x86_64::*;

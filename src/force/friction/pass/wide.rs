@@ -154,15 +154,6 @@ pub(super) unsafe fn four(rec: *const f64, ix: &[u32], q: usize, off: usize) -> 
     }
 }
 
-/// Checks the lengths `pass` relies on (the indices are below the record count: `pass1`
-/// asserts that the list was prepared for these particles); returns the pair count m.
-pub(super) fn check(a: &Pairs) -> usize {
-    let m = a.pi.len();
-    assert!(a.pj.len() == m && a.reach.len() == m && a.xi.len() == m && a.slid.len() == m);
-    assert!(a.shares.0.iter().all(|c| c.len() == m + 1));
-    m
-}
-
 /// Pass 1 on the pairs q..q + LANES from their loaded lanes `d` = [dx, dz, dvx, dvz] of
 /// record_j − record_i and [r_i, r_j, ω_i, ω_j]: `step` and its stores.
 ///
