@@ -5,7 +5,8 @@
 //! SIGINT, SIGTERM and SIGHUP. On a signal it kills every registered child process tree
 //! (`ChildGuard`, registered by `engines::process`), then every other descendant of
 //! pilestress (mpirun ranks and `setsid` grandchildren that left their group), reaps them,
-//! removes every registered temporary path (`TempGuard`), says on one stderr line what it
+//! runs every registered clean-up (`register_cleanup`: what a killed child leaves outside its
+//! work folder), removes every registered temporary path (`TempGuard`), says on one stderr line what it
 //! killed and removed, and exits 130 (SIGINT), 143 (SIGTERM) or 129 (SIGHUP).
 //!
 //! A result directory being written is never half-replaced: atomic writes rename only at
@@ -22,12 +23,20 @@ struct Registry {
     children: Vec<(u64, u32)>,
     /// Temporary paths to remove on an interrupt, by guard id.
     temps: Vec<(u64, PathBuf)>,
+    /// Clean-ups of what a killed child leaves outside its work folder (YADE's own folder
+    /// in /tmp), run after the children are killed and before the paths are removed (they
+    /// may read what the child wrote in its work folder), by guard id.
+    cleanups: Vec<(u64, Cleanup)>,
 }
+
+/// A clean-up run by the signal thread; returns the path it removed, if any.
+type Cleanup = Box<dyn Fn() -> Option<PathBuf> + Send>;
 
 static REGISTRY: Mutex<Registry> = Mutex::new(Registry {
     next: 0,
     children: Vec::new(),
     temps: Vec::new(),
+    cleanups: Vec::new(),
 });
 /// Set (under the registry lock) when a signal is being handled.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
@@ -48,7 +57,9 @@ pub struct TempGuard {
 
 impl Drop for TempGuard {
     fn drop(&mut self) {
-        registry().temps.retain(|(id, _)| *id != self.id);
+        let mut r = registry();
+        r.temps.retain(|(id, _)| *id != self.id);
+        r.cleanups.retain(|(id, _)| *id != self.id);
     }
 }
 
@@ -80,6 +91,18 @@ pub fn register_temp(path: &Path) -> TempGuard {
     r.next += 1;
     let id = r.next;
     r.temps.push((id, path.to_path_buf()));
+    TempGuard { id }
+}
+
+/// Register a clean-up to run if pilestress is interrupted while the guard lives: after the
+/// children are killed (so it sees what they left) and before the temporary paths are
+/// removed. `f` returns the path it removed, if any (named in the message). Dropping the guard
+/// only unregisters it. `f` must not touch this registry.
+pub fn register_cleanup(f: impl Fn() -> Option<PathBuf> + Send + 'static) -> TempGuard {
+    let mut r = registry();
+    r.next += 1;
+    let id = r.next;
+    r.cleanups.push((id, Box::new(f)));
     TempGuard { id }
 }
 
@@ -196,7 +219,12 @@ fn handle(sig: i32) -> ! {
         }
     }
     crate::engines::process::reap_all();
-    let mut removed = Vec::new();
+    let mut removed: Vec<String> = r
+        .cleanups
+        .iter()
+        .filter_map(|(_, f)| f())
+        .map(|p| p.display().to_string())
+        .collect();
     for (_, p) in &r.temps {
         let gone = if p.is_dir() {
             std::fs::remove_dir_all(p).is_ok()

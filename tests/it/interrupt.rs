@@ -75,8 +75,26 @@ impl Setup {
         )
     }
 
+    /// Like YADE in batch mode, it also makes its own folder `/tmp/yade-XXXXXX` (never
+    /// removed by YADE), named in `out/yade_tmp_dir` as the driver does and in
+    /// `pids/yadetmp.PID` for the test.
     fn fake_yade(&self) -> PathBuf {
-        self.fake("yade", "--version", "echo 'Yade version: fake'", HANG)
+        let body = format!(
+            "T=$(mktemp -d /tmp/yade-XXXXXX)\nmkdir -p \"$4\"\necho \"$T\" > \"$4/yade_tmp_dir\"\necho \"$T\" > \"$PIDS/yadetmp.$$\"\n{HANG}"
+        );
+        self.fake("yade", "--version", "echo 'Yade version: fake'", &body)
+    }
+
+    /// The folders the fake YADEs made in /tmp.
+    fn yade_folders(&self) -> Vec<PathBuf> {
+        let mut v = Vec::new();
+        for e in std::fs::read_dir(&self.pids).unwrap().flatten() {
+            if e.file_name().to_string_lossy().starts_with("yadetmp.") {
+                let t = std::fs::read_to_string(e.path()).unwrap();
+                v.push(PathBuf::from(t.trim()));
+            }
+        }
+        v
     }
 
     /// A previous output directory of `kind` (result, report, figures) at `work/name`,
@@ -239,6 +257,15 @@ fn interrupt_and_check(
     s.wait_ready(&mut child);
     let pids = s.recorded();
     assert!(pids.len() >= 3, "recorded pids: {pids:?}");
+    let yade_folders = s.yade_folders();
+    assert_eq!(yade_folders.is_empty(), !args.contains(&"yade"));
+    for f in &yade_folders {
+        assert!(
+            f.is_dir(),
+            "the fake YADE's folder {} is missing",
+            f.display()
+        );
+    }
     // SAFETY: sending a signal to the child we started.
     unsafe {
         libc::kill(child.id() as i32, sig);
@@ -262,6 +289,11 @@ fn interrupt_and_check(
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .collect();
     assert!(left.is_empty(), "left in TMPDIR: {left:?}\n{err}");
+    // YADE's own folder in /tmp, outside pilestress's work folder, is removed too.
+    for f in &yade_folders {
+        assert!(!f.exists(), "{} was left behind\n{err}", f.display());
+        assert!(err.contains(&f.display().to_string()), "{err}");
+    }
     let mut names: Vec<String> = std::fs::read_dir(&prev_dir)
         .unwrap()
         .flatten()

@@ -239,20 +239,17 @@ impl Engine for Yade {
 
 /// Remove YADE's own folder of the run (`/tmp/yade-XXXXXX`, named by the driver in
 /// `out/yade_tmp_dir` as it starts) if it is still there: the driver removes it at exit, but a
-/// run killed at its time limit never gets there. Only a folder of that name directly in
-/// /tmp is ever removed.
-fn remove_yade_tmp(out: &Path) {
-    let Ok(text) = std::fs::read_to_string(out.join("yade_tmp_dir")) else {
-        return;
-    };
+/// run killed at its time limit or by an interrupt never gets there. Only a folder of that name directly in
+/// /tmp is ever removed. Returns it if it was removed here.
+fn remove_yade_tmp(out: &Path) -> Option<PathBuf> {
+    let text = std::fs::read_to_string(out.join("yade_tmp_dir")).ok()?;
     let dir = Path::new(text.trim());
     let named = dir
         .file_name()
         .and_then(|n| n.to_str())
         .is_some_and(|n| n.starts_with("yade-"));
-    if named && dir.parent() == Some(Path::new("/tmp")) && dir.is_dir() {
-        let _ = std::fs::remove_dir_all(dir);
-    }
+    let ours = named && dir.parent() == Some(Path::new("/tmp")) && dir.is_dir();
+    (ours && std::fs::remove_dir_all(dir).is_ok()).then(|| dir.to_path_buf())
 }
 
 /// Export the deck into the work folder and run the driver on it (`yade -n -x driver.py
@@ -278,8 +275,13 @@ fn run_script(
     let read_log = || std::fs::read_to_string(&log_path).unwrap_or_default();
     let what = bin.display().to_string();
     let tail = || tail_lines(&filter_banner(&read_log()), TAIL);
+    // Killed by an interrupt, YADE never reaches the driver's clean-up either.
+    let _cleanup = crate::interrupt::register_cleanup({
+        let out = out.clone();
+        move || remove_yade_tmp(&out)
+    });
     let outcome = work.run(cmd, (limit, LOG, &what), BINARY.engine, tail);
-    remove_yade_tmp(&out);
+    let _ = remove_yade_tmp(&out);
     let outcome = outcome?;
     let log = read_log();
     // A temporary work folder is gone when the error is read: name no path in it.
