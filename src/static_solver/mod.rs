@@ -35,7 +35,10 @@ use crate::run::RunOptions;
 use crate::scene::build::{self, InitialState};
 use crate::scene::Scene;
 use continuation::{leave_saddle, relax, Dir, STALL};
-use spectrum::{factor_shifted, negative_direction, saddle, smallest_eigenvalue, NEGATIVE};
+use spectrum::{
+    factor_shifted, negative_direction, saddle, smallest_eigenvalue, smallest_eigenvalue_aside,
+    NEGATIVE,
+};
 use std::time::Instant;
 use system::{Eval, System};
 
@@ -60,6 +63,8 @@ const LANCZOS_STEPS: usize = 40;
 /// 40-step runs took ~3.5 s of its 23. Only the report reads these values (the path does
 /// not depend on them); Lanczos approaches λ_min from above, so fewer steps could only
 /// overstate it (measured on that pile: all seven equal the 40-step ones to four digits).
+/// They now run beside the next stage (`smallest_eigenvalue_aside`); on one core they
+/// would still cost their time.
 const STAGE_LANCZOS_LARGE: usize = 20;
 
 /// Counters of the whole path.
@@ -292,6 +297,7 @@ fn ramp(
     let mut step = g / scene.protocol.static_stages as f64;
     let mut solve: Option<Solve> = None;
     let mut converged = true;
+    let mut pending = Vec::new();
     while g_done < g {
         if stats.legacy && stats.newton > LEGACY_BUDGET {
             converged = false;
@@ -326,24 +332,30 @@ fn ramp(
         stats.stages += 1;
         report::record_changes(sys, prev_set, stats, &format!("g={g_try:.4e}"));
         // λ_min of every equilibrium on the path: it falls towards zero as g nears a
-        // buckling point of the branch.
+        // buckling point of the branch. Only the report reads it (the path does not depend
+        // on it), so its Lanczos runs beside the next stage.
         if !last {
             let steps = if stats.large {
                 STAGE_LANCZOS_LARGE
             } else {
                 LANCZOS_STEPS
             };
-            let lam = smallest_eigenvalue(sys, steps) / k;
-            stats.first_lambda.get_or_insert(lam);
-            if let Some(last) = stats.per_stage.last_mut() {
-                last.push_str(&format!(" λmin {lam:.3e} k"));
-            }
-            if stats.path_min.is_none_or(|(l, _)| lam < l) {
-                stats.path_min = Some((lam, g_try));
-            }
+            let at = stats.per_stage.len().checked_sub(1);
+            pending.push((at, g_try, smallest_eigenvalue_aside(sys, steps)));
         }
         g_done = g_try;
         solve = Some(s);
+    }
+    for (at, g_at, job) in pending {
+        // A panic there is a bug here: re-raised, as if it had happened on this thread.
+        let lam = job.join().unwrap_or_else(|p| std::panic::resume_unwind(p)) / k;
+        stats.first_lambda.get_or_insert(lam);
+        if let Some(s) = at.and_then(|i| stats.per_stage.get_mut(i)) {
+            s.push_str(&format!(" λmin {lam:.3e} k"));
+        }
+        if stats.path_min.is_none_or(|(l, _)| lam < l) {
+            stats.path_min = Some((lam, g_at));
+        }
     }
     (converged, solve, step)
 }

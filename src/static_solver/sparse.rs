@@ -19,6 +19,7 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side, Spec};
+use std::sync::Arc;
 
 /// From this order on the factorisation is supernodal (dense blocks, SIMD) whatever faer's
 /// flop-per-entry rule would pick. Measured on the polydisperse 30° L1 = 97 pile (3434
@@ -120,7 +121,8 @@ impl SymMatrix {
 /// and symbolic factorisation are kept until `reset` (a new pattern).
 #[derive(Default)]
 pub struct Factor {
-    symbolic: Option<SymbolicCholesky<usize>>,
+    /// Shared with the snapshots (`snapshot`): it never changes once computed.
+    symbolic: Option<Arc<SymbolicCholesky<usize>>>,
     l_vals: Vec<f64>,
     shifted: Vec<f64>,
     /// Factorisations (numeric; `failed` of them not positive definite) and orderings
@@ -131,6 +133,17 @@ pub struct Factor {
 }
 
 impl Factor {
+    /// A copy of the last factorisation that can solve on another thread (the symbolic part
+    /// shared, the numeric one copied): λ_min of a stage's equilibrium is computed beside
+    /// the next stage's Newton iterates. The counters start at zero.
+    pub fn snapshot(&self) -> Factor {
+        Factor {
+            symbolic: self.symbolic.clone(),
+            l_vals: self.l_vals.clone(),
+            ..Factor::default()
+        }
+    }
+
     /// Forget the symbolic factorisation (the pattern changed).
     pub fn reset(&mut self) {
         self.symbolic = None;
@@ -160,7 +173,7 @@ impl Factor {
             );
             let Ok(sym) = sym else { return false };
             self.l_vals = vec![0.0; sym.len_val()];
-            self.symbolic = Some(sym);
+            self.symbolic = Some(Arc::new(sym));
             self.symbolic_count += 1;
         }
         let Some(sym) = self.symbolic.as_ref() else {

@@ -13,6 +13,18 @@ pub(super) fn smallest_eigenvalue(sys: &mut System, steps: usize) -> f64 {
     eigen::smallest(&sys.l, shift, steps).0
 }
 
+/// As `smallest_eigenvalue`, on another thread: the factorisation is done here, the
+/// Lanczos solves (the bulk: 20 solves of 9 ms on the 30° L0 = 400 pile) on a copy of the
+/// factor there. The value is the same to the bit.
+pub(super) fn smallest_eigenvalue_aside(
+    sys: &mut System,
+    steps: usize,
+) -> std::thread::JoinHandle<f64> {
+    let (shift, _) = factor_shifted(sys);
+    let factor = sys.l.snapshot();
+    std::thread::spawn(move || eigen::smallest(&factor, shift, steps).0)
+}
+
 /// Factor the assembled stiffness, shifting it until it is positive definite. Returns the
 /// shift (0 when the stiffness itself is positive definite) and whether it was needed.
 pub(super) fn factor_shifted(sys: &mut System) -> (f64, bool) {
