@@ -32,9 +32,11 @@ pub struct Scene {
     pub neighbor: Neighbor,
     #[serde(default)]
     pub compare: CompareMeta,
-    /// Solid friction; absent (mu = 0) for the paper's frictionless piles, and then not
-    /// written back, so that their outputs keep their bytes.
-    #[serde(default, skip_serializing_if = "Friction::is_off")]
+    /// Solid friction; absent for the paper's frictionless piles, and then not written
+    /// back, so that their outputs keep their bytes. Written whenever any of its keys is
+    /// not the default (mu = 0 with a sphere's inertia too: the scene must read back as
+    /// itself).
+    #[serde(default, skip_serializing_if = "Friction::is_default")]
     pub friction: Friction,
     /// Where the scene came from (a file path, or what stands for one), for messages.
     #[serde(skip)]
@@ -216,6 +218,10 @@ impl Default for Friction {
 }
 
 impl Friction {
+    /// Every key at its default (nothing to write back).
+    pub fn is_default(&self) -> bool {
+        *self == Friction::default()
+    }
     /// No friction: the frictionless kernel, no rotation, no tangential state.
     pub fn is_off(&self) -> bool {
         self.mu == 0.0

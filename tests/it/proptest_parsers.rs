@@ -314,6 +314,27 @@ fn scene_parser_arbitrary_text() {
     );
 }
 
+/// Found by the test below: a frictional scene whose mu is set to 0 but keeps a sphere's
+/// inertia was written back without its `[friction]` table and read back as a disc.
+#[test]
+fn a_scene_with_mu_0_and_sphere_inertia_reads_back_as_itself() {
+    let text =
+        std::fs::read_to_string(root().join("reference/scenes/fric_bumpy30_L1_19_mu_0_5.toml"))
+            .unwrap();
+    assert!(
+        text.contains("sphere"),
+        "the scene no longer has a sphere's inertia"
+    );
+    check_scene(&text, &["friction.mu=0".to_string()]);
+    check_scene(
+        &text,
+        &[
+            "friction.mu=0".to_string(),
+            "friction.kt=1000.0".to_string(),
+        ],
+    );
+}
+
 #[test]
 fn scene_parser_mutated_reference_scenes_and_overrides() {
     let t0 = std::time::Instant::now();
