@@ -63,7 +63,9 @@ pub struct RunArgs {
     /// pile of 4096 listed pairs or more (about 1400 particles) is split between them; smaller
     /// piles, friction and the gear5 and leapfrog integrators run on one. Pays only on a quiet
     /// machine: the two threads step in lock-step, so beside other jobs (measured at nice 19)
-    /// a run took 7× longer; hence the default of one. The output is bit-identical for any count.
+    /// a run took 7× longer; hence the default of one. With `protocol.method = "static"` the
+    /// FIRE relaxations' force evaluations of 16384 pairs or more are split the same way. The
+    /// output is bit-identical for any count.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
     pub threads: u64,
     /// Write into an existing directory that is not pilestress's own output of this kind:

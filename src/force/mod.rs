@@ -8,7 +8,7 @@
 
 pub mod friction;
 mod kernel;
-mod team;
+pub(crate) mod team;
 
 use crate::integrate::rotation::Spin;
 use crate::model::{ContactLaw, ParticleInfo, Particles, Walls};

@@ -4,7 +4,8 @@
 //! thread pool that sleeps between jobs (rayon's `join` from outside the pool: measured 4×
 //! slower than one thread here) loses. The helper here spins on a generation counter, so a
 //! hand-off costs a cache-line transfer (~100 ns); between evaluations it keeps spinning,
-//! which is what `--threads 2` asks for on a 2-core machine. Only used when asked.
+//! which is what `--threads 2` asks for on a 2-core machine. Only used when asked: by the
+//! MD pair loop and by the static solver's FIRE gradient.
 //!
 //! A wait that spins longer than any phase of a step (~50 µs) parks the thread instead: on a
 //! machine busy with other jobs one of the two threads is often descheduled, and a partner
@@ -162,6 +163,23 @@ impl Team {
             !s.panicked.load(Ordering::Acquire),
             "the pair loop's helper thread panicked"
         );
+    }
+}
+
+impl Team {
+    /// Runs `a` here and `b` on the helper, and returns both results.
+    pub fn both<A, B: Send>(&self, a: impl FnOnce() -> A, b: impl FnOnce() -> B + Send) -> (A, B) {
+        let (mut b, mut rb, mut ra) = (Some(b), None, None);
+        self.run(|| ra = Some(a()), &mut || {
+            if let Some(b) = b.take() {
+                rb = Some(b());
+            }
+        });
+        match (ra, rb) {
+            (Some(a), Some(b)) => (a, b),
+            // `run` returns only after both jobs ran (a panic in either is re-raised there).
+            _ => unreachable!("the team ran both jobs"),
+        }
     }
 }
 

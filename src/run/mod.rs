@@ -19,7 +19,8 @@ pub struct RunOptions {
     /// Instruction set of the pair kernel (None: the fastest this CPU has). Results are
     /// bit-identical either way; the choice exists to show that, and for benchmarks.
     pub isa: Option<crate::force::Isa>,
-    /// Threads of the MD pair loop (0 or 1: one). Results are bit-identical for any count.
+    /// Threads of the MD pair loop and of the static solver's FIRE gradient (0 or 1: one).
+    /// Results are bit-identical for any count.
     pub threads: usize,
 }
 

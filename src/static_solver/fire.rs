@@ -50,6 +50,13 @@ impl Fire {
     /// Relax at gravity g from the current positions until the residual (in m_i g) is
     /// below `tol`, or `max_iter` force evaluations.
     pub fn run(&mut self, sys: &mut System, g: f64, tol: f64, max_iter: usize) -> FireResult {
+        sys.team_up();
+        let r = self.run_with(sys, g, tol, max_iter);
+        sys.team_down();
+        r
+    }
+
+    fn run_with(&mut self, sys: &mut System, g: f64, tol: f64, max_iter: usize) -> FireResult {
         let mut grad = Vec::with_capacity(sys.ndof);
         let mut step = vec![0.0; sys.ndof];
         let mut residual = sys.gradient_into(g, &mut grad);

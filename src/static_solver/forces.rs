@@ -8,6 +8,7 @@
 //! pair in list order as before, so the bits do not change. A pair not in contact gives −0.0,
 //! which leaves the gradient's sums unchanged (they start at +0.0 and so are never −0.0).
 
+use crate::force::team::Team;
 use crate::model::law::{reff, ContactLaw, NormalLaw, Visit};
 use crate::model::Particles;
 use crate::neighbor::NeighborList;
@@ -28,8 +29,15 @@ pub(super) struct PairForces {
 
 impl PairForces {
     /// The force of every pair of `nl` (built for `p`) at rest, into `fv`, then the padding
-    /// slot.
-    pub fn compute(&mut self, p: &Particles, nl: &NeighborList, law: &ContactLaw) {
+    /// slot. With a `team` and a split (`split_of`), the two parts of the list on two
+    /// threads: each pair's slot gets the same operations, so the same bits.
+    pub fn compute(
+        &mut self,
+        p: &Particles,
+        nl: &NeighborList,
+        law: &ContactLaw,
+        team: Option<(&Team, usize)>,
+    ) {
         let n = p.len();
         // A list built for n particles holds only indices below n (the lanes' loads
         // rely on it).
@@ -46,14 +54,39 @@ impl PairForces {
         let m = pi.len();
         self.fv.resize(m + 1, [0.0; 2]);
         assert!(pj.len() == m);
-        law.visit(Pass {
-            rec: &self.rec,
-            pi,
-            pj,
-            fv: &mut self.fv[..m],
-        });
+        let split = team.map_or(m, |t| t.1.min(m));
+        let rec = &self.rec;
+        let (fa, fb) = self.fv[..m].split_at_mut(split);
+        let (pa, pb) = (pi.split_at(split), pj.split_at(split));
+        let first = Pass {
+            rec,
+            pi: pa.0,
+            pj: pb.0,
+            fv: fa,
+        };
+        match team {
+            Some((team, _)) if split < m => {
+                let second = Pass {
+                    rec,
+                    pi: pa.1,
+                    pj: pb.1,
+                    fv: fb,
+                };
+                team.both(|| law.visit(first), || law.visit(second));
+            }
+            _ => law.visit(first),
+        }
         self.fv[m] = [-0.0; 2];
     }
+}
+
+/// Pairs from which FIRE's gradient runs on two threads when asked (`System::threads`).
+pub(super) const PAR_PAIRS: usize = 16_384;
+
+/// Where the list of `m` pairs is split for two threads: half-way, at a multiple of the
+/// lane width (the parts' lanes are then the whole list's).
+pub(super) fn split_of(m: usize) -> usize {
+    (m / 2) & !7
 }
 
 struct Pass<'a> {

@@ -14,6 +14,7 @@
 
 use super::forces::PairForces;
 use super::sparse::{Factor, SymMatrix};
+use crate::force::team::Team;
 use crate::model::{ContactLaw, ParticleInfo, Particles, Walls};
 use crate::neighbor::NeighborList;
 
@@ -61,6 +62,10 @@ pub struct System {
     pub evaluations: u64,
     /// Shift that made the last indefinite stiffness positive definite (N/m).
     pub last_shift: f64,
+    /// Threads of FIRE's gradient (`gradient_into`; 1: serial). The bits do not depend on it.
+    pub threads: usize,
+    /// The second thread of `gradient_into`, between `team_up` and `team_down`.
+    team: Option<Team>,
     /// Assemblies of `a` so far, and the assembly `l` holds the unshifted factor of (so
     /// that the same stiffness is never factored twice).
     pub a_version: u64,
@@ -139,6 +144,8 @@ impl System {
             l: Factor::default(),
             evaluations: 0,
             last_shift: 0.0,
+            threads: 1,
+            team: None,
             a_version: 0,
             l_version: u64::MAX,
             forces: PairForces::default(),
@@ -389,6 +396,20 @@ impl System {
         }
     }
 
+    /// Start the second thread of `gradient_into` when `threads` > 1 (for one FIRE run).
+    pub fn team_up(&mut self) {
+        if self.threads > 1 && self.team.is_none() {
+            self.team = Some(Team::new());
+        }
+    }
+
+    /// End it: it waits by spinning, and between FIRE runs (Newton's factorisations, the
+    /// stage's λ_min beside them) a spinning thread took the core another one needed
+    /// (measured: 2 threads no faster than 1 on the 30° L0 = 400 pile until it was ended).
+    pub fn team_down(&mut self) {
+        self.team = None;
+    }
+
     /// Largest |net force| on a mobile particle over its weight, from the gradient.
     fn residual_of(&self, grad: &[f64], g: f64) -> f64 {
         let mut residual: f64 = 0.0;
@@ -419,14 +440,45 @@ impl System {
         let law = self.law;
         // Every degree of freedom is assigned below: no zeroing (see `PairForces::compute`).
         grad.resize(self.ndof, 0.0);
-        let nl = &self.nl;
-        self.forces.compute(&self.p, nl, &law);
+        let big = self.nl.pi().len() >= super::forces::PAR_PAIRS;
+        let team = self.team.as_ref().filter(|_| big);
+        let split = super::forces::split_of(self.nl.pi().len());
+        self.forces
+            .compute(&self.p, &self.nl, &law, team.map(|t| (t, split)));
+        let (first, n) = (self.p.first_mobile, self.p.len());
+        let out = DofWriter(grad.as_mut_ptr(), grad.len());
+        // Two threads: the particles split in two index ranges, where the pairs were (the
+        // list is in order of first particle), so that each thread reads mostly the forces
+        // it computed. Each particle's sum is the same either way and a maximum is exact, so
+        // the bits do not depend on the split.
+        let mid = self
+            .nl
+            .pi()
+            .get(split)
+            .map_or(n, |&i| i as usize)
+            .clamp(first, n);
+        match team {
+            Some(team) => {
+                let (ra, rb) = team.both(
+                    || self.gather(first..mid, &out, g),
+                    || self.gather(mid..n, &out, g),
+                );
+                ra.max(rb)
+            }
+            None => self.gather(first..n, &out, g),
+        }
+    }
+
+    /// The gradient of particles `range` from the pair forces into `out`, and their largest
+    /// residual.
+    fn gather(&self, range: std::ops::Range<usize>, out: &DofWriter, g: f64) -> f64 {
+        let law = self.law;
         let fv = &self.forces.fv;
-        let ((ins, wi), (outs, wo)) = (nl.in_slots(), nl.out_slots());
+        let ((ins, wi), (outs, wo)) = (self.nl.in_slots(), self.nl.out_slots());
         // Four running maxima, one per i mod 4: a max is exact and ignores NaN in any
         // order, so this is `residual_of`'s value without its chain of dependent maxsd.
         let mut residual = [0.0f64; 4];
-        for i in self.p.first_mobile..self.p.len() {
+        for i in range {
             let (mut gx, mut gz) = (0.0, 0.0 + self.p.mass[i] * g);
             for &q in &ins[i * wi..(i + 1) * wi] {
                 gx -= fv[q as usize][0];
@@ -444,12 +496,12 @@ impl System {
                 }
             }
             let rx = if self.dof_x[i] != NONE {
-                grad[self.dof_x[i]] = gx;
+                out.set(self.dof_x[i], gx);
                 gx
             } else {
                 0.0
             };
-            grad[self.dof_z[i]] = gz;
+            out.set(self.dof_z[i], gz);
             let w = self.p.mass[i] * g;
             residual[i % 4] = residual[i % 4].max((rx * rx + gz * gz).sqrt() / w);
         }
@@ -495,6 +547,24 @@ impl System {
         }
         out.sort_unstable();
         out
+    }
+}
+
+/// The gradient being written by `gather` on one or two threads. Each degree of freedom
+/// belongs to one particle (`dof_x`, `dof_z` are one-to-one) and the threads' particle
+/// ranges are disjoint, so no element is written twice; the numbering is by x, not by
+/// particle index, so the ranges cannot be split slices.
+struct DofWriter(*mut f64, usize);
+
+// SAFETY: the writes through it are to distinct elements (see above), within its length.
+unsafe impl Sync for DofWriter {}
+
+impl DofWriter {
+    #[inline]
+    fn set(&self, d: usize, v: f64) {
+        assert!(d < self.1, "degree of freedom {d} outside the gradient");
+        // SAFETY: d is in bounds (checked) and written by one thread only (see the type).
+        unsafe { *self.0.add(d) = v }
     }
 }
 

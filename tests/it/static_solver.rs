@@ -397,3 +397,41 @@ fn shifted_path_hands_over_at_the_first_stage_it_cannot_solve() {
         .iter()
         .any(|n| n.contains("did not converge within its budget")));
 }
+
+/// FIRE's gradient on two threads (`--threads 2` with the static method) gives the bits of
+/// one: the pairs are split at a lane boundary, the particles where the pairs are, each
+/// particle's sum is the same and a maximum is exact. 300 FIRE steps from the unloaded
+/// 6767-particle pile (past the 16 384-pair threshold of the split), compared bit for bit.
+#[test]
+fn fire_on_two_threads_gives_the_bits_of_one() {
+    let text = "[pile]\nslope = 30\nl0 = 200\nbase = \"bumpy\"\n[protocol]\ng = 0.5\n";
+    let scene = pilestress::scene::Scene::from_toml_str(text, "unit", &[]).unwrap();
+    let start = pilestress::static_solver::system_of(&scene).unwrap().p.z;
+    let run = |threads: usize| {
+        let mut sys = pilestress::static_solver::system_of(&scene).unwrap();
+        sys.threads = threads;
+        let r = pilestress::static_solver::fire::relax(&mut sys, 0.5, 0.0, 300);
+        let mut grad = Vec::new();
+        let residual = sys.gradient_into(0.5, &mut grad);
+        assert!(sys.nl.pi().len() >= 16_384, "{} pairs", sys.nl.pi().len());
+        assert_eq!(r.iterations, 300);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        (
+            bits(&sys.p.x),
+            bits(&sys.p.z),
+            bits(&grad),
+            residual.to_bits(),
+        )
+    };
+    let one = run(1);
+    let two = run(2);
+    assert!(one == two, "two threads changed FIRE's bits");
+    // The pile moved (the comparison is not of two unmoved states).
+    let moved = one
+        .1
+        .iter()
+        .zip(&start)
+        .filter(|(a, b)| **a != b.to_bits())
+        .count();
+    assert!(moved > 6000, "only {moved} particles moved");
+}

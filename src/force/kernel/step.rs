@@ -375,21 +375,6 @@ impl Visit for Finish<'_, '_, '_> {
     }
 }
 
-/// Runs `a` here and `b` on the team's helper, and returns both results.
-fn both<A, B: Send>(team: &Team, a: impl FnOnce() -> A, b: impl FnOnce() -> B + Send) -> (A, B) {
-    let (mut b, mut rb, mut ra) = (Some(b), None, None);
-    team.run(|| ra = Some(a()), &mut || {
-        if let Some(b) = b.take() {
-            rb = Some(b());
-        }
-    });
-    match (ra, rb) {
-        (Some(a), Some(b)) => (a, b),
-        // `run` returns only after both jobs ran (a panic in either is re-raised there).
-        _ => unreachable!("the team ran both jobs"),
-    }
-}
-
 impl PairLoop {
     /// `gs.len()` velocity-Verlet steps of a frictionless pile, step s at gravity `gs[s]`
     /// (each `Integrator::step` of `Verlet` with `PileField::compute_forces`, the same bits):
@@ -452,8 +437,7 @@ impl PairLoop {
             let (mut s0, mut s1) = slab.split(cut);
             let (r0, r1) = rec.split_at_mut(cut);
             let team = self.team.get_or_insert_with(Team::new);
-            let (m0, m1) = both(
-                team,
+            let (m0, m1) = team.both(
                 || drift::<false>(&mut s0, r0, c, reference, kick),
                 || drift::<false>(&mut s1, r1, c, reference, kick),
             );
@@ -552,8 +536,7 @@ impl PairLoop {
             let [w0, w1] = &mut self.work;
             let (mut s0, mut s1) = (slab(w0), slab(w1));
             let team = self.team.get_or_insert_with(Team::new);
-            let (m0, m1) = both(
-                team,
+            let (m0, m1) = team.both(
                 || {
                     own_for_writing(&r0[halo.0..]);
                     finish(&mut s0, rec, c, pf, (0, split.0));
