@@ -16,25 +16,32 @@ use std::sync::OnceLock;
 type Written = (String, ResultSet, PathBuf);
 
 /// The native small-g 60° pile (particle contacts only) and LAMMPS's pinned flat 30° pile
-/// (bottom and side wall contacts), each written as a result directory.
-fn results() -> &'static Vec<Written> {
-    static R: OnceLock<(tempfile::TempDir, Vec<Written>)> = OnceLock::new();
-    &R.get_or_init(|| {
-        let tmp = tempfile::tempdir().unwrap();
+/// (bottom and side wall contacts), computed once and written as result directories into a
+/// temporary folder of the caller's, removed when it is dropped (a folder held by a static
+/// is never removed: every test run left one in /tmp).
+fn results() -> (tempfile::TempDir, Vec<Written>) {
+    static R: OnceLock<Vec<(String, ResultSet)>> = OnceLock::new();
+    let sets = R.get_or_init(|| {
         let native = common::run("bumpy60_L1_20_smallg", &[]);
         let pinned = ResultSet::read(
             &PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("reference/lammps/fig2b_flat30_L0_22"),
         )
         .unwrap();
-        let mut v = Vec::new();
-        for (name, r) in [("native smallg", native), ("lammps pinned flat30", pinned)] {
+        vec![
+            ("native smallg".to_string(), native),
+            ("lammps pinned flat30".to_string(), pinned),
+        ]
+    });
+    let tmp = tempfile::tempdir().unwrap();
+    let written = sets
+        .iter()
+        .map(|(name, r)| {
             let dir = tmp.path().join(name.replace(' ', "_"));
             r.write(&dir).unwrap();
-            v.push((name.to_string(), r, dir));
-        }
-        (tmp, v)
-    })
-    .1
+            (name.clone(), r.clone(), dir)
+        })
+        .collect();
+    (tmp, written)
 }
 
 use crate::common::required;
@@ -129,7 +136,8 @@ print("JSON" + json.dumps(out))
 /// ParaView reads both .vtp files: counts, positions and values against the CSV files.
 #[test]
 fn paraview_reads_particles_and_contacts_vtp() {
-    for (name, r, dir) in results() {
+    let (_tmp, written) = results();
+    for (name, r, dir) in &written {
         let (pv, cv) = (dir.join("particles.vtp"), dir.join("contacts.vtp"));
         let Some(v) = client("paraview", "pvpython", &[], PARAVIEW, &[&pv, &cv]) else {
             return;
@@ -238,7 +246,8 @@ print("JSON" + json.dumps(out))
 /// OVITO reads particles.xyz: count, positions, radius, a stress column, the box.
 #[test]
 fn ovito_reads_particles_xyz() {
-    for (name, r, dir) in results() {
+    let (_tmp, written) = results();
+    for (name, r, dir) in &written {
         let f = dir.join("particles.xyz");
         let Some(v) = client("ovito", "python3", &[], OVITO, &[&f]) else {
             return;
@@ -289,7 +298,8 @@ fn ovito_reads_particles_xyz() {
 /// result read back from its directory writes them again byte for byte.
 #[test]
 fn formats_are_deterministic() {
-    for (name, r, dir) in results() {
+    let (_tmp, written) = results();
+    for (name, r, dir) in &written {
         let back = ResultSet::read(dir).unwrap();
         for f in ["particles.xyz", "particles.vtp", "contacts.vtp"] {
             let on_disk = std::fs::read(dir.join(f)).unwrap();
