@@ -132,6 +132,8 @@ pub fn read_result(dir: &Path) -> Result<ResultSet> {
         path: std::env::temp_dir(),
         source: e,
     })?;
+    // Removed if pilestress is interrupted meanwhile, like every other temporary folder.
+    let _guard = crate::interrupt::register_temp(tmp.path());
     let prefix = format!("{key}/");
     for (f, text) in FILES {
         if let Some(name) = f.strip_prefix(&prefix).filter(|n| !n.contains('/')) {
