@@ -19,19 +19,26 @@ use std::thread::{JoinHandle, Thread};
 /// The job as the helper sees it: a type-erased `&mut (dyn FnMut() + Send)`, valid until `done`
 /// reaches its generation (`run` does not return before).
 struct Shared {
-    generation: AtomicU64,
+    /// With `stop` and `helper_parked` on a line of their own: the helper spins reading it,
+    /// so each store of the caller's to this line is a transfer; the job goes on another.
+    generation: Line<Watched>,
     /// On a cache line of its own: the helper writes it while the caller spins on it, and
     /// the caller writes `generation` while the helper spins on that.
     done: Line<AtomicU64>,
-    job: AtomicUsize,
-    job_meta: AtomicUsize,
-    stop: AtomicBool,
+    /// The job's two words, written before the generation (one line, not watched).
+    job: Line<[AtomicUsize; 2]>,
     panicked: AtomicBool,
-    /// The helper is parked (or about to be) waiting for a generation.
-    helper_parked: AtomicBool,
     /// The caller of `run` is parked (or about to be) waiting for `done`, and its thread.
     caller_parked: AtomicBool,
     caller: Mutex<Option<Thread>>,
+}
+
+/// What the helper watches.
+struct Watched {
+    generation: AtomicU64,
+    stop: AtomicBool,
+    /// The helper is parked (or about to be) waiting for a generation.
+    helper_parked: AtomicBool,
 }
 
 /// A value alone on its (pair of) cache line(s).
@@ -61,13 +68,14 @@ impl std::fmt::Debug for Team {
 impl Team {
     pub fn new() -> Team {
         let shared = Arc::new(Shared {
-            generation: AtomicU64::new(0),
+            generation: Line(Watched {
+                generation: AtomicU64::new(0),
+                stop: AtomicBool::new(false),
+                helper_parked: AtomicBool::new(false),
+            }),
             done: Line(AtomicU64::new(0)),
-            job: AtomicUsize::new(0),
-            job_meta: AtomicUsize::new(0),
-            stop: AtomicBool::new(false),
+            job: Line([AtomicUsize::new(0), AtomicUsize::new(0)]),
             panicked: AtomicBool::new(false),
-            helper_parked: AtomicBool::new(false),
             caller_parked: AtomicBool::new(false),
             caller: Mutex::new(None),
         });
@@ -75,9 +83,9 @@ impl Team {
         let handle = std::thread::spawn(move || {
             let (mut seen, mut spins) = (0u64, 0u32);
             loop {
-                let g = s.generation.load(Ordering::SeqCst);
+                let g = s.generation.0.generation.load(Ordering::SeqCst);
                 if g == seen {
-                    if s.stop.load(Ordering::SeqCst) {
+                    if s.generation.0.stop.load(Ordering::SeqCst) {
                         return;
                     }
                     spins += 1;
@@ -86,20 +94,20 @@ impl Team {
                     } else {
                         // Announce, then look again: `run` stores the generation before it
                         // reads the flag (both SeqCst), so one of the two sees the other.
-                        s.helper_parked.store(true, Ordering::SeqCst);
-                        if s.generation.load(Ordering::SeqCst) == seen
-                            && !s.stop.load(Ordering::SeqCst)
+                        s.generation.0.helper_parked.store(true, Ordering::SeqCst);
+                        if s.generation.0.generation.load(Ordering::SeqCst) == seen
+                            && !s.generation.0.stop.load(Ordering::SeqCst)
                         {
                             std::thread::park();
                         }
-                        s.helper_parked.store(false, Ordering::SeqCst);
+                        s.generation.0.helper_parked.store(false, Ordering::SeqCst);
                     }
                     continue;
                 }
                 (seen, spins) = (g, 0);
                 let parts = [
-                    s.job.load(Ordering::Acquire),
-                    s.job_meta.load(Ordering::Acquire),
+                    s.job.0[0].load(Ordering::Acquire),
+                    s.job.0[1].load(Ordering::Acquire),
                 ];
                 // SAFETY: `run` stored a live `&mut (dyn FnMut() + Send)` for generation g, and
                 // nothing else touches it until `done == g`; a fat pointer is two words.
@@ -127,11 +135,11 @@ impl Team {
         // SAFETY: a fat reference is two words; the helper reads it back only for this
         // generation, and this function waits for it to finish before `b` can go away.
         let parts: [usize; 2] = unsafe { std::mem::transmute(b) };
-        s.job.store(parts[0], Ordering::Release);
-        s.job_meta.store(parts[1], Ordering::Release);
-        let g = s.generation.load(Ordering::Relaxed) + 1;
-        s.generation.store(g, Ordering::SeqCst);
-        if s.helper_parked.load(Ordering::SeqCst) {
+        s.job.0[0].store(parts[0], Ordering::Release);
+        s.job.0[1].store(parts[1], Ordering::Release);
+        let g = s.generation.0.generation.load(Ordering::Relaxed) + 1;
+        s.generation.0.generation.store(g, Ordering::SeqCst);
+        if s.generation.0.helper_parked.load(Ordering::SeqCst) {
             if let Some(h) = &self.handle {
                 h.thread().unpark();
             }
@@ -185,7 +193,7 @@ impl Team {
 
 impl Drop for Team {
     fn drop(&mut self) {
-        self.shared.stop.store(true, Ordering::SeqCst);
+        self.shared.generation.0.stop.store(true, Ordering::SeqCst);
         if let Some(h) = self.handle.take() {
             h.thread().unpark();
             let _ = h.join();
