@@ -396,9 +396,11 @@ impl System {
         }
     }
 
-    /// Start the second thread of `gradient_into` when `threads` > 1 (for one FIRE run).
+    /// Start the second thread of `gradient_into` when `threads` > 1 and the list is big
+    /// enough to be split (for one FIRE run; a small pile's would only spin).
     pub fn team_up(&mut self) {
-        if self.threads > 1 && self.team.is_none() {
+        let big = self.nl.pi().len() >= super::forces::PAR_PAIRS;
+        if self.threads > 1 && big && self.team.is_none() {
             self.team = Some(Team::new());
         }
     }
@@ -440,25 +442,22 @@ impl System {
         let law = self.law;
         // Every degree of freedom is assigned below: no zeroing (see `PairForces::compute`).
         grad.resize(self.ndof, 0.0);
-        let big = self.nl.pi().len() >= super::forces::PAR_PAIRS;
-        let team = self.team.as_ref().filter(|_| big);
-        let split = super::forces::split_of(self.nl.pi().len());
+        // A list rebuilt smaller during the FIRE run goes back to one thread.
+        let m = self.nl.pi().len();
+        let team = self.team.as_ref().filter(|_| m >= super::forces::PAR_PAIRS);
+        let split = super::forces::split_of(m);
         self.forces
             .compute(&self.p, &self.nl, &law, team.map(|t| (t, split)));
         let (first, n) = (self.p.first_mobile, self.p.len());
         let out = DofWriter(grad.as_mut_ptr(), grad.len());
-        // Two threads: the particles split in two index ranges, where the pairs were (the
-        // list is in order of first particle), so that each thread reads mostly the forces
-        // it computed. Each particle's sum is the same either way and a maximum is exact, so
-        // the bits do not depend on the split.
-        let mid = self
-            .nl
-            .pi()
-            .get(split)
-            .map_or(n, |&i| i as usize)
-            .clamp(first, n);
         match team {
             Some(team) => {
+                // The particles split in two index ranges where the pairs were (the list is
+                // in order of first particle), so that each thread reads mostly the forces it
+                // computed. Each particle's sum is the same either way and a maximum is
+                // exact, so the bits do not depend on the split.
+                let mid = self.nl.pi()[split] as usize;
+                let mid = mid.clamp(first, n);
                 let (ra, rb) = team.both(
                     || self.gather(first..mid, &out, g),
                     || self.gather(mid..n, &out, g),
