@@ -19,9 +19,10 @@ use std::thread::{JoinHandle, Thread};
 /// The job as the helper sees it: a type-erased `&mut (dyn FnMut() + Send)`, valid until `done`
 /// reaches its generation (`run` does not return before).
 struct Shared {
-    /// With `stop` and `helper_parked` on a line of their own: the helper spins reading it,
-    /// so each store of the caller's to this line is a transfer; the job goes on another.
-    generation: Line<Watched>,
+    /// The generation, with `stop` and `helper_parked`, on a line of their own: the helper
+    /// spins reading it, so each store of the caller's to it is a transfer; the job goes on
+    /// another line.
+    watched: Line<Watched>,
     /// On a cache line of its own: the helper writes it while the caller spins on it, and
     /// the caller writes `generation` while the helper spins on that.
     done: Line<AtomicU64>,
@@ -68,7 +69,7 @@ impl std::fmt::Debug for Team {
 impl Team {
     pub fn new() -> Team {
         let shared = Arc::new(Shared {
-            generation: Line(Watched {
+            watched: Line(Watched {
                 generation: AtomicU64::new(0),
                 stop: AtomicBool::new(false),
                 helper_parked: AtomicBool::new(false),
@@ -83,9 +84,9 @@ impl Team {
         let handle = std::thread::spawn(move || {
             let (mut seen, mut spins) = (0u64, 0u32);
             loop {
-                let g = s.generation.0.generation.load(Ordering::SeqCst);
+                let g = s.watched.0.generation.load(Ordering::SeqCst);
                 if g == seen {
-                    if s.generation.0.stop.load(Ordering::SeqCst) {
+                    if s.watched.0.stop.load(Ordering::SeqCst) {
                         return;
                     }
                     spins += 1;
@@ -94,13 +95,13 @@ impl Team {
                     } else {
                         // Announce, then look again: `run` stores the generation before it
                         // reads the flag (both SeqCst), so one of the two sees the other.
-                        s.generation.0.helper_parked.store(true, Ordering::SeqCst);
-                        if s.generation.0.generation.load(Ordering::SeqCst) == seen
-                            && !s.generation.0.stop.load(Ordering::SeqCst)
+                        s.watched.0.helper_parked.store(true, Ordering::SeqCst);
+                        if s.watched.0.generation.load(Ordering::SeqCst) == seen
+                            && !s.watched.0.stop.load(Ordering::SeqCst)
                         {
                             std::thread::park();
                         }
-                        s.generation.0.helper_parked.store(false, Ordering::SeqCst);
+                        s.watched.0.helper_parked.store(false, Ordering::SeqCst);
                     }
                     continue;
                 }
@@ -137,9 +138,9 @@ impl Team {
         let parts: [usize; 2] = unsafe { std::mem::transmute(b) };
         s.job.0[0].store(parts[0], Ordering::Release);
         s.job.0[1].store(parts[1], Ordering::Release);
-        let g = s.generation.0.generation.load(Ordering::Relaxed) + 1;
-        s.generation.0.generation.store(g, Ordering::SeqCst);
-        if s.generation.0.helper_parked.load(Ordering::SeqCst) {
+        let g = s.watched.0.generation.load(Ordering::Relaxed) + 1;
+        s.watched.0.generation.store(g, Ordering::SeqCst);
+        if s.watched.0.helper_parked.load(Ordering::SeqCst) {
             if let Some(h) = &self.handle {
                 h.thread().unpark();
             }
@@ -172,9 +173,7 @@ impl Team {
             "the pair loop's helper thread panicked"
         );
     }
-}
 
-impl Team {
     /// Runs `a` here and `b` on the helper, and returns both results.
     pub fn both<A, B: Send>(&self, a: impl FnOnce() -> A, b: impl FnOnce() -> B + Send) -> (A, B) {
         let (mut b, mut rb, mut ra) = (Some(b), None, None);
@@ -193,7 +192,7 @@ impl Team {
 
 impl Drop for Team {
     fn drop(&mut self) {
-        self.shared.generation.0.stop.store(true, Ordering::SeqCst);
+        self.shared.watched.0.stop.store(true, Ordering::SeqCst);
         if let Some(h) = self.handle.take() {
             h.thread().unpark();
             let _ = h.join();
