@@ -60,7 +60,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub isa: Option<crate::force::Isa>,
     /// Threads of one MD run (at most 2 are used). The velocity-Verlet step of a frictionless
-    /// pile of 4096 listed pairs or more (about 1400 particles) is split between them; smaller
+    /// pile of 1024 listed pairs or more (about 350 particles) is split between them; smaller
     /// piles, friction and the gear5 and leapfrog integrators run on one. Pays only on a quiet
     /// machine: the two threads step in lock-step, so beside other jobs (measured at nice 19)
     /// a run took 7× longer; hence the default of one. With `protocol.method = "static"` the

@@ -86,6 +86,8 @@ pub struct PairLoop {
     threads: usize,
     /// The second thread, started at the first step that uses it.
     team: Option<super::team::Team>,
+    /// The two threads' step barrier inside a segment of fused steps (`step::segment`).
+    exchange: super::team::Exchange,
     /// The fused step's particle split: particles `..cut` (and the pairs whose first particle
     /// is among them) belong to the calling thread, the rest to the helper; `usize::MAX`:
     /// serial. Chosen after each neighbour-list build (`cut_for`: that build count and n).
@@ -120,6 +122,7 @@ impl Default for PairLoop {
             isa: Isa::detect(),
             threads: 1,
             team: None,
+            exchange: Default::default(),
             cut: usize::MAX,
             cut_for: None,
             split: (0, 0),
@@ -141,6 +144,7 @@ impl Clone for PairLoop {
             isa: self.isa,
             threads: self.threads,
             team: None,
+            exchange: Default::default(),
             cut: self.cut,
             cut_for: self.cut_for,
             split: self.split,
@@ -203,7 +207,7 @@ impl PairLoop {
         law.visit(Pass1 {
             isa: self.isa,
             a: &Inputs {
-                rec: self.rec.get(),
+                rec: self.rec.get().into(),
                 pi: nl.pi(),
                 pj: nl.pj(),
                 reach: nl.reach(),
@@ -251,10 +255,65 @@ impl PairLoop {
     }
 }
 
+/// The particle records pass 1 reads: a pointer and a length rather than a slice, because
+/// on two threads one thread reads its own particles' records of a buffer while the other
+/// writes its particles' part of the same buffer (`step::Run::steps`), and a slice would
+/// claim the whole as unchanging.
+#[derive(Clone, Copy)]
+struct RecView<'a> {
+    ptr: *const Rec,
+    len: usize,
+    _records: std::marker::PhantomData<&'a [Rec]>,
+}
+
+// SAFETY: a view is a shared borrow of records (as `&[Rec]`, which is Send and Sync); what
+// may be read through it while another thread writes is the creator's promise (`raw`).
+unsafe impl Send for RecView<'_> {}
+unsafe impl Sync for RecView<'_> {}
+
+impl<'a> From<&'a [Rec]> for RecView<'a> {
+    fn from(r: &'a [Rec]) -> Self {
+        RecView {
+            ptr: r.as_ptr(),
+            len: r.len(),
+            _records: std::marker::PhantomData,
+        }
+    }
+}
+
+impl RecView<'_> {
+    /// The `len` records at `ptr`.
+    ///
+    /// # Safety
+    /// They stay allocated while the view lives, and no record read through it is written
+    /// while it lives.
+    unsafe fn raw(ptr: *const Rec, len: usize) -> Self {
+        RecView {
+            ptr,
+            len,
+            _records: std::marker::PhantomData,
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.len
+    }
+
+    fn as_ptr(&self) -> *const Rec {
+        self.ptr
+    }
+
+    fn get(&self, i: usize) -> &Rec {
+        assert!(i < self.len, "record {i} of {}", self.len);
+        // SAFETY: in bounds (asserted); not written meanwhile (`raw`'s promise).
+        unsafe { &*self.ptr.add(i) }
+    }
+}
+
 /// What pass 1 reads.
 #[derive(Clone, Copy)]
 struct Inputs<'a> {
-    rec: &'a [Rec],
+    rec: RecView<'a>,
     pi: &'a [u32],
     pj: &'a [u32],
     /// r_i + r_j of each pair.
@@ -335,7 +394,13 @@ fn pair_force<L: NormalLaw>(ri: &Rec, rj: &Rec, reach: f64, reff: f64, law: &L) 
 fn scalar_pass<L: NormalLaw>(a: &Inputs, law: &L, from: usize, pf: &mut [[f64; 2]]) {
     let pairs = a.pi.iter().zip(a.pj).zip(a.reach).zip(a.reff);
     for (out, (((&i, &j), &reach), &reff)) in pf.iter_mut().zip(pairs).skip(from) {
-        let (fx, fz) = pair_force(&a.rec[i as usize], &a.rec[j as usize], reach, reff, law);
+        let (fx, fz) = pair_force(
+            a.rec.get(i as usize),
+            a.rec.get(j as usize),
+            reach,
+            reff,
+            law,
+        );
         *out = [fx, fz];
     }
 }

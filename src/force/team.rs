@@ -199,3 +199,62 @@ impl Drop for Team {
         }
     }
 }
+
+/// The step barrier of two threads running one loop of steps (the fused MD step's
+/// segments between list builds): each publishes, per step, its step number and one value
+/// on a line of its own and waits for the other's. Against a `Team::run` hand-off per step
+/// (the job's words, the generation, the captures, the result and `done`: four to five
+/// transfers between the cores one after the other, ~1 500 + ~2 000 cycles a step measured
+/// on the 1717-particle pile) the two threads here wait for one transfer each, at the same
+/// time, and can do work between publishing and waiting. The release store of the step
+/// number also publishes everything its thread wrote before it (the step's particle
+/// records) to the other thread's acquire load.
+#[derive(Debug, Default)]
+pub struct Exchange {
+    slots: [Slot; 2],
+}
+
+/// One thread's line: its last step and its value of the last two steps (by parity: the
+/// other thread may read step t's while this one already published t + 1, never later).
+#[derive(Debug, Default)]
+#[repr(align(128))]
+struct Slot {
+    step: AtomicU64,
+    value: [AtomicU64; 2],
+}
+
+/// Spins of an exchange before it yields the core at each look: a step's imbalance is a few
+/// µs, so only a partner descheduled by a busy machine is waited for that long, and the
+/// yield lets it run.
+const EXCHANGE_SPINS: u32 = 1 << 14;
+
+impl Exchange {
+    /// The last step both threads published (they are equal between segments).
+    pub fn round(&self) -> u64 {
+        self.slots[0].step.load(Ordering::Acquire)
+    }
+
+    /// Publish `value` as thread `me`'s (0 or 1) of step `t` (one more than its last), and
+    /// with it everything this thread wrote before.
+    pub fn publish(&self, me: usize, t: u64, value: f64) {
+        let mine = &self.slots[me];
+        mine.value[(t & 1) as usize].store(value.to_bits(), Ordering::Relaxed);
+        mine.step.store(t, Ordering::Release);
+    }
+
+    /// The other thread's value of step `t` (this thread's own is published), once the
+    /// other one published it.
+    pub fn wait(&self, me: usize, t: u64) -> f64 {
+        let other = &self.slots[1 - me];
+        let mut spins = 0u32;
+        while other.step.load(Ordering::Acquire) < t {
+            if spins < EXCHANGE_SPINS {
+                spins += 1;
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
+        }
+        f64::from_bits(other.value[(t & 1) as usize].load(Ordering::Relaxed))
+    }
+}

@@ -111,7 +111,7 @@ fn every_instruction_set_gives_the_same_bits() {
 /// `--threads 2` splits the fused Verlet step between two threads by particle halves; each
 /// pair and each particle is still computed by one thread with the same operations, so the
 /// bits must not change, nor against `--isa scalar` on two threads (scalar pass 1 and drift).
-/// The 1717-particle pile lists about 5100 pairs, above the 4096 from which the step uses the
+/// The 1717-particle pile lists about 5100 pairs, above the 1024 from which the step uses the
 /// second thread (its wall time changes with `--threads`, so the split path runs), over
 /// 60 000 steps that rebuild the list many times (a new split at each); the clipped law and
 /// the flat base's wall force are covered by the second scene; the 30° L1 = 20 pile (~600

@@ -13,10 +13,14 @@
 //! its own, every pair its gather reads (the pairs along the boundary on both threads), so
 //! only the records of the boundary rows cross cores (the pile's particles are numbered row
 //! by row, so the two parts are horizontal slabs). In a batch of steps (`verlet_steps`) pass
-//! B of a step and pass A of the next are one pass, so a step has one hand-off, after it (the
-//! list's displacement check needs both halves); each thread's state is then on pages of its
-//! own (`pages`). Which thread computes a value never changes the value, so the bits do not
+//! B of a step and pass A of the next are one pass, and between two list builds both
+//! threads run the steps in a loop of their own (`segment`) that meets once a step, at an
+//! exchange of the largest displacements (the list's check needs both halves), each thread
+//! computing its interior pairs before it waits; each thread's state is on pages of its own
+//! (`pages`). Which thread computes a value never changes the value, so the bits do not
 //! depend on it.
+
+mod segment;
 
 use super::pages::SlabStore;
 use super::{gather, Inputs, PairLoop, Pass1, Rec, Rows, Store};
@@ -25,9 +29,13 @@ use crate::model::law::{ContactLaw, NormalLaw, Visit};
 use crate::model::Particles;
 use crate::neighbor::NeighborList;
 
-/// Below this many listed pairs the fused step stays on one thread: measured here, the
-/// 820-particle flat 60° pile (~2300 pairs) ran slower on two threads (README).
-pub(in crate::force) const PARALLEL_MIN_PAIRS: usize = 4096;
+/// Below this many listed pairs the fused step stays on one thread. Measured here with the
+/// threads meeting at one exchange a step (farm-bench medians of 8 pairs, two threads
+/// against one): 532 particles ×1.32, the 820-particle flat 60° pile (~2300 pairs) ×1.26,
+/// 1107 particles ×1.45; before, with a hand-off a step, the 820-particle pile ran slower
+/// on two threads and the threshold was 4096. The 231-particle pile (~600 pairs) stays
+/// serial (README).
+pub(in crate::force) const PARALLEL_MIN_PAIRS: usize = 1024;
 
 /// The state one thread writes: the particles `lo..lo + x.len()`.
 struct Slab<'a> {
@@ -380,7 +388,7 @@ impl PairLoop {
     /// (each `Integrator::step` of `Verlet` with `PileField::compute_forces`, the same bits):
     /// the list is prepared for `p` (it was, at the set-up evaluation, for this particle
     /// count). Pass B of a step and pass A of the next are one pass over the particles (and
-    /// one hand-off on two threads); the last step ends with a plain pass B, so `p` is the
+    /// one exchange on two threads); the last step ends with a plain pass B, so `p` is the
     /// state after the last step, as after as many single steps.
     pub fn verlet_steps(
         &mut self,
@@ -405,8 +413,8 @@ impl PairLoop {
         self.rec.place(n, self.cut);
         self.next.place(n, self.cut);
         let mut max2 = self.pass_a(p, nl, kick);
-        let mut m = 0;
-        for (s, &g) in gs.iter().enumerate() {
+        let (mut s, mut m) = (0, 0);
+        while s < gs.len() {
             // The radii do not change within the batch, so after its first step the list
             // is only rebuilt, and `p` only read, when a particle moved too far.
             if s == 0 || nl.beyond_skin(max2) {
@@ -418,8 +426,15 @@ impl PairLoop {
                 m = self.buffers(p, nl, k.law);
                 self.update_cut(nl, p, m);
             }
-            let next = (s + 1 < gs.len()).then_some(kick);
-            max2 = self.pass_1b(p, nl, k, g, m, next);
+            if self.cut < n {
+                let done;
+                (done, max2) = self.segment(p, nl, k, &gs[s..], m, kick);
+                s += done;
+            } else {
+                let next = (s + 1 < gs.len()).then_some(kick);
+                max2 = self.pass_1b(p, nl, k, gs[s], m, next);
+                s += 1;
+            }
         }
         if self.cut < n {
             self.work.iter().for_each(|w| w.store(p));
@@ -484,13 +499,9 @@ impl PairLoop {
         }
     }
 
-    /// Pass 1 and pass B of a step at gravity `g`, then, when `next` is given, pass A of the
-    /// next step in the same pass (its largest squared displacement is returned; 0 without).
-    /// Each thread computes every pair its rows read (the pairs of the boundary rows on
-    /// both, the same operations, so the same bits) into a buffer of its own, so no pair
-    /// force crosses cores and one hand-off remains. On two threads the state is in the
-    /// threads' own pages, and the next records go to a second buffer: the other thread may
-    /// still read this step's.
+    /// Pass 1 and pass B of a step at gravity `g` on one thread, then, when `next` is given,
+    /// pass A of the next step in the same pass (its largest squared displacement is
+    /// returned; 0 without).
     fn pass_1b(
         &mut self,
         p: &mut Particles,
@@ -500,63 +511,32 @@ impl PairLoop {
         m: usize,
         next: Option<Kick>,
     ) -> f64 {
-        let (n, cut, isa) = (p.len(), self.cut, self.isa);
-        let (pf, pf1) = (&mut self.pf[..], &mut self.pf1[..]);
-        let reference = nl.reference();
-        let a = Inputs {
-            rec: &[],
-            pi: nl.pi(),
-            pj: nl.pj(),
-            reach: nl.reach(),
-            reff: &self.reff,
-        };
-        let h = 0.5 * k.dt;
-        let finish = |s: &mut Slab, rec: &[Rec], c, pf: &mut [[f64; 2]], pairs| {
-            k.law.visit(Finish {
-                isa,
-                a: Inputs { rec, ..a },
-                pairs,
-                nl,
-                pf,
-                s,
-                c,
-                g,
-                wall: k.wall,
-                h: if next.is_some() { None } else { Some(h) },
-            })
-        };
-        let then = |s: &mut Slab, out: &mut [Rec], c| match next {
-            Some(kick) => drift::<true>(s, out, c, reference, kick),
+        let (mut slab, c) = parts(p);
+        k.law.visit(Finish {
+            isa: self.isa,
+            a: Inputs {
+                rec: self.rec.get().into(),
+                pi: nl.pi(),
+                pj: nl.pj(),
+                reach: nl.reach(),
+                reff: &self.reff,
+            },
+            pairs: (0, m),
+            nl,
+            pf: &mut self.pf[..],
+            s: &mut slab,
+            c,
+            g,
+            wall: k.wall,
+            h: if next.is_some() {
+                None
+            } else {
+                Some(0.5 * k.dt)
+            },
+        });
+        match next {
+            Some(kick) => drift::<true>(&mut slab, self.rec.get_mut(), c, nl.reference(), kick),
             None => 0.0,
-        };
-        if cut < n {
-            let (split, rec, c) = (self.split, self.rec.get(), shared(p));
-            let (r0, r1) = self.next.get_mut().split_at_mut(cut);
-            let halo = self.halo;
-            let [w0, w1] = &mut self.work;
-            let (mut s0, mut s1) = (slab(w0), slab(w1));
-            let team = self.team.get_or_insert_with(Team::new);
-            let (m0, m1) = team.both(
-                || {
-                    own_for_writing(&r0[halo.0..]);
-                    finish(&mut s0, rec, c, pf, (0, split.0));
-                    then(&mut s0, r0, c)
-                },
-                || {
-                    own_for_writing(&r1[..halo.1 - cut]);
-                    finish(&mut s1, rec, c, pf1, (split.1, m));
-                    then(&mut s1, r1, c)
-                },
-            );
-            if next.is_some() {
-                std::mem::swap(&mut self.rec, &mut self.next);
-            }
-            // Neither is NaN (`drift`'s maxima start at 0 and ignore NaN).
-            m0.max(m1)
-        } else {
-            let (mut slab, c) = parts(p);
-            finish(&mut slab, self.rec.get(), c, pf, (0, m));
-            then(&mut slab, self.rec.get_mut(), c)
         }
     }
 
