@@ -258,3 +258,51 @@ impl Exchange {
         f64::from_bits(other.value[(t & 1) as usize].load(Ordering::Relaxed))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each thread gets the other's value of the same step, never one a step old or new,
+    /// over many steps with work of different lengths between them (the parity slots), and
+    /// what a thread wrote before publishing is seen by the other after waiting (the
+    /// release/acquire pair that orders the particle records in the MD step).
+    #[test]
+    fn exchange_pairs_the_values_of_one_step_and_publishes_the_writes_before_it() {
+        let ex = Exchange::default();
+        let steps = 20_000u64;
+        let cells: [Vec<AtomicU64>; 2] =
+            std::array::from_fn(|_| (0..8).map(|_| AtomicU64::new(0)).collect());
+        // Read once, before either thread publishes (as `PairLoop::segment` does).
+        let base = ex.round();
+        let run = |me: usize| {
+            let (mut bad, mut sink) = (0usize, 0u64);
+            for t in 1..=steps {
+                // Uneven work, so that either thread is sometimes ahead.
+                for k in 0..(t * (me as u64 + 3)) % 97 {
+                    sink = sink.wrapping_add(k * t);
+                }
+                cells[me][(t % 8) as usize].store(t, Ordering::Relaxed);
+                let value = (1000 * me as u64 + t) as f64;
+                ex.publish(me, base + t, value);
+                let theirs = ex.wait(me, base + t);
+                // Counted, not asserted: a thread that panicked here would leave the other
+                // waiting for ever.
+                let stale = cells[1 - me][(t % 8) as usize].load(Ordering::Relaxed) < t;
+                bad += usize::from(theirs != (1000 * (1 - me) as u64 + t) as f64 || stale);
+            }
+            (bad, sink)
+        };
+        let (bad0, bad1) = std::thread::scope(|s| {
+            let other = s.spawn(|| run(1));
+            let mine = run(0);
+            (mine.0, other.join().unwrap().0)
+        });
+        assert_eq!(
+            (bad0, bad1),
+            (0, 0),
+            "steps with the wrong value or a stale write"
+        );
+        assert_eq!(ex.round(), steps);
+    }
+}
