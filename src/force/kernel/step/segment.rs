@@ -107,7 +107,9 @@ fn fetch_for_reading(r: &[Rec]) {
 /// The two record buffers of a segment, each `n` long: in step t of the segment both
 /// threads read buffer t % 2 whole and each writes its own particles' part of buffer
 /// (t + 1) % 2; the exchange after the step orders the writes before the other thread's
-/// reads in step t + 1.
+/// reads in step t + 1. A thread that published step t may already read its own records
+/// of buffer (t + 1) % 2 (its interior pairs of step t + 1) while the other one still
+/// writes its part: never the same records.
 #[derive(Clone, Copy)]
 struct Ring {
     bufs: [*mut Rec; 2],
@@ -115,7 +117,7 @@ struct Ring {
 }
 
 // SAFETY: the pointers are used only as `Ring`'s methods say: each thread writes records
-// only of its own range, and only of the buffer no thread reads in that step.
+// only of its own range, and only records the other thread does not read meanwhile.
 unsafe impl Send for Ring {}
 unsafe impl Sync for Ring {}
 
@@ -141,8 +143,9 @@ impl Ring {
     /// The records `r` of buffer `b`, to write.
     ///
     /// # Safety
-    /// `r` is within `0..n`, only this thread touches those records of buffer `b` while
-    /// the slice is alive, and no thread reads buffer `b` then.
+    /// `r` is within `0..n` and only this thread touches those records of buffer `b` while
+    /// the slice is alive (the other thread may read its own records of `b`, through a
+    /// view).
     #[allow(clippy::mut_from_ref)]
     unsafe fn write(&self, b: usize, r: std::ops::Range<usize>) -> &mut [Rec] {
         assert!(r.start <= r.end && r.end <= self.n);
