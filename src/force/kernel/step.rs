@@ -31,8 +31,8 @@ use crate::neighbor::NeighborList;
 
 /// Below this many listed pairs the fused step stays on one thread. Measured here with the
 /// threads meeting at one exchange a step (farm-bench medians of 8 pairs, two threads
-/// against one): 532 particles ×1.32, the 820-particle flat 60° pile (~2300 pairs) ×1.26,
-/// 1107 particles ×1.45; before, with a hand-off a step, the 820-particle pile ran slower
+/// against one): 532 particles ×1.29, the 820-particle flat 60° pile (~2300 pairs) ×1.53,
+/// 1107 particles ×1.48; before, with a hand-off a step, the 820-particle pile ran slower
 /// on two threads and the threshold was 4096. The 231-particle pile (~600 pairs) stays
 /// serial (README).
 pub(in crate::force) const PARALLEL_MIN_PAIRS: usize = 1024;
