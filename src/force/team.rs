@@ -221,6 +221,8 @@ pub struct Exchange {
 struct Slot {
     step: AtomicU64,
     value: [AtomicU64; 2],
+    /// This thread panicked: it will publish no more (the other one stops waiting).
+    gone: AtomicBool,
 }
 
 /// Spins of an exchange before it yields the core at each look: a step's imbalance is a few
@@ -243,11 +245,16 @@ impl Exchange {
     }
 
     /// The other thread's value of step `t` (this thread's own is published), once the
-    /// other one published it.
+    /// other one published it. Panics if the other thread panicked (`leave`) instead of
+    /// waiting for ever.
     pub fn wait(&self, me: usize, t: u64) -> f64 {
         let other = &self.slots[1 - me];
         let mut spins = 0u32;
         while other.step.load(Ordering::Acquire) < t {
+            assert!(
+                !other.gone.load(Ordering::Relaxed),
+                "the other thread of the step panicked"
+            );
             if spins < EXCHANGE_SPINS {
                 spins += 1;
                 std::hint::spin_loop();
@@ -256,6 +263,28 @@ impl Exchange {
             }
         }
         f64::from_bits(other.value[(t & 1) as usize].load(Ordering::Relaxed))
+    }
+
+    /// A guard for thread `me`'s loop: if the loop panics, the other thread's `wait` panics
+    /// too instead of waiting for a step that never comes (`Team::run` then re-raises it).
+    pub fn leave_on_panic(&self, me: usize) -> Leaving<'_> {
+        Leaving { exchange: self, me }
+    }
+}
+
+/// See `Exchange::leave_on_panic`.
+pub struct Leaving<'a> {
+    exchange: &'a Exchange,
+    me: usize,
+}
+
+impl Drop for Leaving<'_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.exchange.slots[self.me]
+                .gone
+                .store(true, Ordering::Relaxed);
+        }
     }
 }
 
@@ -304,5 +333,30 @@ mod tests {
             "steps with the wrong value or a stale write"
         );
         assert_eq!(ex.round(), steps);
+    }
+
+    /// A thread that panics in the loop makes the other one's wait panic, not hang.
+    #[test]
+    fn a_panic_on_one_side_ends_the_other_sides_wait() {
+        let ex = Exchange::default();
+        let outcome = std::thread::scope(|s| {
+            let other = s.spawn(|| {
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    let _guard = ex.leave_on_panic(1);
+                    ex.publish(1, 1, 1.0);
+                    panic!("a bug in the helper's step");
+                }))
+                .is_err()
+            });
+            let mine = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                let _guard = ex.leave_on_panic(0);
+                ex.publish(0, 1, 0.0);
+                assert_eq!(ex.wait(0, 1), 1.0);
+                ex.publish(0, 2, 0.0);
+                ex.wait(0, 2)
+            }));
+            (mine.is_err(), other.join().unwrap())
+        });
+        assert_eq!(outcome, (true, true));
     }
 }

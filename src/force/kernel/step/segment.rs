@@ -191,6 +191,7 @@ impl Run<'_> {
     /// cores, ~400 cycles here, and the two threads' imbalance) overlaps work; the boundary
     /// pairs, the gather and the drift follow.
     fn steps(&self, lane: &Lane, s: &mut Slab, pf: &mut [[f64; 2]]) -> (usize, f64) {
+        let _leaving = self.exchange.leave_on_panic(lane.me);
         let reference = self.nl.reference();
         let h = 0.5 * self.k.dt;
         let mut mine = 0.0f64;
