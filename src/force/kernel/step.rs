@@ -588,6 +588,24 @@ fn own_for_writing(r: &[Rec]) {
     let _ = r;
 }
 
+/// Ask for the cache lines of the other thread's boundary records `r`, just published, all
+/// at once: the pair loop's gathers would otherwise miss on them one after the other, each
+/// a transfer from the other core (~150 ns here). Measured on the 1717-particle pile (36
+/// lines a side): pass 1 + B of each thread ~18 700 → ~18 200 cycles a step. A hint: no
+/// value changes.
+fn fetch_for_reading(r: &[Rec]) {
+    #[cfg(target_arch = "x86_64")]
+    for rec in r.iter().step_by(2) {
+        // SAFETY: a prefetch reads nothing and cannot fault; SSE is part of x86-64.
+        unsafe {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            _mm_prefetch::<_MM_HINT_T0>((rec as *const Rec).cast());
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = r;
+}
+
 /// The CPU has PREFETCHW (CPUID 8000_0001h, ECX bit 8): records are 32 bytes, two a line.
 #[cfg(target_arch = "x86_64")]
 static PREFETCHW: std::sync::LazyLock<bool> = std::sync::LazyLock::new(|| {

@@ -1,7 +1,9 @@
 //! The two threads' loop of fused steps between two list builds (`PairLoop::segment`):
 //! each thread steps its own slab and the two meet once a step at an `Exchange`.
 
-use super::{drift, own_for_writing, shared, slab, Finish, Kick, Shared, Slab, StepConsts};
+use super::{
+    drift, fetch_for_reading, own_for_writing, shared, slab, Finish, Kick, Shared, Slab, StepConsts,
+};
 use crate::force::kernel::{Inputs, PairLoop, Pass1, Rec, RecView};
 use crate::force::team::{Exchange, Team};
 use crate::model::Particles;
@@ -34,19 +36,15 @@ impl PairLoop {
         };
         let (split, halo, c) = (self.split, self.halo, shared(p));
         let exchange = &self.exchange;
-        let round = exchange.round();
-        let isa = self.isa;
         // The boundary pairs start at split.1 (the first pair reaching past the cut), which
         // is at or before split.0 unless no pair reaches past it (then there are none).
         let b0 = split.1.min(split.0);
         let lane = |me: usize| Lane {
             me,
-            isa,
             interior: if me == 0 { (0, b0) } else { (split.0, m) },
             own: if me == 0 { 0..cut } else { cut..n },
             lent: if me == 0 { halo.0..cut } else { cut..halo.1 },
             borrowed: if me == 0 { cut..halo.1 } else { halo.0..cut },
-            round,
         };
         let a = Inputs {
             rec: (&[][..]).into(),
@@ -56,6 +54,8 @@ impl PairLoop {
             reff: &self.reff,
         };
         let run = Run {
+            isa: self.isa,
+            round: exchange.round(),
             a,
             boundary: (b0, split.0),
             nl,
@@ -84,24 +84,6 @@ impl PairLoop {
         }
         (done, max2)
     }
-}
-
-/// Ask for the cache lines of the other thread's boundary records `r`, just published, all
-/// at once: the pair loop's gathers would otherwise miss on them one after the other, each
-/// a transfer from the other core (~150 ns here). Measured on the 1717-particle pile (36
-/// lines a side): pass 1 + B of each thread ~18 700 → ~18 200 cycles a step. A hint: no
-/// value changes.
-fn fetch_for_reading(r: &[Rec]) {
-    #[cfg(target_arch = "x86_64")]
-    for rec in r.iter().step_by(2) {
-        // SAFETY: a prefetch reads nothing and cannot fault; SSE is part of x86-64.
-        unsafe {
-            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-            _mm_prefetch::<_MM_HINT_T0>((rec as *const Rec).cast());
-        }
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = r;
 }
 
 /// The two record buffers of a segment, each `n` long: in step t of the segment both
@@ -156,22 +138,22 @@ impl Ring {
 
 /// What one thread of a segment owns: its pairs (its interior ones, and the boundary pairs
 /// `split.1..split.0` both compute), its particles (whose records it writes),
-/// the boundary records among them that the other thread reads, and the exchange's round
-/// at the segment's start.
+/// and the boundary records among them that the other thread reads.
 struct Lane {
     me: usize,
-    isa: crate::force::Isa,
     /// Its pairs that read only its own particles' records.
     interior: (usize, usize),
     own: std::ops::Range<usize>,
     lent: std::ops::Range<usize>,
     /// The other thread's boundary records that this one's pairs read.
     borrowed: std::ops::Range<usize>,
-    round: u64,
 }
 
 /// What both threads of a segment read.
 struct Run<'a> {
+    isa: crate::force::Isa,
+    /// The exchange's round at the segment's start.
+    round: u64,
     a: Inputs<'a>,
     /// The boundary pairs (first particle before the cut, second from it).
     boundary: (usize, usize),
@@ -203,7 +185,7 @@ impl Run<'_> {
             let own = unsafe { self.ring.view(from) };
             let (i0, i1) = lane.interior;
             self.k.law.visit(Pass1 {
-                isa: lane.isa,
+                isa: self.isa,
                 a: &Inputs { rec: own, ..self.a }.range(i0, i1),
                 pf: &mut pf[i0..i1],
             });
@@ -211,7 +193,7 @@ impl Run<'_> {
                 // The other thread's last step: its records of `from` and its displacement.
                 // Both threads compute the same maximum (exact, NaN ignored by `drift`), so
                 // both stop at the same step; this step's interior forces are then dropped.
-                let theirs = self.exchange.wait(lane.me, lane.round + t as u64);
+                let theirs = self.exchange.wait(lane.me, self.round + t as u64);
                 let max2 = mine.max(theirs);
                 if self.nl.beyond_skin(max2) {
                     return (t, max2);
@@ -229,7 +211,7 @@ impl Run<'_> {
             // SAFETY: as for the prefetch above: nothing writes `from` in this step.
             let rec = unsafe { self.ring.read(from) }.into();
             self.k.law.visit(Finish {
-                isa: lane.isa,
+                isa: self.isa,
                 a: Inputs { rec, ..self.a },
                 pairs: self.boundary,
                 nl: self.nl,
@@ -247,7 +229,7 @@ impl Run<'_> {
             let out = unsafe { self.ring.write(to, lane.own.clone()) };
             mine = drift::<true>(s, out, self.c, reference, self.kick);
             self.exchange
-                .publish(lane.me, lane.round + t as u64 + 1, mine);
+                .publish(lane.me, self.round + t as u64 + 1, mine);
         }
         (self.gs.len(), 0.0)
     }
