@@ -207,42 +207,17 @@ impl Pile {
                 });
             }
         }
-        let d0 = self.state.geometry.d0;
-        let (x0, x1) = self
+        if let Some(e) = self
             .state
-            .x
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
-                (a.min(x), b.max(x))
+            .escaped(&self.p.x, &self.p.z, self.p.first_mobile)
+        {
+            return Err(Error::BlowUp {
+                step: self.step,
+                particle: e.particle,
+                what: format!("{} {}", e.what, self.collapse_cause(contacts)),
             });
-        let z1 = self
-            .state
-            .z
-            .iter()
-            .cloned()
-            .fold(f64::NEG_INFINITY, f64::max);
-        let margin = 5.0 * d0;
-        for i in self.p.first_mobile..self.p.len() {
-            let (x, z) = (self.p.x[i], self.p.z[i]);
-            if x < x0 - margin || x > x1 + margin || z > z1 + margin || z < -margin {
-                let whither = if z < -margin {
-                    "fell below the base"
-                } else if z > z1 + margin {
-                    "was thrown above the pile"
-                } else {
-                    "left the pile sideways"
-                };
-                return Err(Error::BlowUp {
-                    step: self.step,
-                    particle: i,
-                    what: format!(
-                        "(row {} at the start) {whither}: x = {x:.4e} m, z = {z:.4e} m, while the start spans x in [{x0:.4e}, {x1:.4e}] m, z up to {z1:.4e} m. {}",
-                        self.state.info[i].row,
-                        self.collapse_cause(contacts)
-                    ),
-                });
-            }
         }
+        let d0 = self.state.geometry.d0;
         if let Some(c) = contacts
             .iter()
             .max_by(|a, b| a.overlap.total_cmp(&b.overlap))

@@ -91,6 +91,51 @@ impl InitialState {
         p.set_inverse_masses(&self.info);
         p
     }
+
+    /// The first mobile particle of positions `x`, `z` that is out of this pile: more than
+    /// `ESCAPE_MARGIN` d0 beside the start's x span, above its top or below the base. A
+    /// collapse, not a static state of the pile: MD calls it a blow-up and the static solver
+    /// a state it refuses (its FIRE continuation otherwise relaxes a spread-out heap).
+    pub fn escaped(&self, x: &[f64], z: &[f64], first_mobile: usize) -> Option<Escape> {
+        let (x0, x1) = self
+            .x
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
+        let z1 = self.z.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let margin = ESCAPE_MARGIN * self.geometry.d0;
+        (first_mobile..x.len().min(z.len())).find_map(|i| {
+            let (xi, zi) = (x[i], z[i]);
+            let whither = if zi < -margin {
+                "fell below the base"
+            } else if zi > z1 + margin {
+                "was thrown above the pile"
+            } else if xi < x0 - margin || xi > x1 + margin {
+                "left the pile sideways"
+            } else {
+                return None;
+            };
+            Some(Escape {
+                particle: i,
+                what: format!(
+                    "(row {} at the start) {whither}: x = {xi:.4e} m, z = {zi:.4e} m, while the start spans x in [{x0:.4e}, {x1:.4e}] m, z up to {z1:.4e} m.",
+                    self.info[i].row
+                ),
+            })
+        })
+    }
+}
+
+/// How far (in d0) a particle may be out of the start's extent before the pile counts as
+/// collapsed (`InitialState::escaped`).
+pub const ESCAPE_MARGIN: f64 = 5.0;
+
+/// A particle out of the pile (`InitialState::escaped`): which, and a sentence saying where.
+#[derive(Debug, Clone)]
+pub struct Escape {
+    pub particle: usize,
+    pub what: String,
 }
 
 /// The scene's contact law: the material's law (the paper's linear one with k and mu, or

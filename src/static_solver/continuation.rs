@@ -6,6 +6,8 @@
 use super::fire;
 use super::system::{Eval, System};
 use super::Stats;
+use crate::error::Error;
+use crate::scene::build::{Escape, InitialState};
 
 /// A search direction: a (Gauss–)Newton step, or the unit direction of negative curvature
 /// out of a saddle.
@@ -93,4 +95,53 @@ pub(super) fn leave_saddle(
     } else {
         (sys.eval(g, true), true)
     }
+}
+
+/// Where the path left the pile: a collapse, not a static state of it.
+#[derive(Debug, Clone)]
+pub(super) struct Collapse {
+    g: f64,
+    iteration: usize,
+    escape: Escape,
+}
+
+impl Collapse {
+    /// The run's error: no static state at this g, and where the pile went.
+    pub(super) fn error(&self, shifted: bool) -> Error {
+        Error::Other(format!(
+            "no static state found: the quasi-static path ({}) left the pile at g = {:.4e} m/s^2, Newton iteration {}: particle {} {} Either the pile collapses at this g (then MD blows up too: end or edge particles squeezed out) or the path diverged (a step threw a particle out); `--method md` tells which, and `--method auto` runs it.",
+            if shifted {
+                "the shifted-Newton path"
+            } else {
+                "the Gauss–Newton/FIRE continuation"
+            },
+            self.g,
+            self.iteration,
+            self.escape.particle,
+            self.escape.what
+        ))
+    }
+}
+
+/// Whether the current state has left the pile (`InitialState::escaped`, MD's blow-up
+/// criterion): then it is recorded in `stats` and the path stops. Measured on the flat 60°
+/// L0 = 40 pile at g = 3: without the check the FIRE continuation relaxed the squeezed-out
+/// heap for 48 s (789 iterations) into a "static state" spread over ten times the pile's
+/// width, which `figures` took for the pile's. A path can also leave the pile by diverging
+/// (the Hertz 60° L1 = 20 pile at matched stiffness: a particle thrown 2 500 d0 below the
+/// base by FIRE at the first stage, and 1 300 iterations of halved stages after it): that
+/// too is not a static state to report, and `--method auto` runs MD instead.
+pub(super) fn collapsed(sys: &System, start: &InitialState, g: f64, stats: &mut Stats) -> bool {
+    if stats.collapse.is_some() {
+        return true;
+    }
+    let Some(escape) = start.escaped(&sys.p.x, &sys.p.z, sys.p.first_mobile) else {
+        return false;
+    };
+    stats.collapse = Some(Collapse {
+        g,
+        iteration: stats.newton,
+        escape,
+    });
+    true
 }

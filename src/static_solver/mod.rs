@@ -28,13 +28,13 @@ pub mod sparse;
 mod spectrum;
 pub mod system;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::io::{ResultSet, RunEnd};
 use crate::observe::{self, Contact};
 use crate::run::RunOptions;
 use crate::scene::build::{self, InitialState};
 use crate::scene::Scene;
-use continuation::{leave_saddle, relax, Dir, STALL};
+use continuation::{collapsed, leave_saddle, relax, Dir, STALL};
 use spectrum::{
     factor_shifted, negative_direction, saddle, smallest_eigenvalue, smallest_eigenvalue_aside,
     NEGATIVE,
@@ -97,6 +97,8 @@ pub(super) struct Stats {
     rounding_floor: Option<f64>,
     /// A pile of at least `LARGE_PILE` particles: fewer Lanczos steps at its stages.
     large: bool,
+    /// Where the path left the pile (`continuation::collapsed`): it stops there.
+    collapse: Option<continuation::Collapse>,
 }
 
 /// Outcome of one Newton solve.
@@ -120,21 +122,27 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
         ));
         return Ok(res);
     }
-    let old = run_with(scene, opts, true, t0)?;
-    if stable_and_converged(&old) {
-        return Ok(old);
-    }
-    let mut res = run_with(scene, opts, false, t0)?;
-    if !stable_and_converged(&res) && old.summary.converged {
-        return Ok(old);
-    }
-    res.summary.notes.push(format!(
-        "the shifted-Newton path (tried first: it follows MD's branch on the reference piles) {}; this is the result of the Gauss–Newton/FIRE continuation",
-        if old.summary.converged {
-            "ended in an unstable state"
-        } else {
-            "did not converge within its budget"
+    // A path that leaves the pile (a collapse) is an error of its own; the other path is
+    // still tried, and the collapse is the answer only if it fails too.
+    let old = run_with(scene, opts, true, t0);
+    let why = match &old {
+        Ok(o) if stable_and_converged(o) => return old,
+        Ok(o) if o.summary.converged => "ended in an unstable state",
+        Ok(_) => "did not converge within its budget",
+        Err(_) => "left the pile",
+    };
+    let old_converged = matches!(&old, Ok(o) if o.summary.converged);
+    let mut res = match run_with(scene, opts, false, t0) {
+        Ok(r) if !stable_and_converged(&r) && old_converged => return old,
+        Err(_) if old_converged => return old,
+        Err(e) if old.is_err() => {
+            return Err(Error::Other(format!("{e} (The shifted path {why} too.)")))
         }
+        Err(e) => return Err(e),
+        Ok(r) => r,
+    };
+    res.summary.notes.push(format!(
+        "the shifted-Newton path (tried first: it follows MD's branch on the reference piles) {why}; this is the result of the Gauss–Newton/FIRE continuation"
     ));
     Ok(res)
 }
@@ -187,7 +195,10 @@ fn run_with(scene: &Scene, opts: &RunOptions, legacy: bool, t0: Instant) -> Resu
             "monodisperse pile static after {} Newton iterations; diameters grown in {GROW_STAGES} stages",
             stats.newton
         ));
-        (converged, solve) = grow(&mut sys, scene, target, &mut stats, &mut prev_set);
+        (converged, solve) = grow(&mut sys, scene, &state, target, &mut stats, &mut prev_set);
+    }
+    if let Some(c) = &stats.collapse {
+        return Err(c.error(stats.legacy));
     }
     let solve = solve.unwrap_or(Solve {
         converged: false,
@@ -308,7 +319,12 @@ fn ramp(
         let g_try = if last { g } else { g_done + step };
         let (x0, z0) = sys.positions();
         let final_stage = last && state.target_diameter.is_none();
-        let s = newton(sys, g_try, scene, final_stage, stats);
+        let s = newton(sys, g_try, scene, state, final_stage, stats);
+        if stats.collapse.is_some() || (s.converged && collapsed(sys, state, g_try, stats)) {
+            converged = false;
+            solve = Some(s);
+            break;
+        }
         if !s.converged {
             // A stage the shifted path cannot solve in MAX_NEWTON iterations: its shift
             // (1e-3 k on the 30° L0 = 400 pile, against λ_min ≈ 1e-5 k) makes it linearly
@@ -366,6 +382,7 @@ fn ramp(
 fn grow(
     sys: &mut System,
     scene: &Scene,
+    start: &InitialState,
     target: &[f64],
     stats: &mut Stats,
     prev_set: &mut Vec<(i64, i64)>,
@@ -385,9 +402,9 @@ fn grow(
             sys.p.radius[i] = 0.5 * d;
             sys.p.mass[i] = build::mass_of(d, d0, mat.mass);
         }
-        let r = newton(sys, g, scene, s == GROW_STAGES, stats);
+        let r = newton(sys, g, scene, start, s == GROW_STAGES, stats);
         report::record_changes(sys, prev_set, stats, &format!("grow {s}"));
-        let ok = r.converged;
+        let ok = r.converged && !collapsed(sys, start, g, stats);
         solve = Some(r);
         if !ok {
             converged = false;
@@ -529,6 +546,7 @@ fn newton(
     sys: &mut System,
     g_stage: f64,
     scene: &Scene,
+    start: &InitialState,
     final_stage: bool,
     stats: &mut Stats,
 ) -> Solve {
@@ -605,6 +623,9 @@ fn newton(
             ev = relax(sys, g_stage, ev.residual, stats);
             gn_mark = stats.gauss_newton_steps;
             stats.newton += 1;
+            if collapsed(sys, start, g_stage, stats) {
+                break;
+            }
             continue;
         }
         // Newton direction from the factor of the stiffness.
@@ -614,6 +635,9 @@ fn newton(
             Some(Dir::Escape(v)) => {
                 (ev, flat) = leave_saddle(sys, &ev, &v, g_stage, d0, stats);
                 stats.newton += 1;
+                if collapsed(sys, start, g_stage, stats) {
+                    break;
+                }
                 continue;
             }
             None => break,

@@ -435,3 +435,35 @@ fn fire_on_two_threads_gives_the_bits_of_one() {
         .count();
     assert!(moved > 6000, "only {moved} particles moved");
 }
+
+/// The flat 60° pile L0 = 40 collapses from g ≈ 0.3 (MD: the end particles are squeezed
+/// out, a blow-up). The static solver must not call the heap it relaxes into afterwards a
+/// static state (it did: a "converged" state spread over ten times the pile's width, whose
+/// centre dip `figures` reported); it stops with an error naming the particle, like MD,
+/// while the same pile at g = 0.1 (static in MD) still converges.
+#[test]
+fn a_collapsing_pile_has_no_static_state_in_either_solver() {
+    let scene = |g: &str| {
+        common::load(
+            "fig2a_flat60_L0_40",
+            &["protocol.method=static", &format!("protocol.g={g}")],
+        )
+    };
+    let opts = pilestress::run::RunOptions::default();
+    let err = pilestress::static_solver::run(&scene("1.0"), &opts)
+        .expect_err("a collapsed pile reported as static")
+        .to_string();
+    assert!(
+        err.contains("no static state found") && err.contains("left the pile sideways"),
+        "{err}"
+    );
+    let mut md = scene("1.0");
+    md.protocol.method = pilestress::scene::Method::Md;
+    let md_err = pilestress::run::run(&md, &opts).expect_err("MD blows up too");
+    assert!(
+        md_err.to_string().contains("left the pile sideways"),
+        "{md_err}"
+    );
+    let ok = pilestress::static_solver::run(&scene("0.1"), &opts).expect("static at g = 0.1");
+    assert!(ok.summary.converged, "{}", ok.summary.converged_by);
+}
