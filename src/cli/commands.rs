@@ -23,6 +23,7 @@ pub fn run(a: RunArgs) -> Result<i32> {
         scene_file: a.scene.display().to_string(),
         isa: a.isa,
         threads: a.threads as usize,
+        skip_path_spectrum: false,
     };
     let res = solver::run(&sc, &opts)?;
     res.write_out(&target)?;

@@ -85,6 +85,7 @@ fn run_native(scene: &Scene) -> Result<crate::io::ResultSet> {
             scene_file: origin.to_string(),
             isa: None,
             threads: 1,
+            skip_path_spectrum: false,
         },
     )?;
     if !r.summary.converged {

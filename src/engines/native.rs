@@ -35,6 +35,7 @@ impl Engine for Native {
                 scene_file: opts.scene_file.clone(),
                 isa: None,
                 threads: 1,
+                skip_path_spectrum: false,
             },
         )
     }

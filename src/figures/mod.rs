@@ -220,6 +220,7 @@ impl Ctx {
         let t0 = Instant::now();
         let opts = RunOptions {
             scene_file: origin.clone(),
+            skip_path_spectrum: true,
             ..Default::default()
         };
         let mut scene = scene;

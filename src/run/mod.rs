@@ -22,6 +22,11 @@ pub struct RunOptions {
     /// Threads of the MD pair loop and of the static solver's FIRE gradient (0 or 1: one).
     /// Results are bit-identical for any count.
     pub threads: usize,
+    /// Leave out λ_min of the static path's intermediate equilibria: only the report's
+    /// near-buckling note reads them (the path and the state are the same bits). `figures`
+    /// sets it: its pool fills both cores, where the Lanczos thread beside each stage cost
+    /// ~20 % of a polydisperse member's CPU (0.92 → 0.73 s user, AMD EPYC).
+    pub skip_path_spectrum: bool,
 }
 
 /// Run a scene with the native engine to its static state, by the scene's method.

@@ -97,6 +97,8 @@ pub(super) struct Stats {
     rounding_floor: Option<f64>,
     /// A pile of at least `LARGE_PILE` particles: fewer Lanczos steps at its stages.
     large: bool,
+    /// `RunOptions::skip_path_spectrum`.
+    skip_path_spectrum: bool,
     /// Where the path left the pile (`continuation::collapsed`): it stops there.
     collapse: Option<continuation::Collapse>,
 }
@@ -126,14 +128,14 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
     // still tried, and the collapse is the answer only if it fails too.
     let old = run_with(scene, opts, true, t0);
     let why = match &old {
-        Ok(o) if stable_and_converged(o) => return old,
+        Ok(o) if report::stable_and_converged(o) => return old,
         Ok(o) if o.summary.converged => "ended in an unstable state",
         Ok(_) => "did not converge within its budget",
         Err(_) => "left the pile",
     };
     let old_converged = matches!(&old, Ok(o) if o.summary.converged);
     let mut res = match run_with(scene, opts, false, t0) {
-        Ok(r) if !stable_and_converged(&r) && old_converged => return old,
+        Ok(r) if !report::stable_and_converged(&r) && old_converged => return old,
         Err(_) if old_converged => return old,
         Err(e) if old.is_err() => {
             return Err(Error::Other(format!("{e} (The shifted path {why} too.)")))
@@ -158,10 +160,6 @@ pub fn run_shifted(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
     run_with(scene, opts, true, Instant::now())
 }
 
-fn stable_and_converged(r: &ResultSet) -> bool {
-    r.summary.converged && r.summary.static_solver.as_ref().is_some_and(|s| s.stable)
-}
-
 /// Piles from this size go straight to the continuation. The shifted path never solved
 /// the first stage of the 30° L0 = 400 pile (26 867 particles: 60 iterations, 12 s of 35,
 /// then the continuation anyway); every reference scene is below 2 000 particles and the
@@ -183,6 +181,7 @@ fn run_with(scene: &Scene, opts: &RunOptions, legacy: bool, t0: Instant) -> Resu
     let mut stats = Stats {
         legacy,
         large: state.len() >= LARGE_PILE,
+        skip_path_spectrum: opts.skip_path_spectrum,
         ..Stats::default()
     };
     let mut notes = Vec::new();
@@ -358,7 +357,8 @@ fn ramp(
                 LANCZOS_STEPS
             };
             let at = stats.per_stage.len().checked_sub(1);
-            pending.push((at, g_try, smallest_eigenvalue_aside(sys, steps)));
+            let skip = stats.skip_path_spectrum;
+            pending.extend(smallest_eigenvalue_aside(sys, steps, skip).map(|j| (at, g_try, j)));
         }
         g_done = g_try;
         solve = Some(s);

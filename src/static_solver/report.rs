@@ -3,8 +3,8 @@
 
 use super::system::System;
 use super::{Solve, Stats, NEAR_BUCKLING, NEGATIVE};
-use crate::io::Criterion;
 use crate::io::StaticReport;
+use crate::io::{Criterion, ResultSet};
 use crate::model::Particles;
 use crate::observe;
 use crate::observe::{Contact, ParticleRecord};
@@ -14,7 +14,10 @@ use crate::observe::{Contact, ParticleRecord};
 pub(super) fn eigen_notes(notes: &mut Vec<String>, stats: &Stats, lam: [f64; 4]) {
     let [lambda_over_k, first_lambda, path_min, path_min_g] = lam;
     let near = path_min < NEAR_BUCKLING * first_lambda;
-    notes.push(format!(
+    if stats.skip_path_spectrum {
+        notes.push(format!("smallest eigenvalue of the stiffness: {lambda_over_k:.6e} k in the final state (the path's stages were not looked at: RunOptions::skip_path_spectrum, as in `figures`)"));
+    } else {
+        notes.push(format!(
         "smallest eigenvalue of the stiffness: {:.6e} k in the final state, {:.6e} k at the first stage, {:.6e} k at least along the path (at g = {:.4e} m/s²){}",
         lambda_over_k,
         first_lambda,
@@ -26,6 +29,7 @@ pub(super) fn eigen_notes(notes: &mut Vec<String>, stats: &Stats, lam: [f64; 4])
             String::new()
         }
     ));
+    }
     if let Some(gi) = stats.first_indefinite_g {
         notes.push(format!(
             "buckling: the stiffness lost positive definiteness at g = {gi:.4e} m/s² on the path; {} negative-curvature steps left the unstable branch, so this state is one of several the ramp can reach (MD's depends on its ramp)",
@@ -271,4 +275,9 @@ pub(super) fn change(prev: &[[f64; 3]], sig: &[[f64; 3]]) -> f64 {
         .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs()))
         .fold(0.0, f64::max)
         / scale
+}
+
+/// A result `run` can stop at: converged, and its state stable (not a saddle).
+pub(super) fn stable_and_converged(r: &ResultSet) -> bool {
+    r.summary.converged && r.summary.static_solver.as_ref().is_some_and(|s| s.stable)
 }

@@ -15,14 +15,21 @@ pub(super) fn smallest_eigenvalue(sys: &mut System, steps: usize) -> f64 {
 
 /// As `smallest_eigenvalue`, on another thread: the factorisation is done here, the
 /// Lanczos solves (the bulk: 20 solves of 9 ms on the 30° L0 = 400 pile) on a copy of the
-/// factor there. The value is the same to the bit.
+/// factor there. The value is the same to the bit. With `skip`, the factorisation only (the
+/// shift it finds is where the next one starts: the path stays the same bits) and no value.
 pub(super) fn smallest_eigenvalue_aside(
     sys: &mut System,
     steps: usize,
-) -> std::thread::JoinHandle<f64> {
+    skip: bool,
+) -> Option<std::thread::JoinHandle<f64>> {
     let (shift, _) = factor_shifted(sys);
+    if skip {
+        return None;
+    }
     let factor = sys.l.snapshot();
-    std::thread::spawn(move || eigen::smallest(&factor, shift, steps).0)
+    Some(std::thread::spawn(move || {
+        eigen::smallest(&factor, shift, steps).0
+    }))
 }
 
 /// Factor the assembled stiffness, shifting it until it is positive definite. Returns the
