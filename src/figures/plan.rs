@@ -49,10 +49,11 @@ fn cost(job: &Job) -> f64 {
         // MD of the L1 = 97 / L0 = 100 piles: 15–22 s.
         20.0
     } else if job.scene == "fig2a_flat60_L0_40" {
-        // From g = 0.3 the pile collapses: the static path stops where a particle leaves it
-        // and MD blows up, 1–2.5 s in all (AMD EPYC; it was 3–46 s of FIRE on the heap).
+        // From g ≈ 0.26 the pile collapses: the static path halves its stages down to the
+        // collapse and stops there, and MD blows up: ~6 s in all (AMD EPYC; it was 3–46 s of
+        // FIRE on the spread-out heap).
         match g {
-            Some(g) if g >= 0.3 => 2.0,
+            Some(g) if g >= 0.3 => 6.0,
             _ => 0.5,
         }
     } else if job.scene.contains("L1_97") || job.scene.contains("L0_100") {

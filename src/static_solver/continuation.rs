@@ -107,14 +107,9 @@ pub(super) struct Collapse {
 
 impl Collapse {
     /// The run's error: no static state at this g, and where the pile went.
-    pub(super) fn error(&self, shifted: bool) -> Error {
+    pub(super) fn error(&self) -> Error {
         Error::Other(format!(
-            "no static state found: the quasi-static path ({}) left the pile at g = {:.4e} m/s^2, Newton iteration {}: particle {} {} Either the pile collapses at this g (then MD blows up too: end or edge particles squeezed out) or the path diverged (a step threw a particle out); `--method md` tells which, and `--method auto` runs it.",
-            if shifted {
-                "the shifted-Newton path"
-            } else {
-                "the Gauss–Newton/FIRE continuation"
-            },
+            "no static state found: the quasi-static path (the Gauss–Newton/FIRE continuation, its stages halved where they left it) left the pile at g = {:.4e} m/s^2, Newton iteration {}: particle {} {} Either the pile collapses at this g (then MD blows up too: end or edge particles squeezed out) or the path diverged (a step threw a particle out); `--method md` tells which, and `--method auto` runs it.",
             self.g,
             self.iteration,
             self.escape.particle,
@@ -127,10 +122,10 @@ impl Collapse {
 /// criterion): then it is recorded in `stats` and the path stops. Measured on the flat 60°
 /// L0 = 40 pile at g = 3: without the check the FIRE continuation relaxed the squeezed-out
 /// heap for 48 s (789 iterations) into a "static state" spread over ten times the pile's
-/// width, which `figures` took for the pile's. A path can also leave the pile by diverging
+/// width, which `figures` took for the pile's. A stage can also leave the pile by diverging
 /// (the Hertz 60° L1 = 20 pile at matched stiffness: a particle thrown 2 500 d0 below the
-/// base by FIRE at the first stage, and 1 300 iterations of halved stages after it): that
-/// too is not a static state to report, and `--method auto` runs MD instead.
+/// base by FIRE at the first stage), so `ramp` halves such a stage from its start as one
+/// that did not converge; only at the smallest stage is the collapse the run's answer.
 pub(super) fn collapsed(sys: &System, start: &InitialState, g: f64, stats: &mut Stats) -> bool {
     if stats.collapse.is_some() {
         return true;

@@ -28,7 +28,7 @@ pub mod sparse;
 mod spectrum;
 pub mod system;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::io::{ResultSet, RunEnd};
 use crate::observe::{self, Contact};
 use crate::run::RunOptions;
@@ -124,27 +124,24 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
         ));
         return Ok(res);
     }
-    // A path that leaves the pile (a collapse) is an error of its own; the other path is
-    // still tried, and the collapse is the answer only if it fails too.
-    let old = run_with(scene, opts, true, t0);
-    let why = match &old {
-        Ok(o) if report::stable_and_converged(o) => return old,
-        Ok(o) if o.summary.converged => "ended in an unstable state",
-        Ok(_) => "did not converge within its budget",
-        Err(_) => "left the pile",
-    };
-    let old_converged = matches!(&old, Ok(o) if o.summary.converged);
+    let old = run_with(scene, opts, true, t0)?;
+    if report::stable_and_converged(&old) {
+        return Ok(old);
+    }
+    // Where the continuation reaches no stable state, or leaves the pile (an error, see
+    // `continuation::collapsed`), the shifted path's converged state if it has one.
     let mut res = match run_with(scene, opts, false, t0) {
-        Ok(r) if !report::stable_and_converged(&r) && old_converged => return old,
-        Err(_) if old_converged => return old,
-        Err(e) if old.is_err() => {
-            return Err(Error::Other(format!("{e} (The shifted path {why} too.)")))
-        }
-        Err(e) => return Err(e),
-        Ok(r) => r,
+        Ok(r) if report::stable_and_converged(&r) || !old.summary.converged => r,
+        Err(e) if !old.summary.converged => return Err(e),
+        _ => return Ok(old),
     };
     res.summary.notes.push(format!(
-        "the shifted-Newton path (tried first: it follows MD's branch on the reference piles) {why}; this is the result of the Gauss–Newton/FIRE continuation"
+        "the shifted-Newton path (tried first: it follows MD's branch on the reference piles) {}; this is the result of the Gauss–Newton/FIRE continuation",
+        if old.summary.converged {
+            "ended in an unstable state"
+        } else {
+            "did not converge within its budget"
+        }
     ));
     Ok(res)
 }
@@ -196,8 +193,10 @@ fn run_with(scene: &Scene, opts: &RunOptions, legacy: bool, t0: Instant) -> Resu
         ));
         (converged, solve) = grow(&mut sys, scene, &state, target, &mut stats, &mut prev_set);
     }
-    if let Some(c) = &stats.collapse {
-        return Err(c.error(stats.legacy));
+    // On the shifted path a stage that left the pile is one it could not solve: it hands
+    // over (not converged), and the continuation decides.
+    if let (Some(c), false) = (&stats.collapse, legacy) {
+        return Err(c.error());
     }
     let solve = solve.unwrap_or(Solve {
         converged: false,
@@ -319,11 +318,8 @@ fn ramp(
         let (x0, z0) = sys.positions();
         let final_stage = last && state.target_diameter.is_none();
         let s = newton(sys, g_try, scene, state, final_stage, stats);
-        if stats.collapse.is_some() || (s.converged && collapsed(sys, state, g_try, stats)) {
-            converged = false;
-            solve = Some(s);
-            break;
-        }
+        // A stage whose path left the pile (`stats.collapse`) failed like one that did not
+        // converge: halved from its start, and the collapse is the answer only at MIN_STAGE.
         if !s.converged {
             // A stage the shifted path cannot solve in MAX_NEWTON iterations: its shift
             // (1e-3 k on the 30° L0 = 400 pile, against λ_min ≈ 1e-5 k) makes it linearly
@@ -339,6 +335,7 @@ fn ramp(
                 sys.set_positions(&x0, &z0);
                 step *= 0.5;
                 stats.halvings += 1;
+                stats.collapse = None;
                 continue;
             }
             converged = false;
@@ -404,7 +401,7 @@ fn grow(
         }
         let r = newton(sys, g, scene, start, s == GROW_STAGES, stats);
         report::record_changes(sys, prev_set, stats, &format!("grow {s}"));
-        let ok = r.converged && !collapsed(sys, start, g, stats);
+        let ok = r.converged && stats.collapse.is_none();
         solve = Some(r);
         if !ok {
             converged = false;
@@ -565,6 +562,10 @@ fn newton(
     let mut gn_mark = stats.gauss_newton_steps;
     let mut flat = false;
     for _ in 0..MAX_NEWTON {
+        // Every iterate, the equilibrium returned included, stays in the pile.
+        if collapsed(sys, start, g_stage, stats) {
+            break;
+        }
         // Criteria at the current iterate. At small g the residual can stall above
         // `static.residual` at the rounding floor of f64 positions (k·ulp(x) against m g):
         // when Newton makes no progress for four iterations below STAGE_RESIDUAL, the floor
@@ -623,9 +624,6 @@ fn newton(
             ev = relax(sys, g_stage, ev.residual, stats);
             gn_mark = stats.gauss_newton_steps;
             stats.newton += 1;
-            if collapsed(sys, start, g_stage, stats) {
-                break;
-            }
             continue;
         }
         // Newton direction from the factor of the stiffness.
@@ -635,9 +633,6 @@ fn newton(
             Some(Dir::Escape(v)) => {
                 (ev, flat) = leave_saddle(sys, &ev, &v, g_stage, d0, stats);
                 stats.newton += 1;
-                if collapsed(sys, start, g_stage, stats) {
-                    break;
-                }
                 continue;
             }
             None => break,

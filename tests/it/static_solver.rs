@@ -467,3 +467,22 @@ fn a_collapsing_pile_has_no_static_state_in_either_solver() {
     let ok = pilestress::static_solver::run(&scene("0.1"), &opts).expect("static at g = 0.1");
     assert!(ok.summary.converged, "{}", ok.summary.converged_by);
 }
+
+/// A stage can leave the pile without the pile collapsing: on the small Hertz 60° pile the
+/// first stage's FIRE step throws a particle through the base (the Hertz stiffness vanishes
+/// at the tiny first-stage overlaps). That stage is halved from its start, as one that does
+/// not converge, and the path reaches the static state; only a pile that leaves at the
+/// smallest stage (the test above) has none.
+#[test]
+fn a_stage_that_leaves_the_pile_is_halved_not_the_end() {
+    let r = run_static("hertz_bumpy60_L1_8_smallg");
+    assert!(r.summary.converged, "{}", r.summary.converged_by);
+    check_invariants(&r, "hertz_bumpy60_L1_8_smallg");
+    let note = r
+        .summary
+        .notes
+        .iter()
+        .find(|n| n.starts_with("method static"))
+        .expect("path note");
+    assert!(!note.contains("(0 halvings)"), "{note}");
+}
