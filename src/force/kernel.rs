@@ -17,6 +17,7 @@ use crate::model::law::{ContactLaw, NormalLaw, Visit};
 use crate::model::Particles;
 use crate::neighbor::NeighborList;
 
+mod balance;
 mod pages;
 mod step;
 pub use step::StepConsts;
@@ -93,6 +94,8 @@ pub struct PairLoop {
     /// serial. Chosen after each neighbour-list build (`cut_for`: that build count and n).
     cut: usize,
     cut_for: Option<(u64, usize)>,
+    /// Where the cut goes, from the two threads' measured times (`balance`).
+    balance: balance::Balance,
     /// The pairs of each thread for `cut`: the calling thread's `..split.0`, the helper's
     /// `split.1..` (the pairs between split.1 and split.0 are computed by both).
     split: (usize, usize),
@@ -125,6 +128,7 @@ impl Default for PairLoop {
             exchange: Default::default(),
             cut: usize::MAX,
             cut_for: None,
+            balance: Default::default(),
             split: (0, 0),
             halo: (0, 0),
             rec: Default::default(),
@@ -147,6 +151,7 @@ impl Clone for PairLoop {
             exchange: Default::default(),
             cut: self.cut,
             cut_for: self.cut_for,
+            balance: self.balance.clone(),
             split: self.split,
             halo: self.halo,
             rec: self.rec.clone(),

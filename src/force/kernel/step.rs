@@ -8,7 +8,8 @@
 //! `integrate::kick_drift`, `PileField::compute_forces` and the half kick, in their order,
 //! so the bits are those of the unfused step (`tests/it/determinism.rs`).
 //!
-//! On two threads the particles are split once per neighbour-list build at `cut`: each
+//! On two threads the particles are split at `cut`, chosen at each neighbour-list build and
+//! after each batch whose measured times moved the balance (`balance`): each
 //! thread drifts, gathers and kicks its own particles and computes, into a pair buffer of
 //! its own, every pair its gather reads (the pairs along the boundary on both threads), so
 //! only the records of the boundary rows cross cores (the pile's particles are numbered row
@@ -422,6 +423,10 @@ impl PairLoop {
                 if s > 0 && self.cut < n {
                     self.work.iter().for_each(|w| w.store(p));
                 }
+                // The last batch's times moved the balance: a new cut for the same list.
+                if s == 0 && self.cut < n && self.balance.rebalance() {
+                    self.cut_for = None;
+                }
                 nl.prepare_moved(p, Some(max2));
                 m = self.buffers(p, nl, k.law);
                 self.update_cut(nl, p, m);
@@ -540,11 +545,25 @@ impl PairLoop {
         }
     }
 
+    /// Split the two-thread step at a fixed `share` of the modelled work for the caller
+    /// (clamped to 0.25–0.75) instead of the one the threads' times choose: for the tests
+    /// that the bits do not depend on the split.
+    pub fn hold_share(&mut self, share: f64) {
+        self.balance.hold(share);
+        self.cut_for = None;
+    }
+
+    /// The first particle of the helper's part, when the step runs on two threads.
+    pub fn split_at(&self) -> Option<usize> {
+        (self.cut < self.rec.len()).then_some(self.cut)
+    }
+
     /// The particle split for the current list: serial (`usize::MAX`) on one thread or below
-    /// `PARALLEL_MIN_PAIRS`; else where the work before it is half of the step's, by the
+    /// `PARALLEL_MIN_PAIRS`; else where the work before it is the caller's share
+    /// (`balance`, from the threads' measured times; 0.5 at first) of the step's, by the
     /// costs measured on the 30° L1 = 97 pile (per pair of pass 1: 10; per row of the gather:
     /// 11; per mobile particle's kicks and drift: 12), so that neither thread waits long at
-    /// the two joins of a step.
+    /// the exchange of a step.
     fn choose_cut(&self, nl: &NeighborList, first: usize) -> usize {
         let (pi, n) = (nl.pi(), self.rec.len());
         if self.threads < 2 || pi.len() < PARALLEL_MIN_PAIRS {
@@ -552,6 +571,7 @@ impl PairLoop {
         }
         let cost = |i: usize| 11 + if i >= first { 12 } else { 0 };
         let total = 10 * pi.len() + (0..n).map(cost).sum::<usize>();
+        let below = self.balance.share() * total as f64;
         let (mut acc, mut q) = (0, 0);
         for i in 0..n {
             let start = q;
@@ -559,7 +579,7 @@ impl PairLoop {
                 q += 1;
             }
             acc += 10 * (q - start) + cost(i);
-            if 2 * acc >= total {
+            if acc as f64 >= below {
                 return i + 1;
             }
         }

@@ -4,6 +4,7 @@
 use super::{
     drift, fetch_for_reading, own_for_writing, shared, slab, Finish, Kick, Shared, Slab, StepConsts,
 };
+use crate::force::kernel::balance::ticks;
 use crate::force::kernel::{Inputs, PairLoop, Pass1, Rec, RecView};
 use crate::force::team::{Exchange, Team};
 use crate::model::Particles;
@@ -71,11 +72,12 @@ impl PairLoop {
         let (mut s0, mut s1) = (slab(w0), slab(w1));
         let (l0, l1) = (lane(0), lane(1));
         let team = self.team.get_or_insert_with(Team::new);
-        let ((done, max2), other) = team.both(
+        let ((done, max2, busy0), other) = team.both(
             || run.steps(&l0, &mut s0, pf),
             || run.steps(&l1, &mut s1, pf1),
         );
         debug_assert!(other.0 == done && other.1.to_bits() == max2.to_bits());
+        self.balance.record([busy0, other.2]);
         // The steps with a drift wrote the records of the next one, alternately into
         // `next` and `rec`: after an odd count the newest are in `next`.
         let drifts = if done == gs.len() { done - 1 } else { done };
@@ -171,8 +173,12 @@ impl Run<'_> {
     /// `pass_1b` on its slab, step after step. Its interior pairs come first, before it
     /// waits for the other thread's last step, so that the wait (a transfer between the
     /// cores, ~400 cycles here, and the two threads' imbalance) overlaps work; the boundary
-    /// pairs, the gather and the drift follow.
-    fn steps(&self, lane: &Lane, s: &mut Slab, pf: &mut [[f64; 2]]) -> (usize, f64) {
+    /// pairs, the gather and the drift follow. Also returns the ticks it was busy (not
+    /// waiting at the exchange), for `Balance`.
+    fn steps(&self, lane: &Lane, s: &mut Slab, pf: &mut [[f64; 2]]) -> (usize, f64, u64) {
+        let start = ticks();
+        let mut waited = 0;
+        let busy = |waited: u64| ticks().saturating_sub(start).saturating_sub(waited);
         let _leaving = self.exchange.leave_on_panic(lane.me);
         let reference = self.nl.reference();
         let h = 0.5 * self.k.dt;
@@ -193,10 +199,12 @@ impl Run<'_> {
                 // The other thread's last step: its records of `from` and its displacement.
                 // Both threads compute the same maximum (exact, NaN ignored by `drift`), so
                 // both stop at the same step; this step's interior forces are then dropped.
+                let w0 = ticks();
                 let theirs = self.exchange.wait(lane.me, self.round + t as u64);
+                waited += ticks().saturating_sub(w0);
                 let max2 = mine.max(theirs);
                 if self.nl.beyond_skin(max2) {
-                    return (t, max2);
+                    return (t, max2, busy(waited));
                 }
                 // SAFETY: the other thread published its records of `from` and writes none
                 // of `from` in this step.
@@ -223,7 +231,7 @@ impl Run<'_> {
                 h: last.then_some(h),
             });
             if last {
-                return (t + 1, 0.0);
+                return (t + 1, 0.0, busy(waited));
             }
             // SAFETY: as for `own_for_writing` above: this thread's part of buffer `to`.
             let out = unsafe { self.ring.write(to, lane.own.clone()) };
@@ -231,6 +239,6 @@ impl Run<'_> {
             self.exchange
                 .publish(lane.me, self.round + t as u64 + 1, mine);
         }
-        (self.gs.len(), 0.0)
+        (self.gs.len(), 0.0, busy(waited))
     }
 }
