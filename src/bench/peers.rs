@@ -81,10 +81,10 @@ struct Timed {
 }
 
 /// Wall and CPU time per atom-step of native and the installed peers on identical scenes,
-/// in one run on this machine, as medians of `ROUNDS` paired rounds. Native runs once per
-/// instruction set of its pair kernel (the default, the fastest, first) on one thread, so
-/// the table also shows what SIMD buys, then with the default set on two threads (on a
-/// machine with two cores or more), checked bit for bit against one thread.
+/// in one run on this machine, as medians of `ROUNDS` paired rounds. Native runs with the
+/// default (fastest) instruction set of its pair kernel on one thread, then on two (on a
+/// machine with two cores or more, checked bit for bit against one thread), then once per
+/// other instruction set on one thread, so the table also shows what SIMD buys.
 pub fn peers(
     scenes: &[(String, Scene)],
     engines_wanted: &[String],
@@ -107,7 +107,7 @@ pub fn peers(
     rows
 }
 
-/// Native once per instruction set (the default first), the default on two threads, then
+/// Native on the default instruction set, the same on two threads, once per other set, then
 /// each wanted peer that is installed.
 fn lanes(engines_wanted: &[String], skipped: &mut Vec<String>) -> Vec<Timed> {
     let default_isa = crate::force::Isa::detect();
@@ -122,12 +122,19 @@ fn lanes(engines_wanted: &[String], skipped: &mut Vec<String>) -> Vec<Timed> {
         .iter()
         .map(|&isa| Lane::Native { isa, threads: 1 })
         .collect();
+    // Two threads right after one thread on the same instruction set, so that each pair of
+    // a round runs back to back: on a shared machine the speed drifts within a minute
+    // (one-thread runs of the 1717-particle pile spread 9.6–13.1 s), and with the scalar
+    // run between them the ratio of a pair was mostly that drift.
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     if cores > 1 {
-        lanes.push(Lane::Native {
-            isa: default_isa,
-            threads: cores.min(2),
-        });
+        lanes.insert(
+            1,
+            Lane::Native {
+                isa: default_isa,
+                threads: cores.min(2),
+            },
+        );
     }
     for e in engines::all() {
         if e.name() == "native" || !engines_wanted.iter().any(|w| w == e.name()) {
