@@ -63,8 +63,13 @@ impl Balance {
     /// time per unit of modelled cost of each part holds; true if it moved (the cut must be
     /// chosen again).
     pub fn rebalance(&mut self) -> bool {
-        let [b0, b1] = std::mem::take(&mut self.busy);
-        if self.held || b0 + b1 < MIN_TICKS || b0 == 0 || b1 == 0 {
+        let [b0, b1] = self.busy;
+        // Short batches (a check every few steps) add up until they say something.
+        if self.held || b0 + b1 < MIN_TICKS {
+            return false;
+        }
+        self.busy = [0, 0];
+        if b0 == 0 || b1 == 0 {
             return false;
         }
         let (b0, b1) = (b0 as f64, b1 as f64);
@@ -133,5 +138,13 @@ mod tests {
         b.record([1_000, 9_000]);
         assert!(!b.rebalance());
         assert!((b.share() - 0.58).abs() < 1e-12);
+        // ...but short batches add up: 200 of them are a long one (shares as above).
+        for _ in 0..200 {
+            b.record([580 * 2, 420 * 4]);
+            if b.rebalance() {
+                break;
+            }
+        }
+        assert!((b.share() - 0.60).abs() < 1e-12, "{}", b.share());
     }
 }
