@@ -91,7 +91,8 @@ pub struct PairLoop {
     exchange: super::team::Exchange,
     /// The fused step's particle split: particles `..cut` (and the pairs whose first particle
     /// is among them) belong to the calling thread, the rest to the helper; `usize::MAX`:
-    /// serial. Chosen after each neighbour-list build (`cut_for`: that build count and n).
+    /// serial. Chosen after each neighbour-list build (`cut_for`: that build count and n)
+    /// and after a batch whose times moved `balance` (then `cut_for` is cleared).
     cut: usize,
     cut_for: Option<(u64, usize)>,
     /// Where the cut goes, from the two threads' measured times (`balance`).
