@@ -401,7 +401,8 @@ fn grow(
         }
         let r = newton(sys, g, scene, start, s == GROW_STAGES, stats);
         report::record_changes(sys, prev_set, stats, &format!("grow {s}"));
-        let ok = r.converged && stats.collapse.is_none();
+        // A stage that left the pile is not converged (`newton` stops at the collapse).
+        let ok = r.converged;
         solve = Some(r);
         if !ok {
             converged = false;
