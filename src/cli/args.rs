@@ -59,14 +59,16 @@ pub struct RunArgs {
     /// has). The output is bit-identical either way.
     #[arg(long)]
     pub isa: Option<crate::force::Isa>,
-    /// Threads of one MD run (at most 2 are used). The velocity-Verlet step of a frictionless
-    /// pile of 1024 listed pairs or more (about 350 particles) is split between them; smaller
-    /// piles, friction and the gear5 and leapfrog integrators run on one. Pays only on a quiet
-    /// machine: the two threads step in lock-step, so beside other jobs (measured at nice 19)
-    /// a run took 7× longer; hence the default of one. With `protocol.method = "static"` the
-    /// FIRE relaxations' force evaluations of 16384 pairs or more are split the same way. The
-    /// output is bit-identical for any count.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+    /// Threads of one MD run (default: all cores; at most 2 are used). The velocity-Verlet
+    /// step of a frictionless pile of 1024 listed pairs or more (about 350 particles) is
+    /// split between them; smaller piles, friction and the gear5 and leapfrog integrators run
+    /// on one. The two threads step in lock-step, which pays only while each has a core: a
+    /// run asked for two times both ways as it goes and runs the faster one, and does not
+    /// try two while other jobs use the other core. With `protocol.method = "static"` the
+    /// FIRE relaxations' force evaluations of 16384 pairs or more are split the same way
+    /// (not while other jobs used the other core since the last one). The output is
+    /// bit-identical for any count.
+    #[arg(long, default_value_t = all_cores(), value_parser = clap::value_parser!(u64).range(1..=256))]
     pub threads: u64,
     /// Write into an existing directory that is not pilestress's own output of this kind:
     /// pilestress's files are written one by one and nothing else in it is touched.
@@ -296,4 +298,9 @@ fn engine_help(what: &str) -> String {
 /// A help text followed by the peers the registry knows (`what (lammps, liggghts, ...)`).
 fn peer_help(what: &str) -> String {
     format!("{what} ({})", engines::name_list(false).replace(',', ", "))
+}
+
+/// The cores this process may run on (1 if unknown): the default of `--threads`.
+fn all_cores() -> u64 {
+    std::thread::available_parallelism().map_or(1, |n| n.get() as u64)
 }

@@ -18,6 +18,8 @@ use crate::model::Particles;
 use crate::neighbor::NeighborList;
 
 mod balance;
+mod pace;
+pub use pace::Meter;
 mod pages;
 mod step;
 pub use step::StepConsts;
@@ -95,7 +97,7 @@ pub struct PairLoop {
     /// and after a batch whose times moved `balance` (then `cut_for` is cleared).
     cut: usize,
     cut_for: Option<(u64, usize)>,
-    /// Where the cut goes, from the two threads' measured times (`balance`).
+    /// Where the cut goes, and whether there is one, from the measured times (`balance`).
     balance: balance::Balance,
     /// The pairs of each thread for `cut`: the calling thread's `..split.0`, the helper's
     /// `split.1..` (the pairs between split.1 and split.0 are computed by both).

@@ -66,6 +66,8 @@ pub struct System {
     pub threads: usize,
     /// The second thread of `gradient_into`, between `team_up` and `team_down`.
     team: Option<Team>,
+    /// Other jobs' CPU time since the last FIRE run.
+    meter: crate::force::Meter,
     /// Assemblies of `a` so far, and the assembly `l` holds the unshifted factor of (so
     /// that the same stiffness is never factored twice).
     pub a_version: u64,
@@ -146,6 +148,7 @@ impl System {
             last_shift: 0.0,
             threads: 1,
             team: None,
+            meter: Default::default(),
             a_version: 0,
             l_version: u64::MAX,
             forces: PairForces::default(),
@@ -398,9 +401,11 @@ impl System {
 
     /// Start the second thread of `gradient_into` when `threads` > 1 and the list is big
     /// enough to be split (for one FIRE run; a small pile's would only spin).
+    /// Not while other jobs took the other core since the last FIRE run (`Meter`): two
+    /// threads that wait for each other by spinning lose whole time slices beside them.
     pub fn team_up(&mut self) {
         let big = self.nl.pi().len() >= super::forces::PAR_PAIRS;
-        if self.threads > 1 && big && self.team.is_none() {
+        if self.threads > 1 && big && self.team.is_none() && self.meter.room_for_two() {
             self.team = Some(Team::new());
         }
     }
@@ -410,6 +415,7 @@ impl System {
     /// (measured: 2 threads no faster than 1 on the 30° L0 = 400 pile until it was ended).
     pub fn team_down(&mut self) {
         self.team = None;
+        self.meter.start();
     }
 
     /// Largest |net force| on a mobile particle over its weight, from the gradient.

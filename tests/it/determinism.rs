@@ -257,8 +257,9 @@ fn batches_of_steps_give_the_bits_of_single_steps() {
 /// split differs from run to run: the bits must not. The 1717-particle pile's ramp on two
 /// threads with the split held at a quarter, half and three quarters of the modelled work
 /// (cuts far from the balanced one: one thread does three times the other's work), and
-/// with the split the times choose, against one thread, in batches of 500 steps (the
-/// balance moves between batches), with a skin that rebuilds the list.
+/// with the split the times choose, and switching between one thread and two every batch
+/// (as `pace` may), against one thread, in batches of 500 steps (the balance moves between
+/// batches), with a skin that rebuilds the list.
 #[test]
 fn the_split_between_two_threads_does_not_change_the_bits() {
     use pilestress::scene::{build, Scene};
@@ -266,12 +267,16 @@ fn the_split_between_two_threads_does_not_change_the_bits() {
     let path = common::scene_path("fig1b_bumpy30_L1_97");
     let over = ["neighbor.skin=0.002".to_string()];
     let scene = Scene::load(&path, &over).expect("scene");
+    // share: held (Some), timed (None), or NaN: the way flips between one thread and two
+    // every batch.
     let run = |threads: usize, share: Option<f64>| {
         let state = build::initial_state(&scene).expect("state");
         let mut p = Pile::new(&scene, state, false).expect("pile");
         p.field.pairs.set_threads(threads);
-        if let Some(s) = share {
-            p.field.pairs.hold_share(s);
+        match share {
+            Some(s) if s.is_nan() => p.field.pairs.flip_threads(),
+            Some(s) => p.field.pairs.hold_share(s),
+            None => {}
         }
         for b in 0..6u64 {
             let gs: Vec<f64> = (b * 500 + 1..=(b + 1) * 500)
@@ -280,11 +285,16 @@ fn the_split_between_two_threads_does_not_change_the_bits() {
             p.advance_steps(&gs);
         }
         assert!(p.field.neighbors.builds >= 3, "the test misses rebuilds");
+        if share.is_some_and(f64::is_nan) {
+            assert_eq!(p.field.pairs.steps_by_threads(), [1500, 1500]);
+        } else if share.is_some() {
+            assert_eq!(p.field.pairs.steps_by_threads(), [0, 3000]);
+        }
         let bits = |v: &Vec<f64>| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
         [&p.p.x, &p.p.z, &p.p.vx, &p.p.vz, &p.p.fx, &p.p.fz].map(bits)
     };
     let one = run(1, None);
-    for share in [Some(0.25), Some(0.5), Some(0.75), None] {
+    for share in [Some(0.25), Some(0.5), Some(0.75), None, Some(f64::NAN)] {
         assert!(
             run(2, share) == one,
             "two threads at share {share:?} differ from one"

@@ -22,9 +22,10 @@ const MAX_MOVE: f64 = 0.02;
 const SHARE: (f64, f64) = (0.25, 0.75);
 
 /// The caller's share of the work (by the cost model), and the busy time measured since it
-/// was last set.
+/// was last set; and whether to split at all (`pace`).
 #[derive(Debug, Clone)]
 pub(super) struct Balance {
+    pub pace: super::pace::Pace,
     share: f64,
     busy: [u64; 2],
     /// A share set from outside (`hold`): the times do not move it.
@@ -34,6 +35,7 @@ pub(super) struct Balance {
 impl Default for Balance {
     fn default() -> Self {
         Balance {
+            pace: Default::default(),
             share: 0.5,
             busy: [0, 0],
             held: false,
@@ -46,6 +48,7 @@ impl Balance {
     pub fn hold(&mut self, share: f64) {
         self.share = share.clamp(SHARE.0, SHARE.1);
         self.held = true;
+        self.pace.hold_two();
     }
 
     /// The caller's share of the cost model's total: the cut goes where it is reached.

@@ -411,6 +411,7 @@ impl PairLoop {
             dt: k.dt,
             simd: self.isa != super::Isa::Scalar,
         };
+        let start = super::balance::ticks();
         self.rec.place(n, self.cut);
         self.next.place(n, self.cut);
         let mut max2 = self.pass_a(p, nl, kick);
@@ -443,6 +444,13 @@ impl PairLoop {
         }
         if self.cut < n {
             self.work.iter().for_each(|w| w.store(p));
+        }
+        // The batch's wall time for the choice between one thread and two (`pace`): a new
+        // way takes effect at the next batch's first step.
+        let ticks = super::balance::ticks().saturating_sub(start);
+        let pace = &mut self.balance.pace;
+        if self.threads > 1 && pace.record(ticks, gs.len() as u64, self.cut < n) {
+            self.cut_for = None;
         }
     }
 
@@ -553,6 +561,17 @@ impl PairLoop {
         self.cut_for = None;
     }
 
+    /// Run one batch of steps on one thread and the next on two, whatever the times: for
+    /// the test that the choice (`pace`) does not change the bits.
+    pub fn flip_threads(&mut self) {
+        self.balance.pace.flip();
+    }
+
+    /// Steps of `verlet_steps` run on one thread and on two so far (with two asked for).
+    pub fn steps_by_threads(&self) -> [u64; 2] {
+        self.balance.pace.steps()
+    }
+
     /// The first particle of the helper's part, when the step runs on two threads.
     pub fn split_at(&self) -> Option<usize> {
         (self.cut < self.rec.len()).then_some(self.cut)
@@ -566,7 +585,7 @@ impl PairLoop {
     /// the exchange of a step.
     fn choose_cut(&self, nl: &NeighborList, first: usize) -> usize {
         let (pi, n) = (nl.pi(), self.rec.len());
-        if self.threads < 2 || pi.len() < PARALLEL_MIN_PAIRS {
+        if self.threads < 2 || !self.balance.pace.two() || pi.len() < PARALLEL_MIN_PAIRS {
             return usize::MAX;
         }
         let cost = |i: usize| 11 + if i >= first { 12 } else { 0 };
