@@ -147,6 +147,8 @@ impl Pace {
             }
             (None, Some(_)) => unreachable!("the current way's time was just pushed"),
         }
+        // Gone to one thread (a look, or back from one at two): the other jobs' time counts
+        // from here.
         if was && !self.two {
             self.meter.start();
         }
@@ -154,9 +156,10 @@ impl Pace {
     }
 
     /// The next window is a look at the other way, timed afresh; but from one thread not
-    /// while other jobs use the cores the second thread needs (a window on two threads then
-    /// costs up to ~100 times a one-thread window: measured 1 s for 1000 steps of the
-    /// 1107-particle pile beside another run): the look waits another interval.
+    /// while other jobs use the cores the second thread needs: the look waits another
+    /// interval. (With looks by their times alone, two `--threads 2` runs of the
+    /// 1107-particle pile started together took 7.8–8.6 s against 4.6–5.3 s for two
+    /// one-thread runs: a look at two threads beside another run costs many windows.)
     fn look(&mut self) {
         if !self.two && !self.meter.room_for_two() {
             self.since = 0;
@@ -164,9 +167,6 @@ impl Pace {
         }
         (self.probing, self.two) = (true, !self.two);
         self.cost[usize::from(self.two)].clear();
-        if !self.two {
-            self.meter.start();
-        }
     }
 }
 
