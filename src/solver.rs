@@ -332,6 +332,7 @@ pub fn run_md(scene: &Scene, opts: &RunOptions) -> Result<ResultSet> {
     let mut res = ResultSet::assemble(scene, &opts.scene_file, &geo, records, contacts, end);
     res.summary.neighbor_builds = pile.field.neighbors.builds;
     res.summary.force_evaluations = pile.field.evaluations;
+    res.threads = pile.field.pairs.steps_by_threads();
     // The spin column of a frictional result (a frictionless one has none and keeps its bytes).
     if let Some(f) = &pile.field.friction {
         res.omega = f.spin.omega.clone();

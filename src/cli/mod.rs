@@ -172,6 +172,16 @@ fn print_summary(res: &ResultSet, out: &Path, peer: bool) {
         s.invariants.virial_error,
         s.max_overlap_over_d0
     );
+    match res.threads {
+        [0, 0] => {}
+        [_, 0] => println!(
+            "  threads: one (two asked for; below 1024 listed pairs the step stays on one)"
+        ),
+        [one, two] => println!(
+            "  threads: two on {:.0} % of the steps, one on the rest (the faster way, timed as it ran)",
+            100.0 * two as f64 / (one + two) as f64
+        ),
+    }
     if peer {
         for n in &s.notes {
             println!("  note: {n}");

@@ -267,6 +267,7 @@ impl ResultSet {
             scene_toml,
             frictional,
             omega,
+            threads: [0, 0],
         })
     }
 }

@@ -383,6 +383,9 @@ pub struct ResultSet {
     /// reported it; empty otherwise. Only a frictional result writes it (particles.csv's
     /// `omega` column), so frictionless outputs keep their bytes.
     pub omega: Vec<f64>,
+    /// Steps of native MD's fused step run on one thread and on two, with two asked for
+    /// (zeros otherwise): told on the terminal, never written (timings choose it).
+    pub threads: [u64; 2],
 }
 
 /// A row of `particles.csv` of a frictional result that holds the spin: the paper's
@@ -458,6 +461,7 @@ impl ResultSet {
             scene_toml: scene.to_toml(),
             frictional: !scene.friction.is_off(),
             omega: Vec::new(),
+            threads: [0, 0],
         }
     }
 }

@@ -156,6 +156,22 @@ fn two_threads_give_the_same_bits() {
                 "{scene} {flags:?}: {}",
                 String::from_utf8_lossy(&st.stderr)
             );
+            // The terminal says which way the steps ran: the first batch of a big pile
+            // always runs on two threads (then the faster way), a small pile on one.
+            let said = String::from_utf8_lossy(&st.stdout);
+            let line = said
+                .lines()
+                .find(|l| l.trim_start().starts_with("threads:"));
+            let want = match (v, scene) {
+                (0, _) => None,
+                (_, "fig1b_bumpy30_L1_20") => Some("threads: one (two asked for"),
+                _ => Some("threads: two on "),
+            };
+            assert_eq!(
+                line.map(|l| want.is_some_and(|w| l.trim_start().starts_with(w))),
+                want.map(|_| true),
+                "{scene} {flags:?}: {said}"
+            );
             outs.push(out);
         }
         for f in ["particles.csv", "contacts.csv", "stress.csv"] {
