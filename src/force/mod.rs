@@ -123,13 +123,22 @@ impl ForceField for PileField {
             wall: self.walls.bottom,
             dt,
         };
-        self.pairs.verlet_steps(p, &mut self.neighbors, k, gs);
+        for batch in gs.chunks(MAX_BATCH) {
+            self.pairs.verlet_steps(p, &mut self.neighbors, k, batch);
+        }
         if let Some(&g) = gs.last() {
             self.g = g;
         }
         true
     }
 }
+
+/// The longest batch of fused steps: with a long `check_every` the choice between one
+/// thread and two (`kernel::pace`, made between batches) still looks at the other way
+/// within ~1000 steps, not only at a static check. Any batching gives the same bits
+/// (`determinism::batches_of_steps_give_the_bits_of_single_steps`); a batch boundary costs
+/// one pass over the particles.
+const MAX_BATCH: usize = 1000;
 
 /// The flat bottom wall's force on the mobile particles `first..n` touching it at height `zw`.
 struct BottomWall<'a> {
