@@ -53,16 +53,15 @@ impl Machine {
 /// counts both; nothing else runs in the process while `bench` times), and by the
 /// waited-for child processes.
 pub(super) fn cpu_clocks() -> (f64, f64) {
-    // SAFETY: plain libc calls writing into the structs passed.
-    unsafe {
-        let mut ts: libc::timespec = std::mem::zeroed();
-        libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts);
+    // SAFETY: getrusage writes only into the struct passed.
+    let ru = unsafe {
         let mut ru: libc::rusage = std::mem::zeroed();
         libc::getrusage(libc::RUSAGE_CHILDREN, &mut ru);
-        let tv = |t: libc::timeval| t.tv_sec as f64 + 1e-6 * t.tv_usec as f64;
-        (
-            ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64,
-            tv(ru.ru_utime) + tv(ru.ru_stime),
-        )
-    }
+        ru
+    };
+    let tv = |t: libc::timeval| t.tv_sec as f64 + 1e-6 * t.tv_usec as f64;
+    (
+        crate::force::process_cpu_seconds(),
+        tv(ru.ru_utime) + tv(ru.ru_stime),
+    )
 }

@@ -19,7 +19,7 @@ use crate::neighbor::NeighborList;
 
 mod balance;
 mod pace;
-pub use pace::Meter;
+pub use pace::{process_cpu_seconds, Meter};
 mod pages;
 mod step;
 pub use step::StepConsts;

@@ -14,7 +14,7 @@ use crate::integrate::rotation::Spin;
 use crate::model::{ContactLaw, ParticleInfo, Particles, Walls};
 use crate::neighbor::NeighborList;
 use crate::observe::Contact;
-pub use kernel::{Isa, Meter};
+pub use kernel::{process_cpu_seconds, Isa, Meter};
 
 /// Something that fills `p.fx`, `p.fz` from the current positions and velocities.
 pub trait ForceField {

@@ -307,12 +307,20 @@ fn the_split_between_two_threads_does_not_change_the_bits() {
             assert_eq!(p.field.pairs.steps_by_threads(), [0, 3000]);
         }
         let bits = |v: &Vec<f64>| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
-        [&p.p.x, &p.p.z, &p.p.vx, &p.p.vz, &p.p.fx, &p.p.fz].map(bits)
+        let state = [&p.p.x, &p.p.z, &p.p.vx, &p.p.vz, &p.p.fx, &p.p.fz].map(bits);
+        (state, p.field.pairs.split_at())
     };
-    let one = run(1, None);
+    let (one, none) = run(1, None);
+    assert_eq!(none, None, "one thread has no split");
+    // The held shares cut the pile in three different places, all inside it.
+    let cuts: Vec<usize> = [0.25, 0.5, 0.75]
+        .iter()
+        .map(|&s| run(2, Some(s)).1.expect("a split on two threads"))
+        .collect();
+    assert!(cuts[0] < cuts[1] && cuts[1] < cuts[2], "cuts {cuts:?}");
     for share in [Some(0.25), Some(0.5), Some(0.75), None, Some(f64::NAN)] {
         assert!(
-            run(2, share) == one,
+            run(2, share).0 == one,
             "two threads at share {share:?} differ from one"
         );
     }

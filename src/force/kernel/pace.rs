@@ -121,10 +121,12 @@ impl Pace {
         h.push(t as f64 / s as f64);
         let was = self.two;
         let least = |h: &[f64]| h.iter().copied().reduce(f64::min);
-        match (least(&self.cost[me]), least(&self.cost[other])) {
+        // This way's list was just pushed to; the other's may be empty.
+        let mine = least(&self.cost[me]).unwrap_or(f64::INFINITY);
+        match least(&self.cost[other]) {
             // The other way was never measured: look at it now.
-            (_, None) => self.look(),
-            (Some(mine), Some(theirs)) => {
+            None => self.look(),
+            Some(theirs) => {
                 if self.probing {
                     // The look ends: run the faster way; a look that lost waits longer
                     // before the next one.
@@ -145,7 +147,6 @@ impl Pace {
                     }
                 }
             }
-            (None, Some(_)) => unreachable!("the current way's time was just pushed"),
         }
         // Gone to one thread (a look, or back from one at two): the other jobs' time counts
         // from here.
@@ -170,23 +171,24 @@ impl Pace {
     }
 }
 
-/// The CPU time other jobs took since `start` (Linux: `/proc/stat` less this process's
-/// `/proc/self/stat`), in cores: whether two threads of this run would each have one.
+/// The CPU time other jobs took since `start` (Linux: `/proc/stat` less this process's own
+/// time), in cores: whether two threads of this run would each have one.
 #[derive(Debug, Clone, Default)]
 pub struct Meter {
     since: Option<Sample>,
     /// For tests: the cores other jobs use, instead of measuring.
+    #[cfg(test)]
     fake: Option<f64>,
 }
 
-/// Jiffies (1/100 s): the machine's busy and total time summed over its CPUs, its CPUs,
-/// and this process's CPU time.
+/// The machine's busy and total time summed over its CPUs (seconds), its CPUs, and this
+/// process's CPU time (seconds).
 #[derive(Debug, Clone, Copy)]
 struct Sample {
-    busy: u64,
-    total: u64,
-    cpus: u64,
-    own: u64,
+    busy: f64,
+    total: f64,
+    cpus: f64,
+    own: f64,
 }
 
 impl Meter {
@@ -199,19 +201,20 @@ impl Meter {
     /// also true where it cannot be measured (not Linux, or less than 0.05 s since the
     /// start): then the look's time decides.
     pub fn room_for_two(&mut self) -> bool {
+        #[cfg(test)]
         if let Some(others) = self.fake {
             return others <= 0.5;
         }
         let (Some(a), Some(b)) = (self.since, Sample::now()) else {
             return true;
         };
-        let elapsed = b.total.saturating_sub(a.total) as f64 / b.cpus.max(1) as f64;
-        if elapsed < 5.0 {
+        let elapsed = (b.total - a.total) / b.cpus;
+        if elapsed < 0.05 {
             return true;
         }
-        let theirs = b.busy.saturating_sub(a.busy) as f64 - b.own.saturating_sub(a.own) as f64;
+        let theirs = (b.busy - a.busy) - (b.own - a.own);
         self.since = Some(b);
-        b.cpus as f64 - theirs.max(0.0) / elapsed >= 1.5
+        b.cpus - theirs.max(0.0) / elapsed >= 1.5
     }
 }
 
@@ -219,28 +222,37 @@ impl Sample {
     fn now() -> Option<Sample> {
         let stat = std::fs::read_to_string("/proc/stat").ok()?;
         let mut lines = stat.lines();
-        let cpu: Vec<u64> = lines
+        let cpu: Vec<f64> = lines
             .next()?
             .split_whitespace()
             .skip(1)
             .map(|f| f.parse().ok())
             .collect::<Option<_>>()?;
-        let cpus = lines.filter(|l| l.starts_with("cpu")).count() as u64;
-        // user nice system idle iowait irq softirq steal ...
-        let field = |k: usize| cpu.get(k).copied().unwrap_or(0);
+        let cpus = lines.filter(|l| l.starts_with("cpu")).count().max(1) as f64;
+        // SAFETY: sysconf has no preconditions.
+        let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) };
+        let hz = if hz > 0 { hz as f64 } else { 100.0 };
+        // user nice system idle iowait irq softirq steal ..., in clock ticks.
+        let field = |k: usize| cpu.get(k).copied().unwrap_or(0.0) / hz;
         let busy = field(0) + field(1) + field(2) + field(5) + field(6) + field(7);
-        let total = busy + field(3) + field(4);
-        let me = std::fs::read_to_string("/proc/self/stat").ok()?;
-        // utime and stime are the 12th and 13th fields after the command's ')'.
-        let mut after = me.rsplit_once(')')?.1.split_whitespace().skip(11);
-        let own = after.next()?.parse::<u64>().ok()? + after.next()?.parse::<u64>().ok()?;
         Some(Sample {
             busy,
-            total,
+            total: busy + field(3) + field(4),
             cpus,
-            own,
+            own: process_cpu_seconds(),
         })
     }
+}
+
+/// CPU seconds this process used so far, all its threads (`bench` times runs with it).
+pub fn process_cpu_seconds() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes only into the timespec passed.
+    unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
 }
 
 #[cfg(test)]
