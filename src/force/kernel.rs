@@ -13,6 +13,7 @@
 //! of `pair_force`, in the same order (no FMA, no reassociation), and pass 2 is shared, so
 //! every instruction set gives the same bits (`tests/it/determinism.rs`, `run --isa`).
 
+use super::lanes::V2;
 use crate::model::law::{ContactLaw, NormalLaw, Visit};
 use crate::model::Particles;
 use crate::neighbor::NeighborList;
@@ -642,58 +643,4 @@ fn gather_rows<const WI: usize, const WO: usize>(
 struct Store<'a> {
     fx: &'a mut [f64],
     fz: &'a mut [f64],
-}
-
-/// Two f64 lanes (x, z) added lane-wise: SSE2 (baseline on x86_64) halves the loads and adds
-/// of pass 2; elsewhere plain pairs. The lanes are independent IEEE operations either way.
-#[derive(Clone, Copy)]
-struct V2(
-    #[cfg(target_arch = "x86_64")] std::arch::x86_64::__m128d,
-    #[cfg(not(target_arch = "x86_64"))] [f64; 2],
-);
-
-#[cfg(target_arch = "x86_64")]
-impl V2 {
-    #[inline(always)]
-    fn new(x: f64, z: f64) -> V2 {
-        // SAFETY (all of this impl): SSE2 is part of the x86_64 baseline.
-        V2(unsafe { std::arch::x86_64::_mm_set_pd(z, x) })
-    }
-    #[inline(always)]
-    fn load(v: &[f64; 2]) -> V2 {
-        V2(unsafe { std::arch::x86_64::_mm_loadu_pd(v.as_ptr()) })
-    }
-    #[inline(always)]
-    fn add(self, o: V2) -> V2 {
-        V2(unsafe { std::arch::x86_64::_mm_add_pd(self.0, o.0) })
-    }
-    #[inline(always)]
-    fn sub(self, o: V2) -> V2 {
-        V2(unsafe { std::arch::x86_64::_mm_sub_pd(self.0, o.0) })
-    }
-    #[inline(always)]
-    fn get(self) -> (f64, f64) {
-        let mut out = [0.0; 2];
-        unsafe { std::arch::x86_64::_mm_storeu_pd(out.as_mut_ptr(), self.0) };
-        (out[0], out[1])
-    }
-}
-
-#[cfg(not(target_arch = "x86_64"))]
-impl V2 {
-    fn new(x: f64, z: f64) -> V2 {
-        V2([x, z])
-    }
-    fn load(v: &[f64; 2]) -> V2 {
-        V2(*v)
-    }
-    fn add(self, o: V2) -> V2 {
-        V2([self.0[0] + o.0[0], self.0[1] + o.0[1]])
-    }
-    fn sub(self, o: V2) -> V2 {
-        V2([self.0[0] - o.0[0], self.0[1] - o.0[1]])
-    }
-    fn get(self) -> (f64, f64) {
-        (self.0[0], self.0[1])
-    }
 }

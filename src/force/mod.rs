@@ -8,6 +8,7 @@
 
 pub mod friction;
 mod kernel;
+pub(crate) mod lanes;
 pub(crate) mod team;
 
 use crate::integrate::rotation::Spin;

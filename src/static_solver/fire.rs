@@ -4,7 +4,9 @@
 //! `speed_up_on_the_1717_particle_pile`); FIRE is its continuation past an unstable point,
 //! where damped dynamics carries the pile off the unstable branch as MD would.
 
+use super::sparse;
 use super::system::System;
+use crate::force::team::Team;
 
 /// Outcome of a FIRE relaxation.
 #[derive(Debug, Clone, Copy)]
@@ -18,7 +20,11 @@ pub struct FireResult {
 /// the stiffness without losing its velocities and time step.
 pub struct Fire {
     v: Vec<f64>,
-    m: Vec<f64>,
+    /// 1/m of each degree of freedom: a product per step where a quotient cost as much as
+    /// the rest of the update.
+    inv_m: Vec<f64>,
+    /// Per-block partial sums of a step (`step`).
+    part: Vec<[f64; 2]>,
     dt: f64,
     dt_max: f64,
     alpha: f64,
@@ -34,12 +40,12 @@ const F_ALPHA: f64 = 0.99;
 impl Fire {
     /// At rest, with the time steps of the stiffest contact of the lightest particle.
     pub fn new(sys: &System) -> Fire {
-        let m = sys.dof_masses();
-        let m0 = m.iter().cloned().fold(f64::INFINITY, f64::min);
-        let tc = (m0 / sys.k_ref()).sqrt();
+        let inv_m = sys.slot_inverse_masses();
+        let tc = (sys.lightest() / sys.k_ref()).sqrt();
         Fire {
-            v: vec![0.0; sys.ndof],
-            m,
+            v: vec![0.0; inv_m.len()],
+            inv_m,
+            part: Vec::new(),
             dt: 0.1 * tc,
             dt_max: 0.5 * tc,
             alpha: ALPHA0,
@@ -57,8 +63,8 @@ impl Fire {
     }
 
     fn run_with(&mut self, sys: &mut System, g: f64, tol: f64, max_iter: usize) -> FireResult {
-        let mut grad = Vec::with_capacity(sys.ndof);
-        let mut step = vec![0.0; sys.ndof];
+        let mut grad = Vec::with_capacity(self.v.len());
+        let mut step = vec![0.0; self.v.len()];
         let mut residual = sys.gradient_into(g, &mut grad);
         for it in 0..max_iter {
             if residual < tol {
@@ -68,8 +74,8 @@ impl Fire {
                     converged: true,
                 };
             }
-            self.step(&grad, &mut step);
-            sys.displace(&step, 1.0);
+            self.step(&grad, &mut step, sys.team());
+            sys.displace_slots(&step);
             residual = sys.gradient_into(g, &mut grad);
         }
         FireResult {
@@ -80,44 +86,112 @@ impl Fire {
     }
 
     /// One FIRE step with the gradient `grad` of the current positions: the displacement
-    /// into `step`. Sums run in index order (the bits do not depend on the buffers).
-    fn step(&mut self, grad: &[f64], step: &mut [f64]) {
-        let v = &mut self.v;
-        // P = F·v and |F|² in one pass: two sequential sums interleaved, each in index
-        // order as before (the latency of one chain hides the other's).
-        let (mut p, mut f2) = (-0.0f64, -0.0f64);
-        for (a, b) in grad.iter().zip(v.iter()) {
-            p += -a * b;
-            f2 += a * a;
+    /// into `step`, on the two threads of `team` if there is one. Every sum is one of
+    /// partial sums over fixed blocks of BLOCK degrees of freedom (eight interleaved chains
+    /// each, `sparse::dot`), added in block order: it vectorises, and the bits depend
+    /// neither on the buffers nor on the threads. (Summed in index order, one dependent add
+    /// per degree of freedom, and with a division per degree of freedom, the update was a
+    /// third of a FIRE step on the 30° L0 = 400 pile, and all of it on one thread.)
+    fn step(&mut self, grad: &[f64], step: &mut [f64], team: Option<&Team>) {
+        let n = grad.len();
+        let blocks = n.div_ceil(BLOCK);
+        // The threads' halves meet at a block boundary.
+        let cut = ((blocks / 2) * BLOCK).min(n);
+        self.part.clear();
+        self.part.resize(blocks, [0.0; 2]);
+        let (pa, pb) = self.part.split_at_mut(cut / BLOCK);
+        let (va, vb) = self.v.split_at_mut(cut);
+        let (ga, gb) = grad.split_at(cut);
+        halves(team, || power(ga, va, pa), || power(gb, vb, pb));
+        let (mut p, mut f2) = (0.0, 0.0);
+        for [a, b] in &self.part {
+            p -= a;
+            f2 += b;
         }
-        if p > 0.0 {
+        let reset = p <= 0.0;
+        if reset {
+            self.since_neg = 0;
+            self.dt *= F_DEC;
+            self.alpha = ALPHA0;
+        } else {
             self.since_neg += 1;
             if self.since_neg > N_MIN {
                 self.dt = (self.dt * F_INC).min(self.dt_max);
                 self.alpha *= F_ALPHA;
             }
-        } else {
-            self.since_neg = 0;
-            self.dt *= F_DEC;
-            self.alpha = ALPHA0;
-            v.iter_mut().for_each(|x| *x = 0.0);
         }
         let dt = self.dt;
-        let mut v2 = -0.0f64;
-        for ((vi, gi), mi) in v.iter_mut().zip(grad).zip(&self.m) {
-            *vi += dt * -gi / mi;
-            v2 += *vi * *vi;
-        }
+        let (wa, wb) = self.inv_m.split_at(cut);
+        let (pa, pb) = self.part.split_at_mut(cut / BLOCK);
+        let (va, vb) = self.v.split_at_mut(cut);
+        halves(
+            team,
+            || kick(ga, wa, va, pa, dt, reset),
+            || kick(gb, wb, vb, pb, dt, reset),
+        );
+        let v2: f64 = self.part.iter().map(|p| p[0]).fold(0.0, |a, b| a + b);
         let (vn, fnorm) = (v2.sqrt(), f2.sqrt());
-        if fnorm > 0.0 {
-            let a = self.alpha;
-            for (vi, gi) in v.iter_mut().zip(grad) {
-                *vi = (1.0 - a) * *vi + a * vn * -gi / fnorm;
-            }
+        let (keep, mix) = if fnorm > 0.0 {
+            (1.0 - self.alpha, self.alpha * vn / fnorm)
+        } else {
+            (1.0, 0.0)
+        };
+        let (sa, sb) = step.split_at_mut(cut);
+        let (va, vb) = self.v.split_at_mut(cut);
+        halves(
+            team,
+            || steer(ga, va, sa, keep, mix, dt),
+            || steer(gb, vb, sb, keep, mix, dt),
+        );
+    }
+}
+
+/// Degrees of freedom per block of the FIRE sums.
+pub(super) const BLOCK: usize = 2048;
+
+/// `a` and `b` on the team's two threads, or one after the other without one.
+fn halves(team: Option<&Team>, a: impl FnOnce(), b: impl FnOnce() + Send) {
+    match team {
+        Some(t) => {
+            t.both(a, b);
         }
-        for (s, vi) in step.iter_mut().zip(v.iter()) {
-            *s = vi * dt;
+        None => {
+            a();
+            b();
         }
+    }
+}
+
+/// Per block: [F·v with the sign of ∇E (−P), |F|²].
+fn power(g: &[f64], v: &[f64], part: &mut [[f64; 2]]) {
+    for ((gb, vb), out) in g.chunks(BLOCK).zip(v.chunks(BLOCK)).zip(part) {
+        *out = [sparse::dot(gb, vb), sparse::dot(gb, gb)];
+    }
+}
+
+/// Per block: v ← v − dt ∇E/m (from rest when `reset`), and |v|² of the block.
+fn kick(g: &[f64], w: &[f64], v: &mut [f64], part: &mut [[f64; 2]], dt: f64, reset: bool) {
+    for (((gb, wb), vb), out) in g
+        .chunks(BLOCK)
+        .zip(w.chunks(BLOCK))
+        .zip(v.chunks_mut(BLOCK))
+        .zip(part)
+    {
+        if reset {
+            vb.fill(0.0);
+        }
+        for ((vi, gi), wi) in vb.iter_mut().zip(gb).zip(wb) {
+            *vi -= gi * (dt * wi);
+        }
+        *out = [sparse::dot(vb, vb), 0.0];
+    }
+}
+
+/// v ← (1 − α) v + α |v| F/|F|, and the displacement v dt.
+fn steer(g: &[f64], v: &mut [f64], step: &mut [f64], keep: f64, mix: f64, dt: f64) {
+    for ((vi, gi), si) in v.iter_mut().zip(g).zip(step) {
+        *vi = keep * *vi - mix * gi;
+        *si = *vi * dt;
     }
 }
 

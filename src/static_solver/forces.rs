@@ -1,4 +1,5 @@
-//! The pair forces of FIRE's gradient (`System::gradient_into`), four pairs at a time.
+//! FIRE's gradient (`System::gradient_into`) and its other per-step passes, on one thread
+//! or on the two of its team. The pair forces run four pairs at a time.
 //!
 //! FIRE evaluates forces hundreds of thousands of times on the buckled flat piles of fig2
 //! (1.25 million on the 60° L0 = 40 pile at g = 3), and the pair-by-pair loop, bound by its
@@ -8,6 +9,8 @@
 //! pair in list order as before, so the bits do not change. A pair not in contact gives −0.0,
 //! which leaves the gradient's sums unchanged (they start at +0.0 and so are never −0.0).
 
+use super::system::{System, NONE};
+use crate::force::lanes::V2;
 use crate::force::team::Team;
 use crate::model::law::{reff, ContactLaw, NormalLaw, Visit};
 use crate::model::Particles;
@@ -87,6 +90,200 @@ pub(super) const PAR_PAIRS: usize = 16_384;
 /// lane width (the parts' lanes are then the whole list's).
 pub(super) fn split_of(m: usize) -> usize {
     (m / 2) & !7
+}
+
+/// FIRE's passes over the particles (its layout: `gradient_into`).
+impl System {
+    /// Start the second thread of `gradient_into` when `threads` > 1 and the list is big
+    /// enough to be split (for one FIRE run; a small pile's would only spin).
+    /// Not while other jobs took the other core since the last FIRE run (`Meter`): two
+    /// threads that wait for each other by spinning lose whole time slices beside them.
+    pub fn team_up(&mut self) {
+        let big = self.nl.pi().len() >= super::forces::PAR_PAIRS;
+        if self.threads > 1 && big && self.team.is_none() && self.meter.room_for_two() {
+            self.team = Some(Team::new());
+        }
+    }
+
+    /// End it: it waits by spinning, and between FIRE runs (Newton's factorisations, the
+    /// stage's λ_min beside them) a spinning thread took the core another one needed
+    /// (measured: 2 threads no faster than 1 on the 30° L0 = 400 pile until it was ended).
+    pub fn team_down(&mut self) {
+        self.team = None;
+        self.meter.start();
+    }
+
+    /// The gradient of `eval(g, false)` into `grad` and the residual (`residual_of`'s),
+    /// without the energy: FIRE needs only the forces, and hundreds of thousands of them.
+    /// `grad` is in FIRE's layout, by particle (`slots`): slot 2k the x component of mobile
+    /// particle `first_mobile + k` (0 where x is fixed), 2k + 1 its z. So a range of
+    /// particles is a range of slots, and FIRE's two threads each work on their own half of
+    /// every array (with the degrees of freedom in their order, by x, each thread wrote
+    /// and read all over the arrays, and two threads were slower than one).
+    /// The pair forces come from `forces` (SIMD lanes), then each particle sums its pairs
+    /// from the list's rows: first those it is the second particle of, then those it is the
+    /// first of, each in list order, then the wall. Because the list is sorted by first
+    /// particle and j > i, that is the order in which `eval` adds them pair by pair, so the
+    /// bits are `eval`'s; the pair-by-pair scatter waited on its own read-modify-writes and
+    /// was 45 % of a FIRE iteration on the flat 60° L0 = 40 pile.
+    pub fn gradient_into(&mut self, g: f64, grad: &mut Vec<f64>) -> f64 {
+        self.evaluations += 1;
+        self.refresh_neighbors();
+        let law = self.law;
+        // Every slot is assigned below: no zeroing (see `PairForces::compute`).
+        let (first, n) = (self.p.first_mobile, self.p.len());
+        grad.resize(2 * (n - first), 0.0);
+        // A list rebuilt smaller during the FIRE run goes back to one thread.
+        let m = self.nl.pi().len();
+        let team = self.team.as_ref().filter(|_| m >= super::forces::PAR_PAIRS);
+        let split = super::forces::split_of(m);
+        self.forces
+            .compute(&self.p, &self.nl, &law, team.map(|t| (t, split)));
+        match team {
+            Some(team) => {
+                // The particles split where FIRE's arrays are (`fire_half`). Each
+                // particle's sum is the same either way and a maximum is exact, so the bits
+                // do not depend on the split.
+                let mid = self.fire_half();
+                let (ga, gb) = grad.split_at_mut(2 * (mid - first));
+                let (ra, rb) = team.both(
+                    || self.gather(first..mid, ga, g),
+                    || self.gather(mid..n, gb, g),
+                );
+                ra.max(rb)
+            }
+            None => self.gather(first..n, grad, g),
+        }
+    }
+
+    /// The first particle of the second half of FIRE's arrays: slots split at a multiple
+    /// of `fire::BLOCK`, so that each thread sums whole blocks.
+    pub fn fire_half(&self) -> usize {
+        let (first, n) = (self.p.first_mobile, self.p.len());
+        let slots = 2 * (n - first);
+        let cut = (slots.div_ceil(super::fire::BLOCK) / 2) * super::fire::BLOCK;
+        first + cut.min(slots) / 2
+    }
+
+    /// The gradient of particles `range` from the pair forces into `out`, and their largest
+    /// residual. The common row widths get loops of a compile-time trip count, as MD's
+    /// pass 2 (same operations, same order, so the same bits for any width).
+    fn gather(&self, range: std::ops::Range<usize>, out: &mut [f64], g: f64) -> f64 {
+        match (self.nl.in_slots().1, self.nl.out_slots().1) {
+            (3, 3) => self.gather_rows::<3, 3>(range, out, g),
+            (3, 4) => self.gather_rows::<3, 4>(range, out, g),
+            (4, 3) => self.gather_rows::<4, 3>(range, out, g),
+            (4, 4) => self.gather_rows::<4, 4>(range, out, g),
+            _ => self.gather_rows::<0, 0>(range, out, g),
+        }
+    }
+
+    /// `gather` for row widths `WI`, `WO` (0: read them from the list). Each particle sums
+    /// x and z in two lanes of one register: the pairs it is second of (subtracted), then
+    /// those it is first of (added), in list order, then the wall; the chain of one
+    /// particle no longer waits on a branchy loop, so consecutive particles overlap.
+    #[inline(always)]
+    fn gather_rows<const WI: usize, const WO: usize>(
+        &self,
+        range: std::ops::Range<usize>,
+        out: &mut [f64],
+        g: f64,
+    ) -> f64 {
+        let law = self.law;
+        let fv = &self.forces.fv;
+        let ((ins, wi), (outs, wo)) = (self.nl.in_slots(), self.nl.out_slots());
+        let wi = if WI > 0 { WI } else { wi };
+        let wo = if WO > 0 { WO } else { wo };
+        let n = self.p.len();
+        assert!(ins.len() == n * wi && outs.len() == n * wo && range.end <= n);
+        assert!(out.len() == 2 * range.len());
+        let from = range.start;
+        // Slots hold pair indices or the padding index m, and fv has m + 1 entries.
+        assert!(fv.len() == self.nl.pi().len() + 1);
+        let at = |q: u32| {
+            // SAFETY: q <= m < fv.len() (the list's slot rows, private to it).
+            V2::load(unsafe { fv.get_unchecked(q as usize) })
+        };
+        // Four running maxima, one per i mod 4: a max is exact and ignores NaN in any
+        // order, so this is `residual_of`'s value without its chain of dependent maxsd.
+        let mut residual = [0.0f64; 4];
+        for i in range {
+            let mut s = V2::new(0.0, 0.0 + self.p.mass[i] * g);
+            for &q in &ins[i * wi..(i + 1) * wi] {
+                s = s.sub(at(q));
+            }
+            for &q in &outs[i * wo..(i + 1) * wo] {
+                s = s.add(at(q));
+            }
+            let (gx, mut gz) = s.get();
+            if let Some(zw) = self.walls.bottom {
+                let pen = self.p.radius[i] - (self.p.z[i] - zw);
+                if pen > 0.0 {
+                    let reff = crate::model::law::reff_wall(self.p.radius[i]);
+                    gz -= law.normal_force(pen, 0.0, reff);
+                }
+            }
+            let rx = if self.dof_x[i] != NONE { gx } else { 0.0 };
+            out[2 * (i - from)] = rx;
+            out[2 * (i - from) + 1] = gz;
+            let w = self.p.mass[i] * g;
+            residual[i % 4] = residual[i % 4].max((rx * rx + gz * gz).sqrt() / w);
+        }
+        residual.iter().fold(0.0, |a, &b| a.max(b))
+    }
+
+    /// Move every mobile particle by FIRE's step `d` (its layout, see `gradient_into`), on
+    /// the FIRE team's two threads (the halves of `fire_half`) if there is one: each
+    /// position gets the same one addition either way.
+    pub fn displace_slots(&mut self, d: &[f64]) {
+        let (first, mid) = (self.p.first_mobile, self.fire_half());
+        let (xa, xb) = self.p.x.split_at_mut(mid);
+        let (za, zb) = self.p.z.split_at_mut(mid);
+        let (da, db) = d.split_at(2 * (mid - first));
+        let part = |x: &mut [f64], z: &mut [f64], d: &[f64]| {
+            for ((x, z), s) in x.iter_mut().zip(z.iter_mut()).zip(d.chunks_exact(2)) {
+                *x += s[0];
+                *z += s[1];
+            }
+        };
+        let (mut a, mut b) = (
+            || part(&mut xa[first..], &mut za[first..], da),
+            || part(xb, zb, db),
+        );
+        match &self.team {
+            Some(t) => {
+                t.both(a, b);
+            }
+            None => {
+                a();
+                b();
+            }
+        }
+    }
+
+    /// The FIRE team, between `team_up` and `team_down`.
+    pub fn team(&self) -> Option<&Team> {
+        self.team.as_ref()
+    }
+
+    /// 1/m of each of FIRE's slots (`gradient_into`), 0 for a fixed x: its velocity and
+    /// step then stay 0.
+    pub fn slot_inverse_masses(&self) -> Vec<f64> {
+        (self.p.first_mobile..self.p.len())
+            .flat_map(|i| {
+                let w = 1.0 / self.p.mass[i];
+                [if self.dof_x[i] != NONE { w } else { 0.0 }, w]
+            })
+            .collect()
+    }
+
+    /// The lightest mobile particle's mass (kg), for FIRE's time step.
+    pub fn lightest(&self) -> f64 {
+        self.p.mass[self.p.first_mobile..]
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min)
+    }
 }
 
 struct Pass<'a> {

@@ -20,6 +20,7 @@
 //! `static.stress_change`.
 
 mod continuation;
+mod direction;
 pub mod eigen;
 pub mod fire;
 mod forces;
@@ -35,10 +36,8 @@ use crate::run::RunOptions;
 use crate::scene::build::{self, InitialState};
 use crate::scene::Scene;
 use continuation::{collapsed, leave_saddle, relax, Dir, STALL};
-use spectrum::{
-    factor_shifted, negative_direction, saddle, smallest_eigenvalue, smallest_eigenvalue_aside,
-    NEGATIVE,
-};
+use direction::direction;
+use spectrum::{saddle, smallest_eigenvalue, smallest_eigenvalue_aside, NEGATIVE};
 use std::time::Instant;
 use system::{Eval, System};
 
@@ -74,6 +73,11 @@ pub(super) struct Stats {
     line_search_cuts: usize,
     negative_curvature_steps: usize,
     gauss_newton_steps: usize,
+    /// Gauss–Newton steps in a row since the last Newton step, stage start or FIRE run
+    /// (`PLAIN_RETRY`).
+    gn_run: usize,
+    /// Factorisations of the stiffness not tried in such a run (`PLAIN_RETRY`).
+    plain_skipped: usize,
     /// FIRE relaxations where Newton made no progress, and their force evaluations.
     fire_runs: usize,
     fire_iterations: usize,
@@ -428,117 +432,6 @@ fn make_system(scene: &Scene, state: &InitialState) -> System {
     )
 }
 
-/// The Newton step −K⁻¹∇E. If K (overlapping contacts) is not positive definite: with a
-/// clearly negative eigenvalue, add the direction of negative curvature (buckling); if
-/// only singular (a mechanism of touching-but-not-overlapping contacts, as at the start),
-/// put the touching pairs' springs in K; if still singular, shift K.
-fn direction(
-    sys: &mut System,
-    ev: &Eval,
-    g_stage: f64,
-    d0: f64,
-    stats: &mut Stats,
-    flat: bool,
-) -> Option<Dir> {
-    let rhs: Vec<f64> = ev.grad.iter().map(|v| -v).collect();
-    if sys.factor() {
-        let mut d = rhs;
-        sys.l.solve(&mut d);
-        return Some(Dir::Newton(d));
-    }
-    // Far from equilibrium (the first iterates of a stage) negative curvature says nothing
-    // about the pile and the stiffened step below is a fine descent direction: skip the
-    // shift search and the Lanczos run there.
-    let near = if stats.legacy {
-        UNSTABLE_NEAR_LEGACY
-    } else {
-        UNSTABLE_NEAR
-    };
-    let negative = if ev.residual <= near && !flat {
-        let (shift, _) = factor_shifted(sys);
-        negative_direction(sys, shift)
-    } else {
-        None
-    };
-    if let Some(v) = negative {
-        stats.negative_curvature_steps += 1;
-        // A buckling point of the path is an equilibrium that is unstable (far from
-        // equilibrium a particle resting on one neighbour is an inverted pendulum for a
-        // moment, which says nothing about the pile: those iterates are not looked at).
-        // The first stage starts from the unloaded lattice, where which contacts overlap is
-        // rounding noise: its iterates are not a physical path.
-        if stats.stages > 0 {
-            stats.first_indefinite_g.get_or_insert(g_stage);
-        }
-        let gv: f64 = sparse::dot(&ev.grad, &v);
-        // Deterministic sign: downhill, or towards the largest component when flat.
-        let sign = if gv.abs() > 1e-12 * norm(&ev.grad) * norm(&v) {
-            -gv.signum()
-        } else {
-            let imax = v
-                .iter()
-                .enumerate()
-                .fold(
-                    (0, 0.0f64),
-                    |a, (i, x)| if x.abs() > a.1 { (i, x.abs()) } else { a },
-                )
-                .0;
-            v[imax].signum()
-        };
-        if stats.legacy {
-            let mut d = rhs;
-            sys.l.solve(&mut d);
-            let beta = 1e-3 * d0;
-            d.iter_mut()
-                .zip(&v)
-                .for_each(|(a, b)| *a += sign * beta * b);
-            return Some(Dir::Newton(d));
-        }
-        return Some(Dir::Escape(v.iter().map(|x| sign * x).collect()));
-    }
-    // Gauss–Newton: the material stiffness Σ k n nᵀ of the overlapping contacts (positive
-    // semidefinite: the geometric term −f/r is what makes the full one indefinite), the
-    // touching pairs' springs, and weak springs on the pairs within GN_GAP of touching.
-    // Measured on the 30° L0 = 400 pile: a shift of the full stiffness needed 1e-3 k, ten
-    // times λ_min of the pile's soft modes, so the step on those modes was a tenth of the
-    // Newton step and the residual fell only linearly (hundreds of iterations).
-    if !stats.legacy {
-        sys.geometric = false;
-        sys.weak_gap = GN_GAP * d0;
-        sys.weak_weight = GN_WEAK;
-    }
-    sys.eval_near(g_stage, true, NEAR * d0);
-    sys.geometric = true;
-    sys.weak_gap = 0.0;
-    sys.weak_weight = 0.0;
-    let (_, shifted) = factor_shifted(sys);
-    if shifted {
-        stats.singular_steps += 1;
-    }
-    stats.gauss_newton_steps += usize::from(!stats.legacy);
-    let mut d = rhs;
-    sys.l.solve(&mut d);
-    d.iter().all(|x| x.is_finite()).then_some(Dir::Newton(d))
-}
-
-/// Open pairs within this gap (in d0) get the weak spring of the Gauss–Newton stiffness:
-/// about the largest gap between lattice neighbours under load (1.6e-3 d0 measured on the
-/// L0 = 200 pile) times a hundred, so every lattice neighbour is in.
-const GN_GAP: f64 = 0.1;
-/// Weak spring in k: a particle that lost a support moves by about m g/(GN_WEAK k), 5e-3 d0
-/// at the paper's k/m and g = 0.5, the scale of the overlaps; an open contact's spurious
-/// force GN_WEAK·k·gap slows convergence on it by at most that fraction.
-const GN_WEAK: f64 = 1e-2;
-
-/// Residual (in m_i g) below which an iterate counts as an equilibrium for the buckling
-/// indicator.
-const UNSTABLE_NEAR: f64 = 1e-2;
-/// The same for the shifted-Newton path (its value before the continuation existed).
-const UNSTABLE_NEAR_LEGACY: f64 = 1e-3;
-
-/// Pairs within this distance (in d0) of touching join a singular stiffness.
-const NEAR: f64 = 1e-6;
-
 /// Newton iterations at gravity `g_stage` (criteria relative to the final `g`).
 fn newton(
     sys: &mut System,
@@ -562,6 +455,7 @@ fn newton(
     let mut history: Vec<f64> = Vec::new();
     let mut gn_mark = stats.gauss_newton_steps;
     let mut flat = false;
+    stats.gn_run = 0;
     for _ in 0..MAX_NEWTON {
         // Every iterate, the equilibrium returned included, stays in the pile.
         if collapsed(sys, start, g_stage, stats) {
@@ -617,17 +511,23 @@ fn newton(
         }
         // Gauss–Newton steps that do not halve the residual in STALL iterations: Newton
         // cannot make progress on an indefinite stiffness (an unstable branch); relax.
+        let stall: usize = std::env::var("PILESTRESS_STALL")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(STALL);
         let gn_stalled = !stats.legacy
-            && history.len() > STALL
-            && stats.gauss_newton_steps - gn_mark >= STALL
-            && ev.residual > 0.5 * history[history.len() - 1 - STALL];
+            && history.len() > stall
+            && stats.gauss_newton_steps - gn_mark >= stall
+            && ev.residual > 0.5 * history[history.len() - 1 - stall];
         if gn_stalled {
             ev = relax(sys, g_stage, ev.residual, stats);
             gn_mark = stats.gauss_newton_steps;
+            stats.gn_run = 0;
             stats.newton += 1;
             continue;
         }
         // Newton direction from the factor of the stiffness.
+        let (gn0, fac0, fail0) = (stats.gauss_newton_steps, sys.l.numeric, sys.l.failed);
         let d = direction(sys, &ev, g_stage, d0, stats, flat);
         let d = match d {
             Some(Dir::Newton(d)) => d,
@@ -647,8 +547,10 @@ fn newton(
         if report::tracing() {
             let dmax = d.iter().fold(0.0f64, |a, v| a.max(v.abs())) / d0;
             report::trace(format_args!(
-                "newton {} g {g_stage:.4e} shifted-path {} residual {r0:.3e} -> {:.3e} max|step| {dmax:.3e} d0 cuts {} active {act0} -> {} shift {:.1e} k",
-                stats.newton, stats.legacy, ev.residual, stats.line_search_cuts - cuts0, ev.active, sys.last_shift / sys.k_ref()
+                "newton {} g {g_stage:.4e} shifted-path {} {} residual {r0:.3e} -> {:.3e} max|step| {dmax:.3e} d0 cuts {} active {act0} -> {} shift {:.1e} k factorisations {} ({} failed)",
+                stats.newton, stats.legacy, if stats.gauss_newton_steps > gn0 { "gauss-newton" } else { "newton" },
+                ev.residual, stats.line_search_cuts - cuts0, ev.active, sys.last_shift / sys.k_ref(),
+                sys.l.numeric - fac0, sys.l.failed - fail0
             ));
         }
     }

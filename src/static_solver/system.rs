@@ -18,7 +18,7 @@ use crate::force::team::Team;
 use crate::model::{ContactLaw, ParticleInfo, Particles, Walls};
 use crate::neighbor::NeighborList;
 
-const NONE: usize = usize::MAX;
+pub(super) const NONE: usize = usize::MAX;
 
 /// Energy, gradient and residual of one state.
 #[derive(Debug, Clone)]
@@ -51,8 +51,8 @@ pub struct System {
     pub weak_gap: f64,
     pub weak_weight: f64,
     pub nl: NeighborList,
-    dof_x: Vec<usize>,
-    dof_z: Vec<usize>,
+    pub(super) dof_x: Vec<usize>,
+    pub(super) dof_z: Vec<usize>,
     pub ndof: usize,
     z_ref: Vec<f64>,
     /// Assembled stiffness and its factor (the factor keeps the symbolic factorisation of
@@ -65,15 +65,15 @@ pub struct System {
     /// Threads of FIRE's gradient (`gradient_into`; 1: serial). The bits do not depend on it.
     pub threads: usize,
     /// The second thread of `gradient_into`, between `team_up` and `team_down`.
-    team: Option<Team>,
+    pub(super) team: Option<Team>,
     /// Other jobs' CPU time since the last FIRE run.
-    meter: crate::force::Meter,
+    pub(super) meter: crate::force::Meter,
     /// Assemblies of `a` so far, and the assembly `l` holds the unshifted factor of (so
     /// that the same stiffness is never factored twice).
     pub a_version: u64,
     pub l_version: u64,
     /// FIRE's pair-force buffers (`gradient_into`).
-    forces: PairForces,
+    pub(super) forces: PairForces,
     /// (assembly, shift) of the last shifted factorisation that `l` holds.
     l_shifted: Option<(u64, f64)>,
     /// Largest shift known not to make assembly `.0` positive definite (0 = unshifted), so
@@ -208,7 +208,7 @@ impl System {
     }
 
     /// Keep the Verlet list valid; a rebuild changes the pattern.
-    fn refresh_neighbors(&mut self) {
+    pub(super) fn refresh_neighbors(&mut self) {
         if self.nl.needs_rebuild(&self.p) {
             self.nl.build(&self.p);
             self.rebuild_pattern();
@@ -266,19 +266,6 @@ impl System {
             }
             self.p.z[i] += alpha * d[self.dof_z[i]];
         }
-    }
-
-    /// Mass of the particle owning each degree of freedom (kg), for FIRE.
-    pub fn dof_masses(&self) -> Vec<f64> {
-        let mut m = vec![0.0; self.ndof];
-        for i in self.p.first_mobile..self.p.len() {
-            for d in self.dofs(i) {
-                if d != NONE {
-                    m[d] = self.p.mass[i];
-                }
-            }
-        }
-        m
     }
 
     pub fn positions(&self) -> (Vec<f64>, Vec<f64>) {
@@ -399,25 +386,6 @@ impl System {
         }
     }
 
-    /// Start the second thread of `gradient_into` when `threads` > 1 and the list is big
-    /// enough to be split (for one FIRE run; a small pile's would only spin).
-    /// Not while other jobs took the other core since the last FIRE run (`Meter`): two
-    /// threads that wait for each other by spinning lose whole time slices beside them.
-    pub fn team_up(&mut self) {
-        let big = self.nl.pi().len() >= super::forces::PAR_PAIRS;
-        if self.threads > 1 && big && self.team.is_none() && self.meter.room_for_two() {
-            self.team = Some(Team::new());
-        }
-    }
-
-    /// End it: it waits by spinning, and between FIRE runs (Newton's factorisations, the
-    /// stage's λ_min beside them) a spinning thread took the core another one needed
-    /// (measured: 2 threads no faster than 1 on the 30° L0 = 400 pile until it was ended).
-    pub fn team_down(&mut self) {
-        self.team = None;
-        self.meter.start();
-    }
-
     /// Largest |net force| on a mobile particle over its weight, from the gradient.
     fn residual_of(&self, grad: &[f64], g: f64) -> f64 {
         let mut residual: f64 = 0.0;
@@ -432,85 +400,6 @@ impl System {
             residual = residual.max((rx * rx + rz * rz).sqrt() / w);
         }
         residual
-    }
-
-    /// The gradient of `eval(g, false)` into `grad` and the residual (`residual_of`'s),
-    /// without the energy: FIRE needs only the forces, and hundreds of thousands of them.
-    /// The pair forces come from `forces` (SIMD lanes), then each particle sums its pairs
-    /// from the list's rows: first those it is the second particle of, then those it is the
-    /// first of, each in list order, then the wall. Because the list is sorted by first
-    /// particle and j > i, that is the order in which `eval` adds them pair by pair, so the
-    /// bits are `eval`'s; the pair-by-pair scatter waited on its own read-modify-writes and
-    /// was 45 % of a FIRE iteration on the flat 60° L0 = 40 pile.
-    pub fn gradient_into(&mut self, g: f64, grad: &mut Vec<f64>) -> f64 {
-        self.evaluations += 1;
-        self.refresh_neighbors();
-        let law = self.law;
-        // Every degree of freedom is assigned below: no zeroing (see `PairForces::compute`).
-        grad.resize(self.ndof, 0.0);
-        // A list rebuilt smaller during the FIRE run goes back to one thread.
-        let m = self.nl.pi().len();
-        let team = self.team.as_ref().filter(|_| m >= super::forces::PAR_PAIRS);
-        let split = super::forces::split_of(m);
-        self.forces
-            .compute(&self.p, &self.nl, &law, team.map(|t| (t, split)));
-        let (first, n) = (self.p.first_mobile, self.p.len());
-        let out = DofWriter(grad.as_mut_ptr(), grad.len());
-        match team {
-            Some(team) => {
-                // The particles split in two index ranges where the pairs were (the list is
-                // in order of first particle), so that each thread reads mostly the forces it
-                // computed. Each particle's sum is the same either way and a maximum is
-                // exact, so the bits do not depend on the split.
-                let mid = self.nl.pi()[split] as usize;
-                let mid = mid.clamp(first, n);
-                let (ra, rb) = team.both(
-                    || self.gather(first..mid, &out, g),
-                    || self.gather(mid..n, &out, g),
-                );
-                ra.max(rb)
-            }
-            None => self.gather(first..n, &out, g),
-        }
-    }
-
-    /// The gradient of particles `range` from the pair forces into `out`, and their largest
-    /// residual.
-    fn gather(&self, range: std::ops::Range<usize>, out: &DofWriter, g: f64) -> f64 {
-        let law = self.law;
-        let fv = &self.forces.fv;
-        let ((ins, wi), (outs, wo)) = (self.nl.in_slots(), self.nl.out_slots());
-        // Four running maxima, one per i mod 4: a max is exact and ignores NaN in any
-        // order, so this is `residual_of`'s value without its chain of dependent maxsd.
-        let mut residual = [0.0f64; 4];
-        for i in range {
-            let (mut gx, mut gz) = (0.0, 0.0 + self.p.mass[i] * g);
-            for &q in &ins[i * wi..(i + 1) * wi] {
-                gx -= fv[q as usize][0];
-                gz -= fv[q as usize][1];
-            }
-            for &q in &outs[i * wo..(i + 1) * wo] {
-                gx += fv[q as usize][0];
-                gz += fv[q as usize][1];
-            }
-            if let Some(zw) = self.walls.bottom {
-                let pen = self.p.radius[i] - (self.p.z[i] - zw);
-                if pen > 0.0 {
-                    let reff = crate::model::law::reff_wall(self.p.radius[i]);
-                    gz -= law.normal_force(pen, 0.0, reff);
-                }
-            }
-            let rx = if self.dof_x[i] != NONE {
-                out.set(self.dof_x[i], gx);
-                gx
-            } else {
-                0.0
-            };
-            out.set(self.dof_z[i], gz);
-            let w = self.p.mass[i] * g;
-            residual[i % 4] = residual[i % 4].max((rx * rx + gz * gz).sqrt() / w);
-        }
-        residual.iter().fold(0.0, |a, &b| a.max(b))
     }
 
     /// Add s·h to the block of the dofs `da` × `db` (both directions when da ≠ db).
@@ -552,24 +441,6 @@ impl System {
         }
         out.sort_unstable();
         out
-    }
-}
-
-/// The gradient being written by `gather` on one or two threads. Each degree of freedom
-/// belongs to one particle (`dof_x`, `dof_z` are one-to-one) and the threads' particle
-/// ranges are disjoint, so no element is written twice; the numbering is by x, not by
-/// particle index, so the ranges cannot be split slices.
-struct DofWriter(*mut f64, usize);
-
-// SAFETY: the writes through it are to distinct elements (see above), within its length.
-unsafe impl Sync for DofWriter {}
-
-impl DofWriter {
-    #[inline]
-    fn set(&self, d: usize, v: f64) {
-        assert!(d < self.1, "degree of freedom {d} outside the gradient");
-        // SAFETY: d is in bounds (checked) and written by one thread only (see the type).
-        unsafe { *self.0.add(d) = v }
     }
 }
 
