@@ -49,15 +49,31 @@ impl PairForces {
             "neighbour list not built for {n} particles"
         );
         let (pi, pj) = (nl.pi(), nl.pj());
-        self.rec.clear();
-        self.rec
-            .extend((0..n).map(|i| Rec([p.x[i], p.z[i], p.radius[i], 0.0])));
+        let m = pi.len();
+        let split = team.map_or(m, |t| t.1.min(m));
+        // The records of the particles the second part's pairs start from are written on
+        // its thread, so that its pass reads them from its own cache (written on the first,
+        // they crossed between the cores at every evaluation: the two-thread pass was then
+        // no faster than one).
+        self.rec.resize(n, Rec::default());
+        let fill = |out: &mut [Rec], from: usize| {
+            for (k, r) in out.iter_mut().enumerate() {
+                let i = from + k;
+                *r = Rec([p.x[i], p.z[i], p.radius[i], 0.0]);
+            }
+        };
+        match team {
+            Some((team, _)) if split < m => {
+                let mid = (pi[split] as usize).min(n);
+                let (ra, rb) = self.rec.split_at_mut(mid);
+                team.both(|| fill(ra, 0), || fill(rb, mid));
+            }
+            _ => fill(&mut self.rec, 0),
+        }
         // Every pair's slot is written by the pass, so the buffer is only resized (FIRE on
         // a 27 000-particle pile spent 3.5 % of its time zeroing it at every evaluation).
-        let m = pi.len();
         self.fv.resize(m + 1, [0.0; 2]);
         assert!(pj.len() == m);
-        let split = team.map_or(m, |t| t.1.min(m));
         let rec = &self.rec;
         let (fa, fb) = self.fv[..m].split_at_mut(split);
         let (pa, pb) = (pi.split_at(split), pj.split_at(split));
@@ -86,10 +102,11 @@ impl PairForces {
 /// Pairs from which FIRE's gradient runs on two threads when asked (`System::threads`).
 pub(super) const PAR_PAIRS: usize = 16_384;
 
-/// Where the list of `m` pairs is split for two threads: half-way, at a multiple of the
+/// Where the list `pi` (first particles, sorted) is split for two threads: at the first
+/// pair of particle `mid` (FIRE's halves, `fire_half`), rounded down to a multiple of the
 /// lane width (the parts' lanes are then the whole list's).
-pub(super) fn split_of(m: usize) -> usize {
-    (m / 2) & !7
+pub(super) fn split_of(pi: &[u32], mid: usize) -> usize {
+    pi.partition_point(|&i| (i as usize) < mid) & !7
 }
 
 /// FIRE's passes over the particles (its layout: `gradient_into`).
@@ -136,7 +153,7 @@ impl System {
         // A list rebuilt smaller during the FIRE run goes back to one thread.
         let m = self.nl.pi().len();
         let team = self.team.as_ref().filter(|_| m >= super::forces::PAR_PAIRS);
-        let split = super::forces::split_of(m);
+        let split = split_of(self.nl.pi(), self.fire_half());
         self.forces
             .compute(&self.p, &self.nl, &law, team.map(|t| (t, split)));
         match team {

@@ -540,10 +540,10 @@ fn newton(
         };
         let cuts0 = stats.line_search_cuts;
         let act0 = ev.active;
-        line_search(sys, &ev, &d, g_stage, stats);
+        let accepted = line_search(sys, &ev, &d, g_stage, stats);
         stats.newton += 1;
         let r0 = ev.residual;
-        ev = sys.eval(g_stage, true);
+        ev = accepted.unwrap_or_else(|| sys.eval(g_stage, true));
         if report::tracing() {
             let dmax = d.iter().fold(0.0f64, |a, v| a.max(v.abs())) / d0;
             report::trace(format_args!(
@@ -561,23 +561,26 @@ fn newton(
     }
 }
 
-/// Backtracking line search on E (rounding-aware) along `d`. With no descent even for tiny
-/// steps the state is a minimum to rounding and is kept.
-fn line_search(sys: &mut System, ev: &Eval, d: &[f64], g: f64, stats: &mut Stats) {
+/// Backtracking line search on E (rounding-aware) along `d`: the accepted state's
+/// evaluation, with its stiffness assembled (the next iterate's: assembling it in every trial
+/// costs less than evaluating the accepted state again, as cuts are rare). With no descent
+/// even for tiny steps the state is a minimum to rounding and is kept (None).
+fn line_search(sys: &mut System, ev: &Eval, d: &[f64], g: f64, stats: &mut Stats) -> Option<Eval> {
     let slope = sparse::dot(&ev.grad, d);
     let (x0, z0) = sys.positions();
     let mut alpha = 1.0;
     for _ in 0..40 {
         sys.displace(d, alpha);
-        let trial = sys.eval(g, false);
+        let trial = sys.eval(g, true);
         let tol_e = ev.energy_scale.max(trial.energy_scale);
         if trial.energy <= ev.energy + 1e-4 * alpha * slope.min(0.0) + tol_e {
-            return;
+            return Some(trial);
         }
         sys.set_positions(&x0, &z0);
         alpha *= 0.5;
         stats.line_search_cuts += 1;
     }
+    None
 }
 
 fn norm(v: &[f64]) -> f64 {

@@ -83,13 +83,18 @@ impl SymMatrix {
     /// The entry must be in the pattern.
     #[inline]
     pub fn add(&mut self, a: usize, b: usize, v: f64) {
+        let k = self.slot(a, b);
+        self.vals[k] += v;
+    }
+
+    /// Where entry (a, b) is stored in `vals` (it must be in the pattern).
+    pub fn slot(&self, a: usize, b: usize) -> usize {
         let (i, j) = if a >= b { (a, b) } else { (b, a) };
         let (s, e) = (self.col_ptr[j], self.col_ptr[j + 1]);
-        let k = match self.row_idx[s..e].binary_search(&i) {
+        match self.row_idx[s..e].binary_search(&i) {
             Ok(k) => s + k,
             Err(_) => unreachable!("entry ({i}, {j}) outside the stiffness pattern"),
-        };
-        self.vals[k] += v;
+        }
     }
 
     pub fn diag(&self, i: usize) -> f64 {

@@ -19,6 +19,10 @@ use crate::model::{ContactLaw, ParticleInfo, Particles, Walls};
 use crate::neighbor::NeighborList;
 
 pub(super) const NONE: usize = usize::MAX;
+/// An unused slot of `System::pair_slots`.
+const NO_SLOT: u32 = u32::MAX;
+/// The order in which a 2×2 block's entries are added.
+const BLOCK_ORDER: [(usize, usize); 4] = [(0, 0), (0, 1), (1, 0), (1, 1)];
 
 /// Energy, gradient and residual of one state.
 #[derive(Debug, Clone)]
@@ -58,6 +62,8 @@ pub struct System {
     /// Assembled stiffness and its factor (the factor keeps the symbolic factorisation of
     /// the pattern).
     pub a: SymMatrix,
+    /// Per listed pair, the `vals` positions of its stiffness entries (`rebuild_pattern`).
+    pair_slots: Vec<[u32; 10]>,
     pub l: Factor,
     pub evaluations: u64,
     /// Shift that made the last indefinite stiffness positive definite (N/m).
@@ -143,6 +149,7 @@ impl System {
             ndof,
             z_ref,
             a: SymMatrix::new(0, []),
+            pair_slots: Vec::new(),
             l: Factor::default(),
             evaluations: 0,
             last_shift: 0.0,
@@ -203,6 +210,28 @@ impl System {
             }
         }
         self.a = SymMatrix::new(self.ndof, entries);
+        // Where each listed pair's stiffness goes, in the order `eval_near` adds it: the
+        // blocks i–i, j–j, i–j, each by BLOCK_ORDER, without the entries of a fixed degree
+        // of freedom and the upper ones of a diagonal block. The sums into every entry run as
+        // they did with a search per entry (5.6 % of the L0 = 400 pile's run): the same bits.
+        let mut slots = Vec::with_capacity(self.nl.pi().len());
+        for (i, j) in self.nl.pairs() {
+            let (di, dj) = (self.dofs(i), self.dofs(j));
+            let mut row = [NO_SLOT; 10];
+            let mut k = 0;
+            for (da, db) in [(di, di), (dj, dj), (di, dj)] {
+                for (a, b) in BLOCK_ORDER {
+                    let (ra, cb) = (da[a], db[b]);
+                    if ra == NONE || cb == NONE || (da == db && ra < cb) {
+                        continue;
+                    }
+                    row[k] = self.a.slot(ra, cb) as u32;
+                    k += 1;
+                }
+            }
+            slots.push(row);
+        }
+        self.pair_slots = slots;
         self.l.reset();
         self.a_version += 1;
     }
@@ -351,9 +380,19 @@ impl System {
                         *v = k * nn[a] * nn[b] - gk * (id - nn[a] * nn[b]);
                     }
                 }
-                self.add_block(di, di, &h, 1.0);
-                self.add_block(dj, dj, &h, 1.0);
-                self.add_block(di, dj, &h, -1.0);
+                let mut slots = self.pair_slots[pi].iter();
+                for (da, db, s) in [(di, di, 1.0), (dj, dj, 1.0), (di, dj, -1.0)] {
+                    for (a, b) in BLOCK_ORDER {
+                        let (ra, cb) = (da[a], db[b]);
+                        // `pair_slots` skipped the same entries, in the same order.
+                        if ra == NONE || cb == NONE || (da == db && ra < cb) {
+                            continue;
+                        }
+                        if let Some(&k) = slots.next() {
+                            self.a.vals[k as usize] += s * h[a][b];
+                        }
+                    }
+                }
             }
         }
         if let Some(zw) = self.walls.bottom {
@@ -400,27 +439,6 @@ impl System {
             residual = residual.max((rx * rx + rz * rz).sqrt() / w);
         }
         residual
-    }
-
-    /// Add s·h to the block of the dofs `da` × `db` (both directions when da ≠ db).
-    fn add_block(&mut self, da: [usize; 2], db: [usize; 2], h: &[[f64; 2]; 2], s: f64) {
-        let same = da == db;
-        for a in 0..2 {
-            for b in 0..2 {
-                let (ra, cb) = (da[a], db[b]);
-                if ra == NONE || cb == NONE {
-                    continue;
-                }
-                if same {
-                    // Symmetric block on the diagonal: store each lower entry once.
-                    if ra >= cb {
-                        self.a.add(ra, cb, s * h[a][b]);
-                    }
-                } else {
-                    self.a.add(ra, cb, s * h[a][b]);
-                }
-            }
-        }
     }
 
     /// Contacts with positive overlap as sorted keys (pairs, then wall contacts as (i, −1)).
