@@ -61,13 +61,19 @@ const FIRE_MAX: usize = 20_000;
 /// goes on from there. Returns the new evaluation with the stiffness assembled.
 pub(super) fn relax(sys: &mut System, g: f64, residual: f64, stats: &mut Stats) -> Eval {
     let tol = (FIRE_GAIN * residual).max(FIRE_FLOOR);
+    let t0 = std::time::Instant::now();
     let r = fire::relax(sys, g, tol, FIRE_MAX);
     stats.fire_runs += 1;
     stats.fire_iterations += r.iterations;
     if super::report::tracing() {
+        let s = t0.elapsed().as_secs_f64();
         super::report::trace(format_args!(
-            "FIRE g {g:.4e} residual {residual:.3e} -> {:.3e} in {} steps",
-            r.residual, r.iterations
+            "FIRE g {g:.4e} residual {residual:.3e} -> {:.3e} in {} steps, {s:.2} s ({:.0} us a step, {} thread{})",
+            r.residual,
+            r.iterations,
+            1e6 * s / r.iterations.max(1) as f64,
+            if r.two_threads { 2 } else { 1 },
+            if r.two_threads { "s" } else { "" }
         ));
     }
     sys.eval(g, true)

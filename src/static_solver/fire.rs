@@ -14,6 +14,8 @@ pub struct FireResult {
     pub iterations: usize,
     pub residual: f64,
     pub converged: bool,
+    /// Whether the run had its second thread (`System::team_up`).
+    pub two_threads: bool,
 }
 
 /// The dynamical state of a FIRE run, so that a relaxation can be resumed after a look at
@@ -57,9 +59,10 @@ impl Fire {
     /// below `tol`, or `max_iter` force evaluations.
     pub fn run(&mut self, sys: &mut System, g: f64, tol: f64, max_iter: usize) -> FireResult {
         sys.team_up();
+        let two_threads = sys.team().is_some();
         let r = self.run_with(sys, g, tol, max_iter);
         sys.team_down();
-        r
+        FireResult { two_threads, ..r }
     }
 
     fn run_with(&mut self, sys: &mut System, g: f64, tol: f64, max_iter: usize) -> FireResult {
@@ -72,6 +75,7 @@ impl Fire {
                     iterations: it,
                     residual,
                     converged: true,
+                    two_threads: false,
                 };
             }
             self.step(&grad, &mut step, sys.team());
@@ -82,6 +86,7 @@ impl Fire {
             iterations: max_iter,
             residual,
             converged: false,
+            two_threads: false,
         }
     }
 
