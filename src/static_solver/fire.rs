@@ -22,8 +22,8 @@ pub struct FireResult {
 /// the stiffness without losing its velocities and time step.
 pub struct Fire {
     v: Vec<f64>,
-    /// 1/m of each degree of freedom: a product per step where a quotient cost as much as
-    /// the rest of the update.
+    /// 1/m of each slot (`System::gradient_into`'s layout; 0 for a fixed x): a product per
+    /// step where a quotient cost as much as the rest of the update.
     inv_m: Vec<f64>,
     /// Per-block partial sums of a step (`step`).
     part: Vec<[f64; 2]>,

@@ -132,7 +132,7 @@ impl System {
 
     /// The gradient of `eval(g, false)` into `grad` and the residual (`residual_of`'s),
     /// without the energy: FIRE needs only the forces, and hundreds of thousands of them.
-    /// `grad` is in FIRE's layout, by particle (`slots`): slot 2k the x component of mobile
+    /// `grad` is in FIRE's layout, by particle: slot 2k is the x component of mobile
     /// particle `first_mobile + k` (0 where x is fixed), 2k + 1 its z. So a range of
     /// particles is a range of slots, and FIRE's two threads each work on their own half of
     /// every array (with the degrees of freedom in their order, by x, each thread wrote

@@ -398,9 +398,10 @@ fn shifted_path_hands_over_at_the_first_stage_it_cannot_solve() {
         .any(|n| n.contains("did not converge within its budget")));
 }
 
-/// FIRE's gradient on two threads (`--threads 2` with the static method) gives the bits of
-/// one: the pairs are split at a lane boundary, the particles where the pairs are, each
-/// particle's sum is the same and a maximum is exact. 300 FIRE steps from the unloaded
+/// FIRE on two threads (`--threads 2` with the static method) gives the bits of one: the
+/// particles are split in two halves of whole blocks of FIRE's sums, the pairs at a lane
+/// boundary where the halves meet; each particle's sum is the same, a maximum is exact, and
+/// the blocks' partial sums are added in block order whatever thread computed them. 300 FIRE steps from the unloaded
 /// 6767-particle pile (past the 16 384-pair threshold of the split), compared bit for bit.
 #[test]
 fn fire_on_two_threads_gives_the_bits_of_one() {
@@ -415,6 +416,9 @@ fn fire_on_two_threads_gives_the_bits_of_one() {
         let residual = sys.gradient_into(0.5, &mut grad);
         assert!(sys.nl.pi().len() >= 16_384, "{} pairs", sys.nl.pi().len());
         assert_eq!(r.iterations, 300);
+        // A fresh system's first FIRE run always gets its second thread when asked (the
+        // meter starts at its end), so this compares two threads with one.
+        assert_eq!(r.two_threads, threads == 2, "threads {threads}");
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         (
             bits(&sys.p.x),
