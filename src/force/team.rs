@@ -188,6 +188,18 @@ impl Team {
             _ => unreachable!("the team ran both jobs"),
         }
     }
+
+    /// `both` on `team` if there is one, else `a` then `b` on this thread.
+    pub fn both_or_in_turn<A, B: Send>(
+        team: Option<&Team>,
+        a: impl FnOnce() -> A,
+        b: impl FnOnce() -> B + Send,
+    ) -> (A, B) {
+        match team {
+            Some(t) => t.both(a, b),
+            None => (a(), b()),
+        }
+    }
 }
 
 impl Drop for Team {

@@ -30,9 +30,7 @@ pub(super) fn direction(
     // the run ended in FIRE, each 50 ms): it is tried every PLAIN_RETRY steps only. Near
     // equilibrium it is always tried, as its failure is what finds a saddle.
     let skip = !stats.legacy && ev.residual > near && !stats.gn_run.is_multiple_of(PLAIN_RETRY);
-    if skip {
-        stats.plain_skipped += 1;
-    } else if sys.factor() {
+    if !skip && sys.factor() {
         stats.gn_run = 0;
         let mut d = rhs;
         sys.l.solve(&mut d);

@@ -98,16 +98,13 @@ impl Fire {
     /// per degree of freedom, and with a division per degree of freedom, the update was a
     /// third of a FIRE step on the 30° L0 = 400 pile, and all of it on one thread.)
     fn step(&mut self, grad: &[f64], step: &mut [f64], team: Option<&Team>) {
-        let n = grad.len();
-        let blocks = n.div_ceil(BLOCK);
-        // The threads' halves meet at a block boundary.
-        let cut = ((blocks / 2) * BLOCK).min(n);
+        let cut = half_cut(grad.len());
         self.part.clear();
-        self.part.resize(blocks, [0.0; 2]);
+        self.part.resize(grad.len().div_ceil(BLOCK), [0.0; 2]);
         let (pa, pb) = self.part.split_at_mut(cut / BLOCK);
         let (va, vb) = self.v.split_at_mut(cut);
         let (ga, gb) = grad.split_at(cut);
-        halves(team, || power(ga, va, pa), || power(gb, vb, pb));
+        Team::both_or_in_turn(team, || power(ga, va, pa), || power(gb, vb, pb));
         let (mut p, mut f2) = (0.0, 0.0);
         for [a, b] in &self.part {
             p -= a;
@@ -129,7 +126,7 @@ impl Fire {
         let (wa, wb) = self.inv_m.split_at(cut);
         let (pa, pb) = self.part.split_at_mut(cut / BLOCK);
         let (va, vb) = self.v.split_at_mut(cut);
-        halves(
+        Team::both_or_in_turn(
             team,
             || kick(ga, wa, va, pa, dt, reset),
             || kick(gb, wb, vb, pb, dt, reset),
@@ -143,7 +140,7 @@ impl Fire {
         };
         let (sa, sb) = step.split_at_mut(cut);
         let (va, vb) = self.v.split_at_mut(cut);
-        halves(
+        Team::both_or_in_turn(
             team,
             || steer(ga, va, sa, keep, mix, dt),
             || steer(gb, vb, sb, keep, mix, dt),
@@ -154,17 +151,10 @@ impl Fire {
 /// Degrees of freedom per block of the FIRE sums.
 pub(super) const BLOCK: usize = 2048;
 
-/// `a` and `b` on the team's two threads, or one after the other without one.
-fn halves(team: Option<&Team>, a: impl FnOnce(), b: impl FnOnce() + Send) {
-    match team {
-        Some(t) => {
-            t.both(a, b);
-        }
-        None => {
-            a();
-            b();
-        }
-    }
+/// Where FIRE's `slots` are cut in two halves for its two threads: at a block boundary, so
+/// that each half sums whole blocks (`System::fire_half` gives it as a particle).
+pub(super) fn half_cut(slots: usize) -> usize {
+    ((slots.div_ceil(BLOCK) / 2) * BLOCK).min(slots)
 }
 
 /// Per block: [F·v with the sign of ∇E (−P), |F|²].

@@ -62,14 +62,15 @@ impl PairForces {
                 *r = Rec([p.x[i], p.z[i], p.radius[i], 0.0]);
             }
         };
-        match team {
-            Some((team, _)) if split < m => {
-                let mid = (pi[split] as usize).min(n);
-                let (ra, rb) = self.rec.split_at_mut(mid);
-                team.both(|| fill(ra, 0), || fill(rb, mid));
-            }
-            _ => fill(&mut self.rec, 0),
-        }
+        let mid = if split < m {
+            (pi[split] as usize).min(n)
+        } else {
+            n
+        };
+        let (ra, rb) = self.rec.split_at_mut(mid);
+        // Without a team (or a split) the second part is empty.
+        let helper = team.map(|t| t.0).filter(|_| split < m);
+        Team::both_or_in_turn(helper, || fill(ra, 0), || fill(rb, mid));
         // Every pair's slot is written by the pass, so the buffer is only resized (FIRE on
         // a 27 000-particle pile spent 3.5 % of its time zeroing it at every evaluation).
         self.fv.resize(m + 1, [0.0; 2]);
@@ -83,18 +84,13 @@ impl PairForces {
             pj: pb.0,
             fv: fa,
         };
-        match team {
-            Some((team, _)) if split < m => {
-                let second = Pass {
-                    rec,
-                    pi: pa.1,
-                    pj: pb.1,
-                    fv: fb,
-                };
-                team.both(|| law.visit(first), || law.visit(second));
-            }
-            _ => law.visit(first),
-        }
+        let second = Pass {
+            rec,
+            pi: pa.1,
+            pj: pb.1,
+            fv: fb,
+        };
+        Team::both_or_in_turn(helper, || law.visit(first), || law.visit(second));
         self.fv[m] = [-0.0; 2];
     }
 }
@@ -153,33 +149,26 @@ impl System {
         // A list rebuilt smaller during the FIRE run goes back to one thread.
         let m = self.nl.pi().len();
         let team = self.team.as_ref().filter(|_| m >= super::forces::PAR_PAIRS);
-        let split = split_of(self.nl.pi(), self.fire_half());
-        self.forces
-            .compute(&self.p, &self.nl, &law, team.map(|t| (t, split)));
-        match team {
-            Some(team) => {
-                // The particles split where FIRE's arrays are (`fire_half`). Each
-                // particle's sum is the same either way and a maximum is exact, so the bits
-                // do not depend on the split.
-                let mid = self.fire_half();
-                let (ga, gb) = grad.split_at_mut(2 * (mid - first));
-                let (ra, rb) = team.both(
-                    || self.gather(first..mid, ga, g),
-                    || self.gather(mid..n, gb, g),
-                );
-                ra.max(rb)
-            }
-            None => self.gather(first..n, grad, g),
-        }
+        // The particles split where FIRE's arrays are (`fire_half`), and the pairs where
+        // those particles' pairs start. Each particle's sum is the same either way and a
+        // maximum is exact, so the bits do not depend on the split.
+        let mid = self.fire_half();
+        let at = team.map(|t| (t, split_of(self.nl.pi(), mid)));
+        self.forces.compute(&self.p, &self.nl, &law, at);
+        let (ga, gb) = grad.split_at_mut(2 * (mid - first));
+        let (ra, rb) = Team::both_or_in_turn(
+            team,
+            || self.gather(first..mid, ga, g),
+            || self.gather(mid..n, gb, g),
+        );
+        ra.max(rb)
     }
 
     /// The first particle of the second half of FIRE's arrays: slots split at a multiple
     /// of `fire::BLOCK`, so that each thread sums whole blocks.
     pub fn fire_half(&self) -> usize {
         let (first, n) = (self.p.first_mobile, self.p.len());
-        let slots = 2 * (n - first);
-        let cut = (slots.div_ceil(super::fire::BLOCK) / 2) * super::fire::BLOCK;
-        first + cut.min(slots) / 2
+        first + super::fire::half_cut(2 * (n - first)) / 2
     }
 
     /// The gradient of particles `range` from the pair forces into `out`, and their largest
@@ -263,19 +252,11 @@ impl System {
                 *z += s[1];
             }
         };
-        let (mut a, mut b) = (
+        Team::both_or_in_turn(
+            self.team.as_ref(),
             || part(&mut xa[first..], &mut za[first..], da),
             || part(xb, zb, db),
         );
-        match &self.team {
-            Some(t) => {
-                t.both(a, b);
-            }
-            None => {
-                a();
-                b();
-            }
-        }
     }
 
     /// The FIRE team, between `team_up` and `team_down`.

@@ -76,8 +76,6 @@ pub(super) struct Stats {
     /// Gauss–Newton steps in a row since the last Newton step, stage start or FIRE run
     /// (`PLAIN_RETRY`).
     gn_run: usize,
-    /// Factorisations of the stiffness not tried in such a run (`PLAIN_RETRY`).
-    plain_skipped: usize,
     /// FIRE relaxations where Newton made no progress, and their force evaluations.
     fire_runs: usize,
     fire_iterations: usize,
