@@ -207,7 +207,14 @@ fn run_with(scene: &Scene, opts: &RunOptions, legacy: bool, t0: Instant) -> Resu
     });
 
     // Smallest eigenvalue of the final stiffness (the buckling indicator).
+    let t_lambda = Instant::now();
     let lambda_over_k = smallest_eigenvalue(&mut sys, LANCZOS_STEPS) / k;
+    if report::tracing() {
+        report::trace(format_args!(
+            "final λ_min {lambda_over_k:.6e} k in {:.2} s ({LANCZOS_STEPS} Lanczos steps)",
+            t_lambda.elapsed().as_secs_f64()
+        ));
+    }
     let (path_min, path_min_g) = match stats.path_min {
         Some((l, gl)) if l < lambda_over_k => (l, gl),
         _ => (lambda_over_k, g),
@@ -219,6 +226,9 @@ fn run_with(scene: &Scene, opts: &RunOptions, legacy: bool, t0: Instant) -> Resu
     let contacts = observe::contacts(&sys.p, &sys.nl, &sys.law, &state.walls, &sys.info);
     let records = report::records(&sys.p, &sys.info, &contacts);
     let residual = report::observed_residual(&sys.p, &contacts, g);
+    if report::tracing() {
+        report::trace(format_args!("contacts and records of the final state"));
+    }
     let st = &scene.stop;
     let floor_ok = stats.rounding_floor.is_some() && residual < STAGE_RESIDUAL;
     if floor_ok {
@@ -453,6 +463,9 @@ fn newton(
     let mut history: Vec<f64> = Vec::new();
     let mut gn_mark = stats.gauss_newton_steps;
     let mut flat = false;
+    // The last iterate was a full Newton step (plain factor, no cut) of at most ULP_STEPS
+    // ulps of the largest coordinate.
+    let mut ulp_step = false;
     stats.gn_run = 0;
     for _ in 0..MAX_NEWTON {
         // Every iterate, the equilibrium returned included, stays in the pile.
@@ -464,10 +477,13 @@ fn newton(
         // when Newton makes no progress for four iterations below STAGE_RESIDUAL, the floor
         // is accepted and reported.
         history.push(ev.residual);
-        let stalled = history.len() > 4 && {
+        // Or at once when the last full Newton step was a few ulps of the positions: the
+        // next ones cannot move the state either (on the 30° L0 = 400 pile, three more
+        // iterates of 70 ms each, same residual, steps of 4e-14 d0).
+        let stalled = (history.len() > 4 && {
             let h = &history[history.len() - 5..];
             h[4] < STAGE_RESIDUAL && h[1..].iter().all(|&r| r > 0.5 * h[0])
-        };
+        }) || (std::mem::take(&mut ulp_step) && ev.residual < STAGE_RESIDUAL);
         if final_stage && stalled && ev.residual >= tol {
             stats.rounding_floor = Some(ev.residual);
         }
@@ -541,9 +557,14 @@ fn newton(
         let accepted = line_search(sys, &ev, &d, g_stage, stats);
         stats.newton += 1;
         let r0 = ev.residual;
+        let dmax = d.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        ulp_step = accepted.is_some()
+            && stats.gauss_newton_steps == gn0
+            && stats.line_search_cuts == cuts0
+            && dmax <= ULP_STEPS * f64::EPSILON * largest_coordinate(sys);
         ev = accepted.unwrap_or_else(|| sys.eval(g_stage, true));
         if report::tracing() {
-            let dmax = d.iter().fold(0.0f64, |a, v| a.max(v.abs())) / d0;
+            let dmax = dmax / d0;
             report::trace(format_args!(
                 "newton {} g {g_stage:.4e} shifted-path {} {} residual {r0:.3e} -> {:.3e} max|step| {dmax:.3e} d0 cuts {} active {act0} -> {} shift {:.1e} k factorisations {} ({} failed)",
                 stats.newton, stats.legacy, if stats.gauss_newton_steps > gn0 { "gauss-newton" } else { "newton" },
@@ -557,6 +578,17 @@ fn newton(
         stress_change,
         held_since: held,
     }
+}
+
+/// A Newton step of at most this many ulps of the largest coordinate is at the rounding
+/// floor (`newton`): the floor's steps on the 30° L0 = 400 pile are 6 ulps (4.8e-13 d0 at
+/// x ≈ 400 d0) and less, the last step before it 1e6 ulps.
+const ULP_STEPS: f64 = 64.0;
+
+/// The largest |x| or |z| of the pile (m): the scale of the positions' rounding.
+fn largest_coordinate(sys: &System) -> f64 {
+    let big = |v: &[f64]| v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    big(&sys.p.x).max(big(&sys.p.z))
 }
 
 /// Backtracking line search on E (rounding-aware) along `d`: the accepted state's
