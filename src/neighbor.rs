@@ -188,6 +188,15 @@ impl NeighborList {
         self.moved_too_far(p, max_growth(&p.radius, &self.r_build))
     }
 
+    /// `needs_rebuild`, given the largest squared displacement of a mobile particle from
+    /// `reference` (FIRE's fused move computes it as `moved_too_far` would): the same answer.
+    pub fn needs_rebuild_moved(&self, p: &Particles, max2: f64) -> bool {
+        if self.x_ref.len() != p.len() || self.r_build.len() != p.len() {
+            return true;
+        }
+        self.beyond(max2, max_growth(&p.radius, &self.r_build))
+    }
+
     /// The displacement half of `needs_rebuild`, given the radius growth since the build.
     fn moved_too_far(&self, p: &Particles, growth: f64) -> bool {
         if growth.is_nan() || growth >= 0.5 * self.skin {

@@ -65,10 +65,22 @@ impl Fire {
         FireResult { two_threads, ..r }
     }
 
+    /// The loop of steps: per step a kick (`kick`), the move with the records of the next
+    /// pair pass (`System::fire_move`), and the pair forces with the gather and the next
+    /// step's power sums (`System::fire_gradient`): three hand-offs between the threads where
+    /// there were seven (power, kick, steer, move, records, pairs, gather).
     fn run_with(&mut self, sys: &mut System, g: f64, tol: f64, max_iter: usize) -> FireResult {
         let mut grad = Vec::with_capacity(self.v.len());
-        let mut step = vec![0.0; self.v.len()];
         let mut residual = sys.gradient_into(g, &mut grad);
+        self.part.clear();
+        self.part.resize(grad.len().div_ceil(BLOCK), [0.0; 2]);
+        {
+            let cut = half_cut(grad.len());
+            let (pa, pb) = self.part.split_at_mut(cut / BLOCK);
+            let (va, vb) = self.v.split_at(cut);
+            let (ga, gb) = grad.split_at(cut);
+            Team::both_or_in_turn(sys.team(), || power(ga, va, pa), || power(gb, vb, pb));
+        }
         for it in 0..max_iter {
             if residual < tol {
                 return FireResult {
@@ -78,9 +90,9 @@ impl Fire {
                     two_threads: false,
                 };
             }
-            self.step(&grad, &mut step, sys.team());
-            sys.displace_slots(&step);
-            residual = sys.gradient_into(g, &mut grad);
+            let (keep, mix, dt) = self.kick(&grad, sys.team());
+            sys.fire_move(&mut self.v, &grad, keep, mix, dt);
+            residual = sys.fire_gradient(g, &mut grad, &self.v, &mut self.part);
         }
         FireResult {
             iterations: max_iter,
@@ -90,21 +102,18 @@ impl Fire {
         }
     }
 
-    /// One FIRE step with the gradient `grad` of the current positions: the displacement
-    /// into `step`, on the two threads of `team` if there is one. Every sum is one of
-    /// partial sums over fixed blocks of BLOCK degrees of freedom (eight interleaved chains
-    /// each, `sparse::dot`), added in block order: it vectorises, and the bits depend
-    /// neither on the buffers nor on the threads. (Summed in index order, one dependent add
-    /// per degree of freedom, and with a division per degree of freedom, the update was a
-    /// third of a FIRE step on the 30° L0 = 400 pile, and all of it on one thread.)
-    fn step(&mut self, grad: &[f64], step: &mut [f64], team: Option<&Team>) {
+    /// FIRE's step up to the move, given the gradient `grad` of the current positions and
+    /// its power sums in `part` (`power`): the time step and mixing from F·v, the kick
+    /// v ← v − dt ∇E/m (from rest after an uphill step) on the two threads of `team` if
+    /// there is one, and the (keep, mix, dt) of the steering. Every sum is one of partial
+    /// sums over fixed blocks of BLOCK degrees of freedom (eight interleaved chains each,
+    /// `sparse::dot`), added in block order: it vectorises, and the bits depend neither on
+    /// the buffers nor on the threads. (Summed in index order, one dependent add per degree
+    /// of freedom, and with a division per degree of freedom, the update was a third of a
+    /// FIRE step on the 30° L0 = 400 pile, and all of it on one thread.)
+    fn kick(&mut self, grad: &[f64], team: Option<&Team>) -> (f64, f64, f64) {
         let cut = half_cut(grad.len());
-        self.part.clear();
-        self.part.resize(grad.len().div_ceil(BLOCK), [0.0; 2]);
-        let (pa, pb) = self.part.split_at_mut(cut / BLOCK);
-        let (va, vb) = self.v.split_at_mut(cut);
         let (ga, gb) = grad.split_at(cut);
-        Team::both_or_in_turn(team, || power(ga, va, pa), || power(gb, vb, pb));
         let (mut p, mut f2) = (0.0, 0.0);
         for [a, b] in &self.part {
             p -= a;
@@ -138,13 +147,7 @@ impl Fire {
         } else {
             (1.0, 0.0)
         };
-        let (sa, sb) = step.split_at_mut(cut);
-        let (va, vb) = self.v.split_at_mut(cut);
-        Team::both_or_in_turn(
-            team,
-            || steer(ga, va, sa, keep, mix, dt),
-            || steer(gb, vb, sb, keep, mix, dt),
-        );
+        (keep, mix, dt)
     }
 }
 
@@ -158,7 +161,7 @@ pub(super) fn half_cut(slots: usize) -> usize {
 }
 
 /// Per block: [F·v with the sign of ∇E (−P), |F|²].
-fn power(g: &[f64], v: &[f64], part: &mut [[f64; 2]]) {
+pub(super) fn power(g: &[f64], v: &[f64], part: &mut [[f64; 2]]) {
     for ((gb, vb), out) in g.chunks(BLOCK).zip(v.chunks(BLOCK)).zip(part) {
         *out = [sparse::dot(gb, vb), sparse::dot(gb, gb)];
     }
@@ -179,14 +182,6 @@ fn kick(g: &[f64], w: &[f64], v: &mut [f64], part: &mut [[f64; 2]], dt: f64, res
             *vi -= gi * (dt * wi);
         }
         *out = [sparse::dot(vb, vb), 0.0];
-    }
-}
-
-/// v ← (1 − α) v + α |v| F/|F|, and the displacement v dt.
-fn steer(g: &[f64], v: &mut [f64], step: &mut [f64], keep: f64, mix: f64, dt: f64) {
-    for ((vi, gi), si) in v.iter_mut().zip(g).zip(step) {
-        *vi = keep * *vi - mix * gi;
-        *si = *vi * dt;
     }
 }
 

@@ -41,20 +41,23 @@ impl PairForces {
         law: &ContactLaw,
         team: Option<(&Team, usize)>,
     ) {
-        let n = p.len();
-        // A list built for n particles holds only indices below n (the lanes' loads
-        // rely on it).
-        assert!(
-            nl.built_for(n),
-            "neighbour list not built for {n} particles"
-        );
-        let (pi, pj) = (nl.pi(), nl.pj());
-        let m = pi.len();
-        let split = team.map_or(m, |t| t.1.min(m));
+        let split = team.map_or(nl.pi().len(), |t| t.1.min(nl.pi().len()));
         // The records of the particles the second part's pairs start from are written on
         // its thread, so that its pass reads them from its own cache (written on the first,
         // they crossed between the cores at every evaluation: the two-thread pass was then
         // no faster than one).
+        let mid = if split < nl.pi().len() {
+            (nl.pi()[split] as usize).min(p.len())
+        } else {
+            p.len()
+        };
+        self.records(p, mid, team.map(|t| t.0));
+        self.pairs(p.len(), nl, law, team);
+    }
+
+    /// The records of every particle, those from `mid` on by the `team`'s second thread.
+    fn records(&mut self, p: &Particles, mid: usize, team: Option<&Team>) {
+        let n = p.len();
         self.rec.resize(n, Rec::default());
         let fill = |out: &mut [Rec], from: usize| {
             for (k, r) in out.iter_mut().enumerate() {
@@ -62,15 +65,30 @@ impl PairForces {
                 *r = Rec([p.x[i], p.z[i], p.radius[i], 0.0]);
             }
         };
-        let mid = if split < m {
-            (pi[split] as usize).min(n)
-        } else {
-            n
-        };
-        let (ra, rb) = self.rec.split_at_mut(mid);
+        let (ra, rb) = self.rec.split_at_mut(mid.min(n));
         // Without a team (or a split) the second part is empty.
-        let helper = team.map(|t| t.0).filter(|_| split < m);
+        let helper = team.filter(|_| mid < n);
         Team::both_or_in_turn(helper, || fill(ra, 0), || fill(rb, mid));
+    }
+
+    /// The pair forces from the records of `n` particles (`records`, or FIRE's move).
+    fn pairs(
+        &mut self,
+        n: usize,
+        nl: &NeighborList,
+        law: &ContactLaw,
+        team: Option<(&Team, usize)>,
+    ) {
+        // A list built for n particles holds only indices below n (the lanes' loads
+        // rely on it), and the records are those of the n particles.
+        assert!(
+            nl.built_for(n) && self.rec.len() == n,
+            "neighbour list or records not of {n} particles"
+        );
+        let (pi, pj) = (nl.pi(), nl.pj());
+        let m = pi.len();
+        let split = team.map_or(m, |t| t.1.min(m));
+        let helper = team.map(|t| t.0).filter(|_| split < m);
         // Every pair's slot is written by the pass, so the buffer is only resized (FIRE on
         // a 27 000-particle pile spent 3.5 % of its time zeroing it at every evaluation).
         self.fv.resize(m + 1, [0.0; 2]);
@@ -164,6 +182,108 @@ impl System {
         ra.max(rb)
     }
 
+    /// FIRE's gradient after its move (`fire_move` wrote the records and kept the list
+    /// valid): the pair forces, then on each half's thread its gather and the power
+    /// partials of its blocks (`fire::power`), while its gradient is in cache. The bits of
+    /// `gradient_into` and of `fire::power` after it.
+    pub fn fire_gradient(
+        &mut self,
+        g: f64,
+        grad: &mut [f64],
+        v: &[f64],
+        part: &mut [[f64; 2]],
+    ) -> f64 {
+        self.evaluations += 1;
+        let law = self.law;
+        let (first, n) = (self.p.first_mobile, self.p.len());
+        assert!(grad.len() == 2 * (n - first) && v.len() == grad.len());
+        let m = self.nl.pi().len();
+        let team = self.team.as_ref().filter(|_| m >= super::forces::PAR_PAIRS);
+        let mid = self.fire_half();
+        let at = team.map(|t| (t, split_of(self.nl.pi(), mid)));
+        self.forces.pairs(n, &self.nl, &law, at);
+        let cut = 2 * (mid - first);
+        let (ga, gb) = grad.split_at_mut(cut);
+        let (va, vb) = v.split_at(cut);
+        let (pa, pb) = part.split_at_mut(cut / super::fire::BLOCK);
+        let (ra, rb) = Team::both_or_in_turn(
+            team,
+            || {
+                let r = self.gather(first..mid, ga, g);
+                super::fire::power(ga, va, pa);
+                r
+            },
+            || {
+                let r = self.gather(mid..n, gb, g);
+                super::fire::power(gb, vb, pb);
+                r
+            },
+        );
+        ra.max(rb)
+    }
+
+    /// FIRE's move of one step, each half on its thread: its velocities steered
+    /// (v ← keep v − mix ∇E), its particles moved by v dt, their records written for the
+    /// next pair pass and their largest squared displacement since the list's build taken;
+    /// then the list is rebuilt if that is due, as `refresh_neighbors` would. One pass
+    /// over each half where there were three (steer, move, records) and a serial one (the
+    /// list's check), with the same operations: the bits of those passes.
+    pub fn fire_move(&mut self, v: &mut [f64], grad: &[f64], keep: f64, mix: f64, dt: f64) {
+        let (first, mid, n) = (self.p.first_mobile, self.fire_half(), self.p.len());
+        let cut = 2 * (mid - first);
+        assert!(grad.len() == 2 * (n - first) && v.len() == grad.len());
+        assert!(self.forces.rec.len() == n && self.nl.built_for(n));
+        let (xref, zref) = self.nl.reference();
+        let radius = &self.p.radius;
+        let (xa, xb) = self.p.x.split_at_mut(mid);
+        let (za, zb) = self.p.z.split_at_mut(mid);
+        let (reca, recb) = self.forces.rec.split_at_mut(mid);
+        let (va, vb) = v.split_at_mut(cut);
+        let (ga, gb) = grad.split_at(cut);
+        let half = |x: &mut [f64],
+                    z: &mut [f64],
+                    rec: &mut [Rec],
+                    v: &mut [f64],
+                    g: &[f64],
+                    from: usize| {
+            // Four running maxima, as `neighbor::max_displacement2`: a max is exact.
+            let mut lanes = [0.0f64; 4];
+            let rows = x.iter_mut().zip(z.iter_mut()).zip(rec.iter_mut());
+            let slots = v.chunks_exact_mut(2).zip(g.chunks_exact(2));
+            for (k, (((x, z), rec), (v, g))) in rows.zip(slots).enumerate() {
+                let i = from + k;
+                v[0] = keep * v[0] - mix * g[0];
+                v[1] = keep * v[1] - mix * g[1];
+                *x += v[0] * dt;
+                *z += v[1] * dt;
+                *rec = Rec([*x, *z, radius[i], 0.0]);
+                let (dx, dz) = (*x - xref[i], *z - zref[i]);
+                let d = dx * dx + dz * dz;
+                let l = &mut lanes[k % 4];
+                *l = if d > *l { d } else { *l };
+            }
+            lanes.iter().copied().fold(0.0, f64::max)
+        };
+        let (ma, mb) = Team::both_or_in_turn(
+            self.team.as_ref(),
+            || {
+                half(
+                    &mut xa[first..],
+                    &mut za[first..],
+                    &mut reca[first..],
+                    va,
+                    ga,
+                    first,
+                )
+            },
+            || half(xb, zb, recb, vb, gb, mid),
+        );
+        if self.nl.needs_rebuild_moved(&self.p, ma.max(mb)) {
+            self.nl.build(&self.p);
+            self.rebuild_pattern();
+        }
+    }
+
     /// The first particle of the second half of FIRE's arrays: slots split at a multiple
     /// of `fire::BLOCK`, so that each thread sums whole blocks.
     pub fn fire_half(&self) -> usize {
@@ -210,9 +330,12 @@ impl System {
             // SAFETY: q <= m < fv.len() (the list's slot rows, private to it).
             V2::load(unsafe { fv.get_unchecked(q as usize) })
         };
-        // Four running maxima, one per i mod 4: a max is exact and ignores NaN in any
-        // order, so this is `residual_of`'s value without its chain of dependent maxsd.
-        let mut residual = [0.0f64; 4];
+        // The largest |F|/(m g) without a square root and a division per particle (the
+        // divider was a third of this pass): each of four lanes (one per i mod 4) keeps the
+        // particle of the largest |F|²/(m g)², compared crosswise as |F_i|² w_k² > |F_k|² w_i²,
+        // and only its |F|/w is computed. That is the largest of the particles' |F|/w
+        // (equal to rounding: the same particle unless two are within an ulp) in any split.
+        let mut best = [(0.0f64, 1.0f64); 4];
         for i in range {
             let mut s = V2::new(0.0, 0.0 + self.p.mass[i] * g);
             for &q in &ins[i * wi..(i + 1) * wi] {
@@ -233,9 +356,15 @@ impl System {
             out[2 * (i - from)] = rx;
             out[2 * (i - from) + 1] = gz;
             let w = self.p.mass[i] * g;
-            residual[i % 4] = residual[i % 4].max((rx * rx + gz * gz).sqrt() / w);
+            let f2 = rx * rx + gz * gz;
+            let b = &mut best[i % 4];
+            // A NaN force is never the largest (as in `residual_of`'s max).
+            if f2 * (b.1 * b.1) > b.0 * (w * w) {
+                *b = (f2, w);
+            }
         }
-        residual.iter().fold(0.0, |a, &b| a.max(b))
+        best.iter()
+            .fold(0.0, |a: f64, &(f2, w)| a.max(f2.sqrt() / w))
     }
 
     /// Move every mobile particle by FIRE's step `d` (its layout, see `gradient_into`), on
@@ -315,7 +444,8 @@ fn pair<L: NormalLaw>(a: &Rec, b: &Rec, law: &L) -> [f64; 2] {
     if r2 < reach * reach {
         let r = r2.sqrt();
         let f = law.force(reach - r, 0.0, reff(a.0[2], b.0[2]));
-        [f * (dx / r), f * (dz / r)]
+        let f_r = f / r;
+        [f_r * dx, f_r * dz]
     } else {
         [-0.0, -0.0]
     }
@@ -387,8 +517,9 @@ mod avx2 {
             let delta = F64x4(_mm256_sub_pd(reach, r));
             let f = law.force(delta, F64x4(_mm256_setzero_pd()), F64x4(reff)).0;
             let touching = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_mul_pd(reach, reach));
-            let fx = _mm256_mul_pd(f, _mm256_div_pd(dx, r));
-            let fz = _mm256_mul_pd(f, _mm256_div_pd(dz, r));
+            let f_r = _mm256_div_pd(f, r);
+            let fx = _mm256_mul_pd(f_r, dx);
+            let fz = _mm256_mul_pd(f_r, dz);
             let fx = _mm256_blendv_pd(nothing, fx, touching);
             let fz = _mm256_blendv_pd(nothing, fz, touching);
             let lo = _mm256_unpacklo_pd(fx, fz); // fx0 fz0 fx2 fz2

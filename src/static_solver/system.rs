@@ -203,7 +203,7 @@ impl System {
     /// Pattern of the stiffness from every pair of the Verlet list (potential contacts), so
     /// that contacts opening and closing never change it and the symbolic factorisation is
     /// reused until the next rebuild.
-    fn rebuild_pattern(&mut self) {
+    pub(super) fn rebuild_pattern(&mut self) {
         let mut entries = Vec::new();
         for i in self.p.first_mobile..self.p.len() {
             let [a, b] = self.dofs(i);
