@@ -19,8 +19,8 @@ use crate::model::{ContactLaw, ParticleInfo, Particles, Walls};
 use crate::neighbor::NeighborList;
 
 pub(super) const NONE: usize = usize::MAX;
-/// An unused slot of `System::pair_slots`.
-const NO_SLOT: u32 = u32::MAX;
+/// The flag of a negated term of `System::terms`.
+const NEGATE: u32 = 1 << 31;
 /// The order in which a 2×2 block's entries are added.
 const BLOCK_ORDER: [(usize, usize); 4] = [(0, 0), (0, 1), (1, 0), (1, 1)];
 
@@ -62,8 +62,13 @@ pub struct System {
     /// Assembled stiffness and its factor (the factor keeps the symbolic factorisation of
     /// the pattern).
     pub a: SymMatrix,
-    /// Per listed pair, the `vals` positions of its stiffness entries (`rebuild_pattern`).
-    pair_slots: Vec<[u32; 10]>,
+    /// Per `vals` position, its terms in list order (`rebuild_pattern`): term `4 q + 2 a + b`
+    /// is entry (a, b) of listed pair q's 2×2 block, negated where NEGATE is set (the i–j
+    /// block), and `terms[terms_at[k]..terms_at[k + 1]]` those of position k.
+    terms_at: Vec<u32>,
+    terms: Vec<u32>,
+    /// Each listed pair's 2×2 block of the last assembly, by row (−0.0 if not in it).
+    blocks: Vec<[f64; 4]>,
     pub l: Factor,
     pub evaluations: u64,
     /// Shift that made the last indefinite stiffness positive definite (N/m).
@@ -157,7 +162,9 @@ impl System {
             ndof,
             z_ref,
             a: SymMatrix::new(0, []),
-            pair_slots: Vec::new(),
+            terms_at: Vec::new(),
+            terms: Vec::new(),
+            blocks: Vec::new(),
             l: Factor::default(),
             evaluations: 0,
             last_shift: 0.0,
@@ -220,28 +227,49 @@ impl System {
             }
         }
         self.a = SymMatrix::new(self.ndof, entries);
-        // Where each listed pair's stiffness goes, in the order `eval_near` adds it: the
-        // blocks i–i, j–j, i–j, each by BLOCK_ORDER, without the entries of a fixed degree
-        // of freedom and the upper ones of a diagonal block. The sums into every entry run as
-        // they did with a search per entry (5.6 % of the L0 = 400 pile's run): the same bits.
-        let mut slots = Vec::with_capacity(self.nl.pi().len());
-        for (i, j) in self.nl.pairs() {
+        // Where each listed pair's stiffness goes: the blocks i–i, j–j, i–j, each by
+        // BLOCK_ORDER, without the entries of a fixed degree of freedom and the upper ones of
+        // a diagonal block, as the assembly added them pair by pair. Sorted by position,
+        // stably (a counting sort), so that each position's terms stay in list order and its
+        // sum, position by position, is the pair-by-pair one: the same bits, written in
+        // order instead of scattered (the scatter, ten additions per pair all over `vals`,
+        // missed the cache at most of them: 8 ms an assembly on the 30° L0 = 400 pile).
+        let pairs = self.nl.pi().len();
+        assert!(
+            4 * pairs < NEGATE as usize,
+            "{pairs} pairs: too many for the term index"
+        );
+        let mut placed: Vec<(u32, u32)> = Vec::with_capacity(10 * pairs);
+        for (q, (i, j)) in self.nl.pairs().enumerate() {
             let (di, dj) = (self.dofs(i), self.dofs(j));
-            let mut row = [NO_SLOT; 10];
-            let mut k = 0;
-            for (da, db) in [(di, di), (dj, dj), (di, dj)] {
+            for (block, (da, db)) in [(di, di), (dj, dj), (di, dj)].into_iter().enumerate() {
                 for (a, b) in BLOCK_ORDER {
                     let (ra, cb) = (da[a], db[b]);
                     if ra == NONE || cb == NONE || (da == db && ra < cb) {
                         continue;
                     }
-                    row[k] = self.a.slot(ra, cb) as u32;
-                    k += 1;
+                    let neg = if block == 2 { NEGATE } else { 0 };
+                    let term = (4 * q + 2 * a + b) as u32 | neg;
+                    placed.push((self.a.slot(ra, cb) as u32, term));
                 }
             }
-            slots.push(row);
         }
-        self.pair_slots = slots;
+        let nv = self.a.vals.len();
+        let mut at = vec![0u32; nv + 1];
+        for &(k, _) in &placed {
+            at[k as usize + 1] += 1;
+        }
+        for k in 0..nv {
+            at[k + 1] += at[k];
+        }
+        let mut next = at.clone();
+        let mut terms = vec![0u32; placed.len()];
+        for &(k, t) in &placed {
+            terms[next[k as usize] as usize] = t;
+            next[k as usize] += 1;
+        }
+        self.terms_at = at;
+        self.terms = terms;
         self.l.reset();
         self.memo = None;
         self.fresh_version();
@@ -252,6 +280,23 @@ impl System {
         if self.nl.needs_rebuild(&self.p) {
             self.nl.build(&self.p);
             self.rebuild_pattern();
+        }
+    }
+
+    /// Every stiffness position from its pairs' blocks (`terms`): 0.0 plus its terms in
+    /// list order, as the pair-by-pair assembly added them (a term ±1.0 × h there, ±h here:
+    /// the same bits).
+    fn sum_terms(&mut self) {
+        let flat = self.blocks.as_flattened();
+        let (at, terms) = (&self.terms_at, &self.terms);
+        assert!(at.len() == self.a.vals.len() + 1);
+        for (k, v) in self.a.vals.iter_mut().enumerate() {
+            let mut sum = 0.0;
+            for &t in &terms[at[k] as usize..at[k + 1] as usize] {
+                let h = flat[(t & !NEGATE) as usize];
+                sum += if t & NEGATE != 0 { -h } else { h };
+            }
+            *v = sum;
         }
     }
 
@@ -369,8 +414,9 @@ impl System {
         let (mut e, mut escale) = (0.0, 0.0);
         let mut active = 0;
         if hessian {
-            self.a.clear();
+            // Every position is written by the sums below.
             self.fresh_version();
+            self.blocks.resize(self.nl.pi().len(), [-0.0; 4]);
         }
         let first = self.p.first_mobile;
         for i in first..self.p.len() {
@@ -392,6 +438,10 @@ impl System {
             let overlapping = r2 < reach * reach;
             let near_pair = reach_weak > 0.0 && r2 < (reach + reach_weak) * (reach + reach_weak);
             if !(overlapping || near_pair) {
+                if hessian {
+                    // −0.0 changes no sum: a pair not in the stiffness adds nothing.
+                    self.blocks[pi] = [-0.0; 4];
+                }
                 continue;
             }
             let r = r2.sqrt();
@@ -425,20 +475,11 @@ impl System {
                         *v = k * nn[a] * nn[b] - gk * (id - nn[a] * nn[b]);
                     }
                 }
-                let mut slots = self.pair_slots[pi].iter();
-                for (da, db, s) in [(di, di, 1.0), (dj, dj, 1.0), (di, dj, -1.0)] {
-                    for (a, b) in BLOCK_ORDER {
-                        let (ra, cb) = (da[a], db[b]);
-                        // `pair_slots` skipped the same entries, in the same order.
-                        if ra == NONE || cb == NONE || (da == db && ra < cb) {
-                            continue;
-                        }
-                        if let Some(&k) = slots.next() {
-                            self.a.vals[k as usize] += s * h[a][b];
-                        }
-                    }
-                }
+                self.blocks[pi] = [h[0][0], h[0][1], h[1][0], h[1][1]];
             }
+        }
+        if hessian {
+            self.sum_terms();
         }
         if let Some(zw) = self.walls.bottom {
             for i in first..self.p.len() {
