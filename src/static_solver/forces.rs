@@ -6,8 +6,10 @@
 //! one square root and two divisions per pair, was 45 % of a FIRE iteration. Here they run
 //! on AVX2 lanes: each lane does exactly the IEEE operations of the scalar formula (no FMA,
 //! sqrt and division correctly rounded in any width), and the gradient is then summed pair by
-//! pair in list order as before, so the bits do not change. A pair not in contact gives −0.0,
-//! which leaves the gradient's sums unchanged (they start at +0.0 and so are never −0.0).
+//! pair in list order, so the bits do not depend on the width or the threads. A pair not in
+//! contact gives −0.0, which leaves the gradient's sums unchanged (they start at +0.0 and so
+//! are never −0.0). The pair force is (f/r)·(dx, dz), one division fewer than `eval`'s
+//! f·(dx/r, dz/r): FIRE's bits are its own (its path is not Newton's), to rounding the same.
 
 use super::system::{System, NONE};
 use crate::force::lanes::V2;
@@ -154,9 +156,10 @@ impl System {
     /// The pair forces come from `forces` (SIMD lanes), then each particle sums its pairs
     /// from the list's rows: first those it is the second particle of, then those it is the
     /// first of, each in list order, then the wall. Because the list is sorted by first
-    /// particle and j > i, that is the order in which `eval` adds them pair by pair, so the
-    /// bits are `eval`'s; the pair-by-pair scatter waited on its own read-modify-writes and
-    /// was 45 % of a FIRE iteration on the flat 60° L0 = 40 pile.
+    /// particle and j > i, that is the order in which `eval` adds them pair by pair (the
+    /// pair forces differ from `eval`'s in their last bits, see the module's note); the
+    /// pair-by-pair scatter waited on its own read-modify-writes and was 45 % of a FIRE
+    /// iteration on the flat 60° L0 = 40 pile.
     pub fn gradient_into(&mut self, g: f64, grad: &mut Vec<f64>) -> f64 {
         self.evaluations += 1;
         self.refresh_neighbors();
@@ -433,8 +436,8 @@ impl Visit for Pass<'_> {
     }
 }
 
-/// The force of one pair as `System::eval` computes it: f(δ) at v = 0 along the unit
-/// normal dx/r, dz/r.
+/// The force of one pair (`System::eval`'s to rounding): f(δ) at v = 0 along the unit
+/// normal, as (f/r)·(dx, dz).
 #[inline(always)]
 fn pair<L: NormalLaw>(a: &Rec, b: &Rec, law: &L) -> [f64; 2] {
     let dx = b.0[0] - a.0[0];
