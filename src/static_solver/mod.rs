@@ -211,7 +211,7 @@ fn run_with(scene: &Scene, opts: &RunOptions, legacy: bool, t0: Instant) -> Resu
     let lambda_over_k = smallest_eigenvalue(&mut sys, LANCZOS_STEPS) / k;
     if report::tracing() {
         report::trace(format_args!(
-            "final λ_min {lambda_over_k:.6e} k in {:.2} s ({LANCZOS_STEPS} Lanczos steps)",
+            "final λ_min {lambda_over_k:.6e} k in {:.2} s (at most {LANCZOS_STEPS} Lanczos steps)",
             t_lambda.elapsed().as_secs_f64()
         ));
     }

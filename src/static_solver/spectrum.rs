@@ -7,15 +7,20 @@ use super::sparse;
 use super::system::System;
 
 /// Smallest eigenvalue of the stiffness of the current state (N/m). Newton returns with
-/// the stiffness of its last iterate assembled, so it is not assembled again.
+/// the stiffness of its last iterate assembled, so it is not assembled again. At most
+/// `steps` Lanczos steps, fewer once converged to RITZ_TOL.
 pub(super) fn smallest_eigenvalue(sys: &mut System, steps: usize) -> f64 {
     let (shift, _) = factor_shifted(sys);
-    eigen::smallest(&sys.l, shift, steps).0
+    eigen::smallest_to(&sys.l, shift, steps, RITZ_TOL).0
 }
+
+/// Relative residual bound of the Ritz pair at which the reported λ_min is taken: its
+/// error is then of order 1e-20 relative, far below the digits reported.
+const RITZ_TOL: f64 = 1e-10;
 
 /// As `smallest_eigenvalue`, on another thread: the factorisation is done here, the
 /// Lanczos solves (the bulk: 20 solves of 9 ms on the 30° L0 = 400 pile) on a copy of the
-/// factor there. The value is the same to the bit. With `skip`, the factorisation only (the
+/// factor there. The value is the same to the bit as on this thread. With `skip`, the factorisation only (the
 /// shift it finds is where the next one starts: the path stays the same bits) and no value.
 pub(super) fn smallest_eigenvalue_aside(
     sys: &mut System,
@@ -28,7 +33,7 @@ pub(super) fn smallest_eigenvalue_aside(
     }
     let factor = sys.l.snapshot();
     Some(std::thread::spawn(move || {
-        eigen::smallest(&factor, shift, steps).0
+        eigen::smallest_to(&factor, shift, steps, RITZ_TOL).0
     }))
 }
 
