@@ -477,13 +477,18 @@ fn newton(
         // when Newton makes no progress for four iterations below STAGE_RESIDUAL, the floor
         // is accepted and reported.
         history.push(ev.residual);
-        // Or at once when the last full Newton step was a few ulps of the positions: the
-        // next ones cannot move the state either (on the 30° L0 = 400 pile, three more
-        // iterates of 70 ms each, same residual, steps of 4e-14 d0).
+        // Or at once when the last full Newton step was a few ulps of the positions and did
+        // not halve the residual: the next ones cannot move the state either (on the 30°
+        // L0 = 400 pile, three more iterates of 70 ms each, same residual, steps of 4e-14
+        // d0). A step that still halved it (particles near x = 0 have finer ulps) goes on.
+        let ulp_stall = std::mem::take(&mut ulp_step)
+            && ev.residual < STAGE_RESIDUAL
+            && history.len() > 1
+            && ev.residual > 0.5 * history[history.len() - 2];
         let stalled = (history.len() > 4 && {
             let h = &history[history.len() - 5..];
             h[4] < STAGE_RESIDUAL && h[1..].iter().all(|&r| r > 0.5 * h[0])
-        }) || (std::mem::take(&mut ulp_step) && ev.residual < STAGE_RESIDUAL);
+        }) || ulp_stall;
         if final_stage && stalled && ev.residual >= tol {
             stats.rounding_floor = Some(ev.residual);
         }
