@@ -70,17 +70,10 @@ impl Fire {
     /// step's power sums (`System::fire_gradient`): three hand-offs between the threads where
     /// there were seven (power, kick, steer, move, records, pairs, gather).
     fn run_with(&mut self, sys: &mut System, g: f64, tol: f64, max_iter: usize) -> FireResult {
-        let mut grad = Vec::with_capacity(self.v.len());
-        let mut residual = sys.gradient_into(g, &mut grad);
+        let mut grad = vec![0.0; self.v.len()];
         self.part.clear();
         self.part.resize(grad.len().div_ceil(BLOCK), [0.0; 2]);
-        {
-            let cut = half_cut(grad.len());
-            let (pa, pb) = self.part.split_at_mut(cut / BLOCK);
-            let (va, vb) = self.v.split_at(cut);
-            let (ga, gb) = grad.split_at(cut);
-            Team::both_or_in_turn(sys.team(), || power(ga, va, pa), || power(gb, vb, pb));
-        }
+        let mut residual = sys.fire_start(g, &mut grad, &self.v, &mut self.part);
         for it in 0..max_iter {
             if residual < tol {
                 return FireResult {
@@ -92,7 +85,7 @@ impl Fire {
             }
             let (keep, mix, dt) = self.kick(&grad, sys.team());
             sys.fire_move(&mut self.v, &grad, keep, mix, dt);
-            residual = sys.fire_gradient(g, &mut grad, &self.v, &mut self.part);
+            residual = sys.fire_gradient(g, &mut grad, Some((&self.v, &mut self.part)));
         }
         FireResult {
             iterations: max_iter,

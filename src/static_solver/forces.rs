@@ -23,6 +23,12 @@ use crate::neighbor::NeighborList;
 #[repr(C, align(32))]
 struct Rec([f64; 4]);
 
+impl Rec {
+    fn of(x: f64, z: f64, radius: f64) -> Rec {
+        Rec([x, z, radius, 0.0])
+    }
+}
+
 /// Per-pair force buffers, kept between evaluations (no allocation in FIRE's loop).
 #[derive(Debug, Default)]
 pub(super) struct PairForces {
@@ -33,38 +39,17 @@ pub(super) struct PairForces {
 }
 
 impl PairForces {
-    /// The force of every pair of `nl` (built for `p`) at rest, into `fv`, then the padding
-    /// slot. With a `team` and a split (`split_of`), the two parts of the list on two
-    /// threads: each pair's slot gets the same operations, so the same bits.
-    pub fn compute(
-        &mut self,
-        p: &Particles,
-        nl: &NeighborList,
-        law: &ContactLaw,
-        team: Option<(&Team, usize)>,
-    ) {
-        let split = team.map_or(nl.pi().len(), |t| t.1.min(nl.pi().len()));
-        // The records of the particles the second part's pairs start from are written on
-        // its thread, so that its pass reads them from its own cache (written on the first,
-        // they crossed between the cores at every evaluation: the two-thread pass was then
-        // no faster than one).
-        let mid = if split < nl.pi().len() {
-            (nl.pi()[split] as usize).min(p.len())
-        } else {
-            p.len()
-        };
-        self.records(p, mid, team.map(|t| t.0));
-        self.pairs(p.len(), nl, law, team);
-    }
-
-    /// The records of every particle, those from `mid` on by the `team`'s second thread.
+    /// The records of every particle, those from `mid` on by the `team`'s second thread:
+    /// each half's pair pass then reads them from its own cache (written on one thread,
+    /// they crossed between the cores at every evaluation and two threads were no faster
+    /// than one).
     fn records(&mut self, p: &Particles, mid: usize, team: Option<&Team>) {
         let n = p.len();
         self.rec.resize(n, Rec::default());
         let fill = |out: &mut [Rec], from: usize| {
             for (k, r) in out.iter_mut().enumerate() {
                 let i = from + k;
-                *r = Rec([p.x[i], p.z[i], p.radius[i], 0.0]);
+                *r = Rec::of(p.x[i], p.z[i], p.radius[i]);
             }
         };
         let (ra, rb) = self.rec.split_at_mut(mid.min(n));
@@ -73,7 +58,10 @@ impl PairForces {
         Team::both_or_in_turn(helper, || fill(ra, 0), || fill(rb, mid));
     }
 
-    /// The pair forces from the records of `n` particles (`records`, or FIRE's move).
+    /// The force of every pair of `nl` at rest, from the records of its `n` particles
+    /// (`records`, or FIRE's move), into `fv`, then the padding slot. With a `team` and a
+    /// split (`split_of`), the two parts of the list on two threads: each pair's slot gets
+    /// the same operations, so the same bits.
     fn pairs(
         &mut self,
         n: usize,
@@ -132,7 +120,7 @@ impl System {
     /// Not while other jobs took the other core since the last FIRE run (`Meter`): two
     /// threads that wait for each other by spinning lose whole time slices beside them.
     pub fn team_up(&mut self) {
-        let big = self.nl.pi().len() >= super::forces::PAR_PAIRS;
+        let big = self.nl.pi().len() >= PAR_PAIRS;
         if self.threads > 1 && big && self.team.is_none() && self.meter.room_for_two() {
             self.team = Some(Team::new());
         }
@@ -161,67 +149,83 @@ impl System {
     /// pair-by-pair scatter waited on its own read-modify-writes and was 45 % of a FIRE
     /// iteration on the flat 60° L0 = 40 pile.
     pub fn gradient_into(&mut self, g: f64, grad: &mut Vec<f64>) -> f64 {
-        self.evaluations += 1;
-        self.refresh_neighbors();
-        let law = self.law;
-        // Every slot is assigned below: no zeroing (see `PairForces::compute`).
         let (first, n) = (self.p.first_mobile, self.p.len());
+        // Every slot is assigned by the gather: no zeroing (see `PairForces::pairs`).
         grad.resize(2 * (n - first), 0.0);
-        // A list rebuilt smaller during the FIRE run goes back to one thread.
-        let m = self.nl.pi().len();
-        let team = self.team.as_ref().filter(|_| m >= super::forces::PAR_PAIRS);
-        // The particles split where FIRE's arrays are (`fire_half`), and the pairs where
-        // those particles' pairs start. Each particle's sum is the same either way and a
-        // maximum is exact, so the bits do not depend on the split.
-        let mid = self.fire_half();
-        let at = team.map(|t| (t, split_of(self.nl.pi(), mid)));
-        self.forces.compute(&self.p, &self.nl, &law, at);
-        let (ga, gb) = grad.split_at_mut(2 * (mid - first));
-        let (ra, rb) = Team::both_or_in_turn(
-            team,
-            || self.gather(first..mid, ga, g),
-            || self.gather(mid..n, gb, g),
-        );
-        ra.max(rb)
+        self.fresh_records();
+        self.fire_gradient(g, grad, None)
     }
 
-    /// FIRE's gradient after its move (`fire_move` wrote the records and kept the list
-    /// valid): the pair forces, then on each half's thread its gather and the power
-    /// partials of its blocks (`fire::power`), while its gradient is in cache. The bits of
-    /// `gradient_into` and of `fire::power` after it.
-    pub fn fire_gradient(
+    /// FIRE's first gradient of a run, with its power sums (`fire_gradient`): the list made
+    /// valid and every record written first, as `gradient_into` does.
+    pub fn fire_start(
         &mut self,
         g: f64,
         grad: &mut [f64],
         v: &[f64],
         part: &mut [[f64; 2]],
     ) -> f64 {
+        self.fresh_records();
+        self.fire_gradient(g, grad, Some((v, part)))
+    }
+
+    /// The list made valid for the current positions and the records written from them,
+    /// each FIRE half on its thread.
+    fn fresh_records(&mut self) {
+        self.refresh_neighbors();
+        let mid = self.fire_half();
+        let team = self
+            .team
+            .as_ref()
+            .filter(|_| self.nl.pi().len() >= PAR_PAIRS);
+        self.forces.records(&self.p, mid, team);
+    }
+
+    /// FIRE's gradient after its move (`fire_move` wrote the records and kept the list
+    /// valid): the pair forces, then on each half's thread its gather and, given the
+    /// velocities and FIRE's block sums (`power`), the power partials of its blocks
+    /// (`fire::power`) while its gradient is in cache. The particles split where FIRE's
+    /// arrays are (`fire_half`), the pairs where those particles' pairs start: each
+    /// particle's sum is the same either way and a maximum is exact, so the bits do not
+    /// depend on the split.
+    pub fn fire_gradient(
+        &mut self,
+        g: f64,
+        grad: &mut [f64],
+        power: Option<(&[f64], &mut [[f64; 2]])>,
+    ) -> f64 {
         self.evaluations += 1;
         let law = self.law;
         let (first, n) = (self.p.first_mobile, self.p.len());
-        assert!(grad.len() == 2 * (n - first) && v.len() == grad.len());
+        assert!(grad.len() == 2 * (n - first));
+        // A list rebuilt smaller during the FIRE run goes back to one thread.
         let m = self.nl.pi().len();
-        let team = self.team.as_ref().filter(|_| m >= super::forces::PAR_PAIRS);
+        let team = self.team.as_ref().filter(|_| m >= PAR_PAIRS);
         let mid = self.fire_half();
         let at = team.map(|t| (t, split_of(self.nl.pi(), mid)));
         self.forces.pairs(n, &self.nl, &law, at);
         let cut = 2 * (mid - first);
         let (ga, gb) = grad.split_at_mut(cut);
-        let (va, vb) = v.split_at(cut);
-        let (pa, pb) = part.split_at_mut(cut / super::fire::BLOCK);
-        let (ra, rb) = Team::both_or_in_turn(
-            team,
-            || {
-                let r = self.gather(first..mid, ga, g);
-                super::fire::power(ga, va, pa);
-                r
-            },
-            || {
-                let r = self.gather(mid..n, gb, g);
-                super::fire::power(gb, vb, pb);
-                r
-            },
-        );
+        let (pa, pb) = match power {
+            Some((v, part)) => {
+                assert!(v.len() == 2 * (n - first));
+                let (va, vb) = v.split_at(cut);
+                let (sa, sb) = part.split_at_mut(cut / super::fire::BLOCK);
+                (Some((va, sa)), Some((vb, sb)))
+            }
+            None => (None, None),
+        };
+        let half = |range: std::ops::Range<usize>,
+                    g_half: &mut [f64],
+                    p: Option<(&[f64], &mut [[f64; 2]])>| {
+            let r = self.gather(range, g_half, g);
+            if let Some((v, part)) = p {
+                super::fire::power(g_half, v, part);
+            }
+            r
+        };
+        let (ra, rb) =
+            Team::both_or_in_turn(team, || half(first..mid, ga, pa), || half(mid..n, gb, pb));
         ra.max(rb)
     }
 
@@ -259,7 +263,7 @@ impl System {
                 v[1] = keep * v[1] - mix * g[1];
                 *x += v[0] * dt;
                 *z += v[1] * dt;
-                *rec = Rec([*x, *z, radius[i], 0.0]);
+                *rec = Rec::of(*x, *z, radius[i]);
                 let (dx, dz) = (*x - xref[i], *z - zref[i]);
                 let d = dx * dx + dz * dz;
                 let l = &mut lanes[k % 4];
@@ -368,27 +372,6 @@ impl System {
         }
         best.iter()
             .fold(0.0, |a: f64, &(f2, w)| a.max(f2.sqrt() / w))
-    }
-
-    /// Move every mobile particle by FIRE's step `d` (its layout, see `gradient_into`), on
-    /// the FIRE team's two threads (the halves of `fire_half`) if there is one: each
-    /// position gets the same one addition either way.
-    pub fn displace_slots(&mut self, d: &[f64]) {
-        let (first, mid) = (self.p.first_mobile, self.fire_half());
-        let (xa, xb) = self.p.x.split_at_mut(mid);
-        let (za, zb) = self.p.z.split_at_mut(mid);
-        let (da, db) = d.split_at(2 * (mid - first));
-        let part = |x: &mut [f64], z: &mut [f64], d: &[f64]| {
-            for ((x, z), s) in x.iter_mut().zip(z.iter_mut()).zip(d.chunks_exact(2)) {
-                *x += s[0];
-                *z += s[1];
-            }
-        };
-        Team::both_or_in_turn(
-            self.team.as_ref(),
-            || part(&mut xa[first..], &mut za[first..], da),
-            || part(xb, zb, db),
-        );
     }
 
     /// The FIRE team, between `team_up` and `team_down`.

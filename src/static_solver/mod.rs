@@ -226,9 +226,6 @@ fn run_with(scene: &Scene, opts: &RunOptions, legacy: bool, t0: Instant) -> Resu
     let contacts = observe::contacts(&sys.p, &sys.nl, &sys.law, &state.walls, &sys.info);
     let records = report::records(&sys.p, &sys.info, &contacts);
     let residual = report::observed_residual(&sys.p, &contacts, g);
-    if report::tracing() {
-        report::trace(format_args!("contacts and records of the final state"));
-    }
     let st = &scene.stop;
     let floor_ok = stats.rounding_floor.is_some() && residual < STAGE_RESIDUAL;
     if floor_ok {

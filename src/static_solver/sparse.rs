@@ -75,10 +75,6 @@ impl SymMatrix {
         self.n == 0
     }
 
-    pub fn clear(&mut self) {
-        self.vals.fill(0.0);
-    }
-
     /// Add v to entry (a, b) of the symmetric matrix (stored once, in the lower triangle).
     /// The entry must be in the pattern.
     #[inline]

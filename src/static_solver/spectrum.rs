@@ -20,8 +20,9 @@ const RITZ_TOL: f64 = 1e-10;
 
 /// As `smallest_eigenvalue`, on another thread: the factorisation is done here, the
 /// Lanczos solves (the bulk: 20 solves of 9 ms on the 30° L0 = 400 pile) on a copy of the
-/// factor there. The value is the same to the bit as on this thread. With `skip`, the factorisation only (the
-/// shift it finds is where the next one starts: the path stays the same bits) and no value.
+/// factor there. The value is the same to the bit as on this thread. With `skip`, the
+/// factorisation only (the shift it finds is where the next one starts: the path stays the
+/// same bits) and no value.
 pub(super) fn smallest_eigenvalue_aside(
     sys: &mut System,
     steps: usize,
