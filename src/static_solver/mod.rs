@@ -176,6 +176,7 @@ fn run_with(scene: &Scene, opts: &RunOptions, legacy: bool, t0: Instant) -> Resu
     let g = scene.protocol.g;
     let mut sys = make_system(scene, &state);
     sys.threads = opts.threads.max(1);
+    sys.l.threads = sys.threads;
     let k = sys.k_ref();
     let mut stats = Stats {
         legacy,

@@ -202,8 +202,14 @@ pub(super) fn static_report(
 
 /// The cost of the sparse linear algebra, for the notes.
 pub(super) fn linalg_note(sys: &System) -> String {
+    let split = match sys.l.split_sizes() {
+        Some([a, b, s]) => format!(
+            " (two halves of {a} and {b}, factored side by side, and their separator of {s})"
+        ),
+        None => String::new(),
+    };
     format!(
-        "linear algebra: {} sparse Cholesky factorisations ({} not positive definite), {} fill-reducing orderings; the factor holds {} entries for {} degrees of freedom",
+        "linear algebra: {} sparse Cholesky factorisations ({} not positive definite), {} fill-reducing orderings; the factor holds {} entries for {} degrees of freedom{split}",
         sys.l.numeric,
         sys.l.failed,
         sys.l.symbolic_count,

@@ -21,6 +21,9 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side, Spec};
 use std::sync::Arc;
 
+mod split;
+use split::{Split, SPLIT_FROM};
+
 /// From this order on the factorisation is supernodal (dense blocks, SIMD) whatever faer's
 /// flop-per-entry rule would pick. Measured on the polydisperse 30° L1 = 97 pile (3434
 /// degrees of freedom, 138 factorisations): simplicial 1.08–1.20 s, supernodal 0.65–0.69 s
@@ -119,8 +122,9 @@ impl SymMatrix {
 }
 
 /// Cholesky factor of A + shift·I for matrices of one pattern: the fill-reducing ordering
-/// and symbolic factorisation are kept until `reset` (a new pattern).
-#[derive(Default)]
+/// and symbolic factorisation are kept until `reset` (a new pattern). From SPLIT_FROM on,
+/// two halves and their separator (`split`).
+#[derive(Default, Clone)]
 pub struct Factor {
     /// Shared with the snapshots (`snapshot`): it never changes once computed.
     symbolic: Option<Arc<SymbolicCholesky<usize>>>,
@@ -131,6 +135,12 @@ pub struct Factor {
     pub numeric: u64,
     pub failed: u64,
     pub symbolic_count: u64,
+    /// A fill ordering (forward, inverse) given instead of AMD: a half of a split.
+    ordering: Option<Arc<[Vec<usize>; 2]>>,
+    /// The matrix as two halves and their separator, from SPLIT_FROM on.
+    split: Option<Box<Split>>,
+    /// Threads a split factorisation and its solves may use (the bits do not depend on it).
+    pub threads: usize,
 }
 
 impl Factor {
@@ -141,6 +151,8 @@ impl Factor {
         Factor {
             symbolic: self.symbolic.clone(),
             l_vals: self.l_vals.clone(),
+            ordering: self.ordering.clone(),
+            split: self.split.clone(),
             ..Factor::default()
         }
     }
@@ -148,6 +160,7 @@ impl Factor {
     /// Forget the symbolic factorisation (the pattern changed).
     pub fn reset(&mut self) {
         self.symbolic = None;
+        self.split = None;
         self.l_vals.clear();
     }
 
@@ -158,11 +171,26 @@ impl Factor {
         if a.n == 0 {
             return true;
         }
+        let unplanned = self.symbolic.is_none() && self.split.is_none();
+        if unplanned && self.ordering.is_none() && a.n >= SPLIT_FROM {
+            self.split = Split::plan(a).map(Box::new);
+            self.symbolic_count += u64::from(self.split.is_some());
+        }
+        if let Some(s) = self.split.as_mut() {
+            self.numeric += 1;
+            let ok = s.factor(a, shift, self.threads);
+            self.failed += u64::from(!ok);
+            return ok;
+        }
         if self.symbolic.is_none() {
+            let perm = self
+                .ordering
+                .as_ref()
+                .map(|o| faer::perm::PermRef::new_checked(&o[0][..], &o[1][..], a.n));
             let sym = factorize_symbolic_cholesky(
                 a.symbolic(),
                 Side::Lower,
-                SymmetricOrdering::Amd,
+                perm.map_or(SymmetricOrdering::Amd, SymmetricOrdering::Custom),
                 CholeskySymbolicParams {
                     supernodal_flop_ratio_threshold: if a.n >= SUPERNODAL_FROM {
                         SupernodalThreshold::FORCE_SUPERNODAL
@@ -242,6 +270,9 @@ impl Factor {
 
     /// Solve (A + shift·I) x = b in place with the last successful factorisation.
     pub fn solve(&self, b: &mut [f64]) {
+        if let Some(s) = &self.split {
+            return s.solve(b, self.threads);
+        }
         let Some(sym) = self.symbolic.as_ref() else {
             return;
         };
@@ -261,6 +292,9 @@ impl Factor {
 
     /// Order of the factored matrix (0 before the first factorisation).
     pub fn len(&self) -> usize {
+        if let Some(s) = &self.split {
+            return s.len();
+        }
         self.symbolic.as_ref().map_or(0, |s| s.nrows())
     }
 
@@ -268,9 +302,33 @@ impl Factor {
         self.len() == 0
     }
 
+    /// The orders of the two halves and of the separator of a split factor.
+    pub fn split_sizes(&self) -> Option<[usize; 3]> {
+        self.split.as_ref().map(|s| s.sizes())
+    }
+
     /// Entries of L (cost diagnostics).
     pub fn stored(&self) -> usize {
-        self.l_vals.len()
+        self.split
+            .as_ref()
+            .map_or(self.l_vals.len(), |s| s.stored())
+    }
+}
+
+/// faer's AMD ordering of a pattern (forward: position → index).
+fn amd_order(a: &SymMatrix) -> Vec<usize> {
+    if a.n == 0 {
+        return Vec::new();
+    }
+    let sym = factorize_symbolic_cholesky(
+        a.symbolic(),
+        Side::Lower,
+        SymmetricOrdering::Amd,
+        CholeskySymbolicParams::default(),
+    );
+    match sym.ok().as_ref().and_then(|s| s.perm()) {
+        Some(p) => p.arrays().0.to_vec(),
+        None => (0..a.n).collect(),
     }
 }
 
