@@ -418,7 +418,8 @@ fn lower_solve(f: &Factor, x: &mut [f64]) {
     });
 }
 
-/// x ← L⁻ᵀ x (the factor's order): a supernode's rows below its block gathered once.
+/// x ← L⁻ᵀ x (the factor's order): a supernode's rows below its block gathered once, and
+/// its columns' products with them taken first, in memory order.
 fn upper_solve(f: &Factor, x: &mut [f64]) {
     if let Some(s) = supernodal(f) {
         let mut tmp = Vec::new();
@@ -427,11 +428,12 @@ fn upper_solve(f: &Factor, x: &mut [f64]) {
             let m = cols + rows.len();
             tmp.clear();
             tmp.extend(rows.iter().map(|&r| x[r]));
+            for (c, col) in v.chunks_exact(m).enumerate() {
+                x[start + c] -= super::dot(&col[cols..], &tmp);
+            }
             for c in (0..cols).rev() {
-                let col = &v[c * m..(c + 1) * m];
-                let acc = x[start + c]
-                    - super::dot(&col[cols..], &tmp)
-                    - super::dot(&col[c + 1..cols], &x[start + c + 1..start + cols]);
+                let col = &v[c * m..c * m + cols];
+                let acc = x[start + c] - super::dot(&col[c + 1..], &x[start + c + 1..start + cols]);
                 x[start + c] = acc / col[c];
             }
         }
