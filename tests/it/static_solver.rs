@@ -5,6 +5,7 @@ use crate::common;
 
 use pilestress::io::ResultSet;
 use pilestress::observe::contact_key;
+use pilestress::run::RunOptions;
 use std::collections::HashMap;
 use std::time::Instant;
 
@@ -266,15 +267,57 @@ fn speed_up_on_the_1717_particle_pile() {
 /// cut, a sum of per-particle balances). Each particle's net force is below
 /// `static.residual` = 1e-9 m g, or the accepted rounding floor (measured 1.6e-9 m g here),
 /// so each sum is exact to a few 1e-9 of its weight; 1e-8 allows six times the floor.
+/// The same at L0 = 260 (11 397 particles, 22 274 degrees of freedom): above
+/// `SPLIT_FROM`, so its stiffness is factored as two halves and their separator; the force
+/// balance checks that linear algebra end to end, and two threads (the halves side by
+/// side) must give the bits of one.
 #[test]
 fn large_pile_solves_and_carries_its_weight_row_by_row() {
+    for (l0, n, split) in [(200, 6767, false), (260, 11_397, true)] {
+        carries_its_weight(l0, n, split);
+    }
+}
+
+fn carries_its_weight(l0: usize, n: usize, split: bool) {
     let name = "fig1b_bumpy30_L1_97";
     let st = common::run(
         name,
-        &["protocol.method=static", "protocol.g=0.5", "pile.l0=200"],
+        &[
+            "protocol.method=static",
+            "protocol.g=0.5",
+            &format!("pile.l0={l0}"),
+        ],
     );
-    assert_eq!(st.particles.len(), 6767);
+    assert_eq!(st.particles.len(), n);
     check_invariants(&st, name);
+    let halves = st.summary.notes.iter().any(|s| s.contains("two halves of"));
+    assert_eq!(halves, split, "L0 = {l0}: {:?}", st.summary.notes);
+    if split {
+        let scene = common::load(
+            name,
+            &[
+                "protocol.method=static",
+                "protocol.g=0.5",
+                &format!("pile.l0={l0}"),
+            ],
+        );
+        let two = RunOptions {
+            threads: 2,
+            ..RunOptions::default()
+        };
+        let st2 = pilestress::solver::run(&scene, &two).expect("two threads");
+        let bits = |r: &ResultSet| -> Vec<u64> {
+            r.stress
+                .iter()
+                .flat_map(|s| [s.sxx, s.szz, s.sxz])
+                .map(f64::to_bits)
+                .collect()
+        };
+        assert!(
+            bits(&st) == bits(&st2),
+            "L0 = {l0}: two threads changed the stresses"
+        );
+    }
     let rep = st.summary.static_solver.as_ref().expect("static report");
     assert!(
         rep.min_eigenvalue_over_k > 0.0,
