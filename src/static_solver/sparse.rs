@@ -1,5 +1,6 @@
 //! The stiffness as a sparse symmetric matrix and its Cholesky factor (faer's supernodal /
-//! simplicial LLᵀ after an approximate-minimum-degree ordering).
+//! simplicial LLᵀ after an approximate-minimum-degree ordering; from `SPLIT_FROM` degrees
+//! of freedom, two halves factored side by side and their separator, `split`).
 //!
 //! Why a general sparse Cholesky: the profile (skyline) Cholesky this replaces costs N·b²
 //! with a bandwidth b ∝ √N, i.e. ∝ N², and did not finish a 27 000-particle pile in 300 s;
