@@ -13,8 +13,11 @@
 //! (the degrees of freedom coupled to S) ordered last, so that the trailing block L_II of its
 //! factor gives A_SL A_LL⁻¹ A_LS = Wᵀ W, W = L_II⁻¹ A_IS. The Schur complement
 //! S = A_SS − Σ Wᵀ W is dense (a few hundred) and factored last. A is positive definite
-//! exactly when A_LL, A_RR and S are, each tested as `Factor` tests a pivot. A half of a
-//! planar graph costs about (1/2)^1.5 of the whole to factor (nested dissection).
+//! exactly when A_LL, A_RR and S are, each tested as `Factor` tests a pivot. Measured on
+//! the L0 = 400 stiffness (52 934 degrees of freedom, a separator of 267): each half 22–26
+//! ms on its thread (about half of the whole, 44–50 ms: at this size the many small
+//! supernodes cost more than the top separators), the dense part ~2 ms, the factor 5.0 M
+//! entries against 4.8 M; a solve 4.7 against 8.3 ms.
 //!
 //! The bits depend on the split, not on the threads: one thread does the halves in turn.
 
@@ -30,7 +33,8 @@ use faer::{Accum, Mat, Par, Side};
 use std::sync::Arc;
 
 /// From this order on a matrix is split (`Factor::factor`): the 30° L0 = 400 pile has
-/// 53 000; every reference scene is below 4 000, and its bits stay those of one factor.
+/// 53 000; every reference scene is below 4 000 and keeps the bits of one factor, whose
+/// small piles' marginal states follow the path's last bits (`SUPERNODAL_FROM`).
 pub const SPLIT_FROM: usize = 20_000;
 
 /// The pattern side of a split: which degree of freedom goes where (fixed per pattern).
