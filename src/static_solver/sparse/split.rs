@@ -52,8 +52,7 @@ struct Plan {
 struct Half {
     dofs: Vec<usize>,
     n_interface: usize,
-    /// The half's pattern (local numbering) and, per value slot, A's slot.
-    pattern: SymMatrix,
+    /// Per value slot of the half's matrix (`Part::mat`, local numbering), A's slot.
     from: Vec<usize>,
     /// The fill ordering (interior by AMD, then I), forward and inverse.
     ordering: Arc<[Vec<usize>; 2]>,
@@ -131,20 +130,13 @@ impl Split {
             let n_interface = members(true).count();
             half(a, dofs, n_interface, &pos_sep, in_sep)
         });
-        if halves.iter().any(|h| h.dofs.is_empty()) {
+        if halves.iter().any(|(h, _)| h.dofs.is_empty()) {
             return None;
         }
         let ns = sep.len();
-        let sides = halves.each_ref().map(|h| Part {
-            mat: h.pattern.clone(),
-            factor: Factor {
-                ordering: Some(h.ordering.clone()),
-                ..Factor::default()
-            },
-            a_is: Mat::zeros(h.n_interface, ns),
-            l_ii: Mat::zeros(0, 0),
-            gram: Mat::zeros(ns, ns),
-        });
+        let [(h0, m0), (h1, m1)] = halves;
+        let sides = [Part::new(m0, &h0, ns), Part::new(m1, &h1, ns)];
+        let halves = [h0, h1];
         Some(Split {
             plan: Arc::new(Plan { n, halves, sep, ss }),
             sides,
@@ -176,8 +168,8 @@ impl Split {
         let ns = plan.sep.len();
         let (ok0, ok1) = both(
             threads,
-            || s0.factor(h0, a, shift, ns),
-            || s1.factor(h1, a, shift, ns),
+            || s0.factor(h0, a, shift),
+            || s1.factor(h1, a, shift),
         );
         if !(ok0 && ok1) {
             return false;
@@ -231,14 +223,9 @@ impl Split {
             || s0.backward(&mut u0, &xs),
             || s1.backward(&mut u1, &xs),
         );
-        for (h, u, part) in [(h0, &u0, s0), (h1, &u1, s1)] {
-            let fwd = &part
-                .factor
-                .ordering
-                .as_ref()
-                .expect("a half has its ordering")[0];
-            for (p, &v) in u.iter().enumerate() {
-                b[h.dofs[fwd[p]]] = v;
+        for (h, u) in [(h0, &u0), (h1, &u1)] {
+            for (&l, &v) in h.ordering[0].iter().zip(u) {
+                b[h.dofs[l]] = v;
             }
         }
         for (p, &i) in plan.sep.iter().enumerate() {
@@ -248,8 +235,22 @@ impl Split {
 }
 
 impl Part {
+    /// A half's numeric side, before its first factorisation.
+    fn new(mat: SymMatrix, h: &Half, ns: usize) -> Part {
+        Part {
+            mat,
+            factor: Factor {
+                ordering: Some(h.ordering.clone()),
+                ..Factor::default()
+            },
+            a_is: Mat::zeros(h.n_interface, ns),
+            l_ii: Mat::zeros(0, 0),
+            gram: Mat::zeros(ns, ns),
+        }
+    }
+
     /// Factor this half of A + shift·I and, if it is positive definite, WᵀW.
-    fn factor(&mut self, h: &Half, a: &SymMatrix, shift: f64, ns: usize) -> bool {
+    fn factor(&mut self, h: &Half, a: &SymMatrix, shift: f64) -> bool {
         for (v, &k) in self.mat.vals.iter_mut().zip(&h.from) {
             *v = a.vals[k];
         }
@@ -264,7 +265,6 @@ impl Part {
         let mut w = self.a_is.clone();
         self.l_ii = trailing(&self.factor, ni);
         solve_lower_triangular_in_place(self.l_ii.as_ref(), w.as_mut(), Par::Seq);
-        self.gram = Mat::zeros(ns, ns);
         matmul(
             self.gram.as_mut(),
             Accum::Replace,
@@ -278,11 +278,7 @@ impl Part {
 
     /// u = L⁻¹ b_h in the factor's order, and A_Sh A_hh⁻¹ b_h = A_SI L_IIᵀ⁻¹ u_I.
     fn forward(&self, h: &Half, b: &[f64]) -> (Vec<f64>, Mat<f64>) {
-        let fwd = &self
-            .factor
-            .ordering
-            .as_ref()
-            .expect("a half has its ordering")[0];
+        let fwd = &h.ordering[0];
         let mut u: Vec<f64> = fwd.iter().map(|&l| b[h.dofs[l]]).collect();
         lower_solve(&self.factor, &mut u);
         let n_o = u.len() - h.n_interface;
@@ -348,12 +344,7 @@ fn each_column(f: &Factor, reverse: bool, mut op: impl FnMut(Col<'_>)) {
                 rows: &ri[cp[j] + 1..cp[j + 1]],
                 vals: &l[cp[j] + 1..cp[j + 1]],
             };
-            let n = sym.nrows();
-            if reverse {
-                (0..n).rev().for_each(|j| op(col(j)));
-            } else {
-                (0..n).for_each(|j| op(col(j)));
-            }
+            each_index(sym.nrows(), reverse, |j| op(col(j)));
         }
         SymbolicCholeskyRaw::Supernodal(s) => {
             let mut visit = |k: usize| {
@@ -367,19 +358,19 @@ fn each_column(f: &Factor, reverse: bool, mut op: impl FnMut(Col<'_>)) {
                     rows,
                     vals: &v[c * m + cols..(c + 1) * m],
                 };
-                if reverse {
-                    (0..cols).rev().for_each(|c| op(col(c)));
-                } else {
-                    (0..cols).for_each(|c| op(col(c)));
-                }
+                each_index(cols, reverse, |c| op(col(c)));
             };
-            let ns = s.n_supernodes();
-            if reverse {
-                (0..ns).rev().for_each(&mut visit);
-            } else {
-                (0..ns).for_each(&mut visit);
-            }
+            each_index(s.n_supernodes(), reverse, &mut visit);
         }
+    }
+}
+
+/// 0..n in order, or in reverse.
+fn each_index(n: usize, reverse: bool, f: impl FnMut(usize)) {
+    if reverse {
+        (0..n).rev().for_each(f);
+    } else {
+        (0..n).for_each(f);
     }
 }
 
@@ -416,6 +407,9 @@ fn lower_solve(f: &Factor, x: &mut [f64]) {
     each_column(f, false, |c| {
         let v = x[c.j] / c.diag;
         x[c.j] = v;
+        for (t, l) in c.run_vals.iter().enumerate() {
+            x[c.run + t] -= l * v;
+        }
         for (&r, l) in c.rows.iter().zip(c.vals) {
             x[r] -= l * v;
         }
@@ -445,6 +439,9 @@ fn upper_solve(f: &Factor, x: &mut [f64]) {
     }
     each_column(f, true, |c| {
         let mut acc = x[c.j];
+        for (t, l) in c.run_vals.iter().enumerate() {
+            acc -= l * x[c.run + t];
+        }
         for (&r, l) in c.rows.iter().zip(c.vals) {
             acc -= l * x[r];
         }
@@ -493,14 +490,14 @@ fn trailing(f: &Factor, t: usize) -> Mat<f64> {
     out
 }
 
-/// The plan of one half: its pattern, the map of its values, its ordering and A_IS.
+/// The plan of one half (the map of its values, its ordering and A_IS) and its pattern.
 fn half(
     a: &SymMatrix,
     dofs: Vec<usize>,
     n_interface: usize,
     pos_sep: &[usize],
     in_sep: &[bool],
-) -> Half {
+) -> (Half, SymMatrix) {
     let n = a.n;
     let mut local = vec![usize::MAX; n];
     for (l, &i) in dofs.iter().enumerate() {
@@ -541,14 +538,14 @@ fn half(
     for (p, &i) in fwd.iter().enumerate() {
         inv[i] = p;
     }
-    Half {
+    let h = Half {
         dofs,
         n_interface,
-        pattern,
         from,
         ordering: Arc::new([fwd, inv]),
         is,
-    }
+    };
+    (h, pattern)
 }
 
 /// Run `a` and `b`, on two threads when `threads` ≥ 2.
