@@ -22,6 +22,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side, Spec};
 use std::sync::Arc;
 
+mod dissect;
 mod split;
 use split::{Split, SPLIT_FROM};
 
@@ -140,6 +141,9 @@ pub struct Factor {
     ordering: Option<Arc<[Vec<usize>; 2]>>,
     /// The matrix as two halves and their separator, from SPLIT_FROM on.
     split: Option<Box<Split>>,
+    /// Where each degree of freedom sits (`place`): the halves of a split are then ordered
+    /// by nested dissection instead of AMD.
+    at: Option<Arc<[[f64; 2]]>>,
     /// Threads a split factorisation and its solves may use (the bits do not depend on it).
     pub threads: usize,
 }
@@ -158,11 +162,23 @@ impl Factor {
         }
     }
 
-    /// Forget the symbolic factorisation (the pattern changed).
+    /// Forget the symbolic factorisation (the pattern changed), and the positions.
     pub fn reset(&mut self) {
         self.symbolic = None;
         self.split = None;
+        self.at = None;
         self.l_vals.clear();
+    }
+
+    /// The position (x, z) of each degree of freedom of the next pattern, for its fill
+    /// ordering (only a split uses them: `dissect`).
+    pub fn place(&mut self, at: Vec<[f64; 2]>) {
+        self.at = Some(at.into());
+    }
+
+    /// Whether a matrix of order n is split (and so reads `place`'s positions).
+    pub fn splits(n: usize) -> bool {
+        n >= SPLIT_FROM
     }
 
     /// Factor A + shift·I. Fails when it is not (numerically) positive definite: a pivot
@@ -174,7 +190,7 @@ impl Factor {
         }
         let unplanned = self.symbolic.is_none() && self.split.is_none();
         if unplanned && self.ordering.is_none() && a.n >= SPLIT_FROM {
-            self.split = Split::plan(a).map(Box::new);
+            self.split = Split::plan(a, self.at.as_deref()).map(Box::new);
             self.symbolic_count += u64::from(self.split.is_some());
         }
         if let Some(s) = self.split.as_mut() {

@@ -54,7 +54,8 @@ struct Half {
     n_interface: usize,
     /// Per value slot of the half's matrix (`Part::mat`, local numbering), A's slot.
     from: Vec<usize>,
-    /// The fill ordering (interior by AMD, then I), forward and inverse.
+    /// The fill ordering (interior by nested dissection or AMD, then I), forward and
+    /// inverse.
     ordering: Arc<[Vec<usize>; 2]>,
     /// A_IS's entries: (A's slot, row in I, column in S).
     is: Vec<(usize, usize, usize)>,
@@ -84,7 +85,7 @@ pub(super) struct Split {
 impl Split {
     /// The split of `a`'s pattern, or None where it would not pay (a separator above an
     /// eighth of the order: not the layer of a pile cut in two).
-    pub(super) fn plan(a: &SymMatrix) -> Option<Split> {
+    pub(super) fn plan(a: &SymMatrix, at: Option<&[[f64; 2]]>) -> Option<Split> {
         let n = a.n;
         let cut = n / 2;
         let edges = || {
@@ -128,7 +129,7 @@ impl Split {
             };
             let dofs: Vec<usize> = members(false).chain(members(true)).collect();
             let n_interface = members(true).count();
-            half(a, dofs, n_interface, &pos_sep, in_sep)
+            half(a, dofs, n_interface, &pos_sep, in_sep, at)
         });
         if halves.iter().any(|(h, _)| h.dofs.is_empty()) {
             return None;
@@ -497,6 +498,7 @@ fn half(
     n_interface: usize,
     pos_sep: &[usize],
     in_sep: &[bool],
+    at: Option<&[[f64; 2]]>,
 ) -> (Half, SymMatrix) {
     let n = a.n;
     let mut local = vec![usize::MAX; n];
@@ -524,7 +526,8 @@ fn half(
             from.push(a.slot(dofs[pattern.row_idx[k]], dofs[lj]));
         }
     }
-    // The interior by AMD (faer's, on its own pattern), then the interface.
+    // The interior by nested dissection where the positions are known, else by AMD
+    // (faer's, on its own pattern); then the interface.
     let interior = SymMatrix::new(
         n_o,
         entries
@@ -532,7 +535,13 @@ fn half(
             .copied()
             .filter(|&(li, lj)| li < n_o && lj < n_o),
     );
-    let mut fwd = super::amd_order(&interior);
+    let mut fwd = match at {
+        Some(at) => {
+            let at: Vec<[f64; 2]> = dofs[..n_o].iter().map(|&i| at[i]).collect();
+            super::dissect::order(&interior, &at)
+        }
+        None => super::amd_order(&interior),
+    };
     fwd.extend(n_o..dofs.len());
     let mut inv = vec![0; fwd.len()];
     for (p, &i) in fwd.iter().enumerate() {
@@ -616,17 +625,27 @@ mod tests {
     /// The split solves what the whole factor solves (to rounding of a matrix of condition
     /// ~1e4: 1e-10 relative), refuses the same indefinite shift, cuts the lattice along
     /// one column of nodes, and gives the same bits on one thread as on two: with simplicial
-    /// halves (40 × 12 nodes) and supernodal ones (halves above SUPERNODAL_FROM).
+    /// halves (40 × 12 nodes) and supernodal ones (halves above SUPERNODAL_FROM); with the
+    /// halves ordered by AMD and, given the nodes' positions, by nested dissection.
     #[test]
     fn split_solves_as_the_whole_factor() {
         for (nx, nz) in [(40, 12), (100, 24)] {
-            check_split(nx, nz);
+            // The lattice's bonds (1, 0), (0, 1), (1, 1) are those of a triangular lattice
+            // with node (ix, iz) at (ix − iz/2, iz·√3/2).
+            let at: Vec<[f64; 2]> = (0..2 * nx * nz)
+                .map(|d| {
+                    let (ix, iz) = (d / 2 / nz, d / 2 % nz);
+                    [ix as f64 - 0.5 * iz as f64, iz as f64 * 0.75f64.sqrt()]
+                })
+                .collect();
+            check_split(nx, nz, None);
+            check_split(nx, nz, Some(&at));
         }
     }
 
-    fn check_split(nx: usize, nz: usize) {
+    fn check_split(nx: usize, nz: usize, at: Option<&[[f64; 2]]>) {
         let a = lattice(nx, nz);
-        let mut split = Split::plan(&a).expect("a lattice cut in two");
+        let mut split = Split::plan(&a, at).expect("a lattice cut in two");
         assert_eq!(
             split.plan.sep.len(),
             2 * nz,
