@@ -45,8 +45,15 @@ pub(super) fn escape(sys: &mut System, ev: &Eval, v: &[f64], g: f64, d0: f64) ->
     best_t > 0.0
 }
 
-/// Gauss–Newton iterations without halving the residual before FIRE takes over.
-pub(super) const STALL: usize = 4;
+/// Gauss–Newton iterations without halving the residual before FIRE takes over. One:
+/// FIRE takes a residual down a hundredfold in tens to hundreds of steps (0.02–0.15 s on
+/// the 30° L0 = 400 pile) where each Gauss–Newton iterate (~70 ms) gains less than a
+/// factor two. Measured against four (factorisations, FIRE steps, wall in the same
+/// minutes): L0 = 400 at g = 0.5 83 and 13 984 against 111 and 13 025, 8.3 against 9.9 s;
+/// at g = 0.45 115 and 19 697 against 179 and 17 371; L0 = 350 93 and 10 316 against 151
+/// and 9 757, 6.5 against 7.5 s; L0 = 300 85 and 10 605 against 141 and 9 867, 5.5
+/// against 6.8 s. Two was worse than both on L0 = 400 (135 factorisations).
+pub(super) const STALL: usize = 1;
 /// FIRE runs until the residual is this fraction of where Newton stalled (or below
 /// FIRE_FLOOR m_i g), within FIRE_MAX force evaluations: then Newton goes on from a state
 /// on the stable side. Measured on the 30° L0 = 400 pile at g = 0.5: 0.1 and 0.01 cost the

@@ -528,14 +528,10 @@ fn newton(
         }
         // Gauss–Newton steps that do not halve the residual in STALL iterations: Newton
         // cannot make progress on an indefinite stiffness (an unstable branch); relax.
-        let stall: usize = std::env::var("PILESTRESS_STALL")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(STALL);
         let gn_stalled = !stats.legacy
-            && history.len() > stall
-            && stats.gauss_newton_steps - gn_mark >= stall
-            && ev.residual > 0.5 * history[history.len() - 1 - stall];
+            && history.len() > STALL
+            && stats.gauss_newton_steps - gn_mark >= STALL
+            && ev.residual > 0.5 * history[history.len() - 1 - STALL];
         if gn_stalled {
             ev = relax(sys, g_stage, ev.residual, stats);
             gn_mark = stats.gauss_newton_steps;
