@@ -3,7 +3,7 @@
 //! and a Gauss–Newton step on a stiffened, positive semidefinite stiffness elsewhere.
 
 use super::continuation::Dir;
-use super::spectrum::{factor_shifted, negative_direction};
+use super::spectrum::{factor_shifted, negative_direction, ESCAPE_RITZ_TOL};
 use super::system::{Eval, System};
 use super::{norm, sparse, Stats};
 
@@ -41,7 +41,8 @@ pub(super) fn direction(
     // shift search and the Lanczos run there.
     let negative = if ev.residual <= near && !flat {
         let (shift, _) = factor_shifted(sys);
-        negative_direction(sys, shift)
+        let tol = if stats.legacy { 0.0 } else { ESCAPE_RITZ_TOL };
+        negative_direction(sys, shift, tol)
     } else {
         None
     };

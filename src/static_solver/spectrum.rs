@@ -64,13 +64,15 @@ pub(super) fn factor_shifted(sys: &mut System) -> (f64, bool) {
 }
 
 /// Lanczos steps for a saddle's direction of negative curvature, and the Ritz residual
-/// bound at which it stops earlier: the escape only needs a direction downhill in
-/// curvature (confirmed by the Rayleigh quotient below), not the eigenvector to rounding.
-/// Measured on the 30° L0 = 400 pile at g = 0.5: 127 solves on the path instead of 149
-/// (four saddles, ~0.2 s), the same factorisations and FIRE steps, stresses within
-/// rounding; on L0 = 350 and 300 the same counts to a few FIRE steps.
+/// bound at which the continuation's escape stops earlier (`direction`): it only needs a
+/// direction downhill in curvature (confirmed by the Rayleigh quotient), not the
+/// eigenvector to rounding. Measured on the 30° L0 = 400 pile at g = 0.5: 127 solves on
+/// the path instead of 149 (four saddles, ~0.2 s), the same factorisations and FIRE steps,
+/// stresses within 4.3e-12; on L0 = 350 and 300 the same counts to a few FIRE steps. The
+/// shifted path and the stability check (`saddle`) keep all the steps, so the reference
+/// scenes' bits do not change.
 const ESCAPE_LANCZOS: usize = 20;
-const ESCAPE_RITZ_TOL: f64 = 1e-6;
+pub(super) const ESCAPE_RITZ_TOL: f64 = 1e-6;
 
 /// λ/k below which the stiffness has a genuinely negative direction (not rounding on a
 /// singular one).
@@ -83,13 +85,14 @@ pub(super) fn saddle(sys: &mut System) -> bool {
         return false;
     }
     let (shift, _) = factor_shifted(sys);
-    negative_direction(sys, shift).is_some()
+    negative_direction(sys, shift, 0.0).is_some()
 }
 
 /// Direction of most negative curvature of the assembled stiffness, given the factor of
-/// K + shift·I, if its eigenvalue is clearly negative.
-pub(super) fn negative_direction(sys: &System, shift: f64) -> Option<Vec<f64>> {
-    let (lam, v) = eigen::smallest_to(&sys.l, shift, ESCAPE_LANCZOS, ESCAPE_RITZ_TOL);
+/// K + shift·I, if its eigenvalue is clearly negative; its Lanczos run stops at the Ritz
+/// residual bound `tol` (0: all ESCAPE_LANCZOS steps).
+pub(super) fn negative_direction(sys: &System, shift: f64, tol: f64) -> Option<Vec<f64>> {
+    let (lam, v) = eigen::smallest_to(&sys.l, shift, ESCAPE_LANCZOS, tol);
     // Confirm with the Rayleigh quotient on K itself: the Lanczos value of a singular K
     // factored with a shift carries the shift's rounding.
     let mut kv = vec![0.0; v.len()];
