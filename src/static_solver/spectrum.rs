@@ -18,11 +18,20 @@ pub(super) fn smallest_eigenvalue(sys: &mut System, steps: usize) -> f64 {
 /// error is then of order 1e-20 relative, far below the digits reported.
 const RITZ_TOL: f64 = 1e-10;
 
-/// As `smallest_eigenvalue`, on another thread: the factorisation is done here, the
-/// Lanczos solves (the bulk: 20 solves of 9 ms on the 30° L0 = 400 pile) on a copy of the
-/// factor there. The value is the same to the bit as on this thread. With `skip`, the
-/// factorisation only (the shift it finds is where the next one starts: the path stays the
-/// same bits) and no value.
+/// The same for the path's intermediate equilibria (`smallest_eigenvalue_aside`): the notes
+/// give them to four digits and the near-buckling test compares them with a tenth of the
+/// first, so a relative residual bound of 1e-5 (an error of at most 1e-5, of order 1e-10
+/// where the value is isolated) is ample. Measured on the 30° L0 = 400 pile: 67 solves
+/// over its seven stages instead of 100, every value the same to four digits. They are
+/// solves on the second core, which the path's two-thread factorisations and FIRE runs
+/// need (the run took 10.1 s without these values against 11.1 s with them, 6 pairs).
+const STAGE_RITZ_TOL: f64 = 1e-5;
+
+/// As `smallest_eigenvalue`, on another thread and to STAGE_RITZ_TOL: the factorisation is
+/// done here, the Lanczos solves (the bulk: up to 20 solves of ~8 ms on the 30° L0 = 400
+/// pile) on a copy of the factor there; the value does not depend on the threads' timing.
+/// With `skip`, the factorisation only (the shift it finds is where the next one starts:
+/// the path stays the same bits) and no value.
 pub(super) fn smallest_eigenvalue_aside(
     sys: &mut System,
     steps: usize,
@@ -34,7 +43,7 @@ pub(super) fn smallest_eigenvalue_aside(
     }
     let factor = sys.l.snapshot();
     Some(std::thread::spawn(move || {
-        eigen::smallest_to(&factor, shift, steps, RITZ_TOL).0
+        eigen::smallest_to(&factor, shift, steps, STAGE_RITZ_TOL).0
     }))
 }
 
