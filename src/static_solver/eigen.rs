@@ -64,14 +64,9 @@ pub fn start_vector(n: usize) -> Vec<f64> {
         .collect()
 }
 
-/// Smallest eigenvalue of K and its eigenvector, given the factor of K + shift·I.
-/// `steps` Lanczos steps (capped at n).
-pub fn smallest(factor: &Factor, shift: f64, steps: usize) -> (f64, Vec<f64>) {
-    smallest_to(factor, shift, steps, 0.0)
-}
-
-/// `smallest`, stopping early once the top Ritz pair's residual bound β |s_last| is below
-/// `tol` times its Ritz value (0: all `steps`). The eigenvalue's error is then of order
+/// Smallest eigenvalue of K and its eigenvector, given the factor of K + shift·I: at most
+/// `steps` Lanczos steps (capped at n), stopping early once the top Ritz pair's residual
+/// bound β |s_last| is below `tol` times its Ritz value (0: all `steps`). The eigenvalue's error is then of order
 /// tol² (a symmetric problem): on the 30° L0 = 400 pile's final state the bound falls below
 /// 1e-10 at the 18th of 40 steps, the value then the same to twelve digits, 22 solves of
 /// ~11 ms saved.
@@ -144,7 +139,7 @@ mod tests {
         let mut f = Factor::default();
         assert!(f.factor(&a, 0.0));
         let exact = 2.0 - 2.0 * (std::f64::consts::PI / (n + 1) as f64).cos();
-        let (full, _) = smallest(&f, 0.0, 60);
+        let (full, _) = smallest_to(&f, 0.0, 60, 0.0);
         let (early, v) = smallest_to(&f, 0.0, 60, 1e-10);
         // Backward-stable solves give λ_min to about ε ‖A‖ = 1e-16 · 4 absolute, 7e-12 of
         // λ_min ≈ 6e-5: 1e-11 relative bounds both values.

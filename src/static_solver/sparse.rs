@@ -189,7 +189,7 @@ impl Factor {
             return true;
         }
         let unplanned = self.symbolic.is_none() && self.split.is_none();
-        if unplanned && self.ordering.is_none() && a.n >= SPLIT_FROM {
+        if unplanned && self.ordering.is_none() && Self::splits(a.n) {
             self.split = Split::plan(a, self.at.as_deref()).map(Box::new);
             self.symbolic_count += u64::from(self.split.is_some());
         }
@@ -261,11 +261,7 @@ impl Factor {
             Some(p) => p.arrays().0.to_vec(),
             None => (0..a.n).collect(),
         };
-        let ok = |i: usize, l: f64| {
-            let aii = shifted[a.col_ptr[fwd[i]]];
-            let s = l * l;
-            s.is_finite() && s > 1e-13 * aii.abs().max(f64::MIN_POSITIVE)
-        };
+        let ok = |i: usize, l: f64| pivot_clear(l, shifted[a.col_ptr[fwd[i]]]);
         match sym.raw() {
             SymbolicCholeskyRaw::Simplicial(s) => {
                 let cp = s.col_ptr();
@@ -330,6 +326,14 @@ impl Factor {
             .as_ref()
             .map_or(self.l_vals.len(), |s| s.stored())
     }
+}
+
+/// The pivot test of every factorisation here (whole, a split's halves and its Schur
+/// complement): the squared pivot `l`² finite and above 1e-13 of its (shifted) diagonal
+/// entry `aii`, the skyline's criterion (below it the matrix is singular to rounding).
+fn pivot_clear(l: f64, aii: f64) -> bool {
+    let s = l * l;
+    s.is_finite() && s > 1e-13 * aii.abs().max(f64::MIN_POSITIVE)
 }
 
 /// faer's AMD ordering of a pattern (forward: position → index).

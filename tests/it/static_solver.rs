@@ -280,27 +280,15 @@ fn large_pile_solves_and_carries_its_weight_row_by_row() {
 
 fn carries_its_weight(l0: usize, n: usize, split: bool) {
     let name = "fig1b_bumpy30_L1_97";
-    let st = common::run(
-        name,
-        &[
-            "protocol.method=static",
-            "protocol.g=0.5",
-            &format!("pile.l0={l0}"),
-        ],
-    );
+    let size = format!("pile.l0={l0}");
+    let sets = ["protocol.method=static", "protocol.g=0.5", size.as_str()];
+    let st = common::run(name, &sets);
     assert_eq!(st.particles.len(), n);
     check_invariants(&st, name);
     let halves = st.summary.notes.iter().any(|s| s.contains("two halves of"));
     assert_eq!(halves, split, "L0 = {l0}: {:?}", st.summary.notes);
     if split {
-        let scene = common::load(
-            name,
-            &[
-                "protocol.method=static",
-                "protocol.g=0.5",
-                &format!("pile.l0={l0}"),
-            ],
-        );
+        let scene = common::load(name, &sets);
         let two = RunOptions {
             threads: 2,
             ..RunOptions::default()

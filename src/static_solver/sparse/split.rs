@@ -29,7 +29,7 @@ use faer::linalg::triangular_solve::{
 };
 use faer::prelude::Solve;
 use faer::sparse::linalg::cholesky::SymbolicCholeskyRaw;
-use faer::{Accum, Mat, Par, Side};
+use faer::{Accum, Mat, MatRef, Par, Side};
 use std::sync::Arc;
 
 /// From this order on a matrix is split (`Factor::factor`): the 30° L0 = 400 pile has
@@ -192,10 +192,7 @@ impl Split {
             return false;
         };
         let l = llt.L();
-        let clear = (0..ns).all(|i| {
-            let p = l[(i, i)] * l[(i, i)];
-            p.is_finite() && p > 1e-13 * diag[i].abs().max(f64::MIN_POSITIVE)
-        });
+        let clear = (0..ns).all(|i| super::pivot_clear(l[(i, i)], diag[i]));
         if clear {
             self.schur = Some(Arc::new(llt));
         }
@@ -285,29 +282,12 @@ impl Part {
         let n_o = u.len() - h.n_interface;
         let mut y = Mat::<f64>::from_fn(h.n_interface, 1, |p, _| u[n_o + p]);
         solve_upper_triangular_in_place(self.l_ii.transpose(), y.as_mut(), Par::Seq);
-        let mut c = Mat::<f64>::zeros(self.a_is.ncols(), 1);
-        matmul(
-            c.as_mut(),
-            Accum::Replace,
-            self.a_is.transpose(),
-            y.as_ref(),
-            1.0,
-            Par::Seq,
-        );
-        (u, c)
+        (u, product(self.a_is.transpose(), y.as_ref()))
     }
 
     /// u ← L⁻ᵀ (u − L⁻¹ A_hS x_S): x_h in the factor's order.
     fn backward(&self, u: &mut [f64], xs: &Mat<f64>) {
-        let mut r = Mat::<f64>::zeros(self.a_is.nrows(), 1);
-        matmul(
-            r.as_mut(),
-            Accum::Replace,
-            self.a_is.as_ref(),
-            xs.as_ref(),
-            1.0,
-            Par::Seq,
-        );
+        let mut r = product(self.a_is.as_ref(), xs.as_ref());
         solve_lower_triangular_in_place(self.l_ii.as_ref(), r.as_mut(), Par::Seq);
         let n_o = u.len() - r.nrows();
         for (p, v) in u[n_o..].iter_mut().enumerate() {
@@ -315,6 +295,13 @@ impl Part {
         }
         upper_solve(&self.factor, u);
     }
+}
+
+/// a·b on this thread (a half's thread: the two halves are the parallelism).
+fn product(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+    let mut c = Mat::zeros(a.nrows(), b.ncols());
+    matmul(c.as_mut(), Accum::Replace, a, b, 1.0, Par::Seq);
+    c
 }
 
 /// One column of L below its diagonal: a run of consecutive rows from `run`, then rows
