@@ -286,8 +286,7 @@ impl System {
             || half(xb, zb, recb, vb, gb, mid),
         );
         if self.nl.needs_rebuild_moved(&self.p, ma.max(mb)) {
-            self.nl.build(&self.p);
-            self.rebuild_pattern();
+            self.rebuild_list_only();
         }
     }
 

@@ -98,6 +98,8 @@ pub struct System {
     memo: Option<(u64, Vec<f64>)>,
     /// The next fresh assembly number (numbers are never reused).
     next_version: u64,
+    /// The list was rebuilt in FIRE's loop and the pattern not yet (`refresh_neighbors`).
+    pattern_stale: bool,
 }
 
 /// A pair's geometry (`System::gap`).
@@ -177,6 +179,7 @@ impl System {
             l_shifted: None,
             failed: None,
             memo: None,
+            pattern_stale: false,
             next_version: 0,
         };
         s.rebuild_pattern();
@@ -272,24 +275,39 @@ impl System {
         self.terms = terms;
         self.l.reset();
         if Factor::splits(self.ndof) {
+            // Where the particles were when the list was built (FIRE may have moved them
+            // since, `pattern_stale`): the order is that of the list, whenever it is made.
+            let (xb, zb) = self.nl.reference();
             let mut at = vec![[0.0; 2]; self.ndof];
             for (i, d) in (0..self.p.len()).flat_map(|i| self.dofs(i).map(|d| (i, d))) {
                 if d != NONE {
-                    at[d] = [self.p.x[i], self.p.z[i]];
+                    at[d] = [xb[i], zb[i]];
                 }
             }
             self.l.place(at);
         }
         self.memo = None;
         self.fresh_version();
+        self.pattern_stale = false;
     }
 
     /// Keep the Verlet list valid; a rebuild changes the pattern.
     pub(super) fn refresh_neighbors(&mut self) {
         if self.nl.needs_rebuild(&self.p) {
             self.nl.build(&self.p);
+            self.pattern_stale = true;
+        }
+        if self.pattern_stale {
             self.rebuild_pattern();
         }
+    }
+
+    /// A rebuild of the list inside FIRE's loop, which needs no stiffness: the pattern
+    /// waits for the next evaluation (`refresh_neighbors`). On the 30° L0 = 800 pile the
+    /// pattern's rebuilds, at every list rebuild of a long FIRE run, were a tenth of it.
+    pub(super) fn rebuild_list_only(&mut self) {
+        self.nl.build(&self.p);
+        self.pattern_stale = true;
     }
 
     /// Every stiffness position from its pairs' blocks (`terms`): 0.0 plus its terms in
