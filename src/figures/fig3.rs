@@ -94,8 +94,8 @@ pub fn fig3(ctx: &Ctx) -> Result<()> {
     let (v, note) = match ctx.run(&job) {
         // Static with the end particles still in row 0 (resting on the floor): the
         // continuation of the quasi-static solver does reach a stable state, with the
-        // x-held end particles lifted onto the row (measured 0.85 d0 up), which is not the
-        // pile the claim is about.
+        // x-held end particles lifted onto the row (one or both, as the path goes; measured
+        // 0.85 d0 up), which is not the pile the claim is about.
         Ok(r) if r.summary.converged => match lifted_ends(&r) {
             0 => (1.0, format!("{}: static", ctx.size_note(&job))),
             n => (

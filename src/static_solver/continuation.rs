@@ -3,6 +3,7 @@
 //! negative curvature and relaxed with FIRE, as MD's damped dynamics would move it, to a
 //! state on the stable side at the same load; Newton goes on from there.
 
+use super::direction::UNSTABLE_NEAR;
 use super::fire;
 use super::system::{Eval, System};
 use super::Stats;
@@ -60,6 +61,13 @@ pub(super) const STALL: usize = 1;
 /// same (10.6 and 10.9 s); stopping FIRE as soon as the stiffness is positive definite
 /// (looked at every 300 steps) cost twice as much, Newton falling back to the saddle.
 const FIRE_GAIN: f64 = 0.01;
+/// FIRE also runs at least to this fraction of `UNSTABLE_NEAR`, where the next iterate
+/// looks for a saddle when the stiffness does not factor. Stopped at a hundredth of a larger
+/// residual, FIRE left the state just above it (1.1e-2 to 1.3e-2 m_i g on the 30° L0 = 800
+/// pile at g = 0.25): the next iterate took a Gauss–Newton step, which raised the residual
+/// a hundredfold, and FIRE ran again, seven times over; at g = 0.3125 the run never got
+/// out of that loop (stopped at 350 s).
+const FIRE_NEAR: f64 = 0.5;
 const FIRE_FLOOR: f64 = 1e-6;
 const FIRE_MAX: usize = 20_000;
 
@@ -67,7 +75,7 @@ const FIRE_MAX: usize = 20_000;
 /// gravity g, as MD would move, to FIRE_GAIN of the residual where Newton stalled; Newton
 /// goes on from there. Returns the new evaluation with the stiffness assembled.
 pub(super) fn relax(sys: &mut System, g: f64, residual: f64, stats: &mut Stats) -> Eval {
-    let tol = (FIRE_GAIN * residual).max(FIRE_FLOOR);
+    let tol = (FIRE_GAIN * residual).clamp(FIRE_FLOOR, FIRE_NEAR * UNSTABLE_NEAR);
     let t0 = std::time::Instant::now();
     let r = fire::relax(sys, g, tol, FIRE_MAX);
     stats.fire_runs += 1;

@@ -122,7 +122,7 @@ const GN_WEAK: f64 = 1e-2;
 
 /// Residual (in m_i g) below which an iterate counts as an equilibrium for the buckling
 /// indicator.
-const UNSTABLE_NEAR: f64 = 1e-2;
+pub(super) const UNSTABLE_NEAR: f64 = 1e-2;
 /// The same for the shifted-Newton path (its value before the continuation existed).
 const UNSTABLE_NEAR_LEGACY: f64 = 1e-3;
 
