@@ -142,8 +142,8 @@ pub fn time_to_static(quick: bool, engines: &[String]) -> (Vec<TimeToStaticRow>,
 /// started. MD lanes: 4 (their cost is steps × particles, which the trend follows; a peer
 /// is stopped at 4 budgets anyway). The static solver: 1, because its Newton iterates and
 /// FIRE steps grow with the size too, faster than its last two sizes say (measured: the
-/// 30° L0 = 800 pile ran past 900 s where the trend through L0 = 200 and 400 said ~220 s),
-/// and a native run has no time limit.
+/// 30° L0 = 800 pile took 516 s in one bench run where the trend through L0 = 200 and 400
+/// said ~67 s), and a native run has no time limit.
 fn trend_limit(lane: &str) -> f64 {
     if lane == "native static" {
         1.0
