@@ -109,6 +109,12 @@ fn csv_of<T: Serialize>(rows: &[T]) -> Vec<u8> {
 }
 
 /// Run everything and write DIR.
+/// One line of progress on stderr: a full bench runs for tens of minutes (21 on a 2-core
+/// machine with LAMMPS), and without these it said nothing until its table.
+pub(crate) fn progress(what: std::fmt::Arguments) {
+    eprintln!("bench: {what}");
+}
+
 pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
     let out = &Out::new(out, Kind::Bench, opts.force);
     // Refuse a location that cannot take the result before the runs, not after.
@@ -116,9 +122,13 @@ pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
     crate::engines::check_names(&opts.engines, "bench --engines")?;
     let load = |name: &str| reference::load_scene(&opts.scenes.join(format!("{name}.toml")), &[]);
     let small = load("fig1b_bumpy30_L1_20")?;
+    progress(format_args!("collisions and integrator order"));
     let (collisions, orders) = collisions(opts.quick);
+    progress(format_args!("stability limits"));
     let stability = stability(&small, opts.quick);
+    progress(format_args!("pile accuracy against dt"));
     let pile_accuracy = pile_accuracy(&small, opts.quick);
+    progress(format_args!("speed against accuracy (Pareto)"));
     // The speed–accuracy study: the well-posed 60° pile at small g (quick: L1 = 8).
     let pareto_name = "bumpy60_L1_20_smallg";
     let pareto_scene = reference::load_scene(
@@ -151,6 +161,7 @@ pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
         ));
     }
     let peers = peers(&peer_scenes, &opts.engines, &mut skipped);
+    progress(format_args!("cost per atom-step against pile size"));
     let scaling = scaling(opts.quick);
     let (time_to_static, not_run) = time_to_static(opts.quick, &opts.engines);
     skipped.extend(not_run);
@@ -159,6 +170,7 @@ pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
     } else {
         "fig1b_bumpy30_L1_97"
     };
+    progress(format_args!("time to static on {speed_scene}"));
     let static_speed = static_speed(
         speed_scene,
         &load(speed_scene)?,

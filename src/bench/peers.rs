@@ -100,6 +100,14 @@ pub fn peers(
                     continue;
                 }
                 run_lane(t, name, scene, skipped);
+                match t.walls.last() {
+                    Some(w) if !t.failed => super::progress(format_args!(
+                        "peers, {name}, {}, round {}/{ROUNDS}: {w:.2} s",
+                        t.label,
+                        round + 1
+                    )),
+                    _ => super::progress(format_args!("peers, {name}, {}: failed", t.label)),
+                }
             }
         }
         rows.extend(rows_of(name, &lanes));

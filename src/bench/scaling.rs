@@ -113,6 +113,16 @@ pub fn time_to_static(quick: bool, engines: &[String]) -> (Vec<TimeToStaticRow>,
                 ));
                 continue;
             };
+            super::progress(format_args!(
+                "time to static, {lane}, L0 = {l0} ({} particles): {:.2} s, {}",
+                row.particles,
+                row.wall_seconds,
+                if row.converged {
+                    "static"
+                } else {
+                    "not static"
+                }
+            ));
             let over = row.wall_seconds > budget || !row.converged;
             // The next size's time on the trend of the last two (a native run has no time
             // limit: an MD run of 10⁵ particles to static would take hours).

@@ -28,6 +28,16 @@ fn quick_bench_measures_stability_limits_as_theory_says() {
     // instruction sets, the default among them.
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.starts_with("machine: "), "{stdout}");
+    // Progress on stderr, one line per phase and per timed run, never in the table.
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    for line in [
+        "bench: stability limits",
+        "bench: time to static, native static, L0 = 25 (117 particles): ",
+        "bench: peers, fig1a_bumpy60_L1_20, native (scalar), round 1/3: ",
+    ] {
+        assert!(stderr.contains(line), "{line:?} not in {stderr}");
+    }
+    assert!(!stdout.contains("bench: "), "{stdout}");
     assert!(
         stdout.contains("reference scenes: reference/scenes (embedded in pilestress"),
         "{stdout}"
