@@ -108,13 +108,13 @@ fn csv_of<T: Serialize>(rows: &[T]) -> Vec<u8> {
     w.into_inner().unwrap_or_default()
 }
 
-/// Run everything and write DIR.
 /// One line of progress on stderr: a full bench runs for tens of minutes (21 on a 2-core
 /// machine with LAMMPS), and without these it said nothing until its table.
 pub(crate) fn progress(what: std::fmt::Arguments) {
     eprintln!("bench: {what}");
 }
 
+/// Run everything and write DIR.
 pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
     let out = &Out::new(out, Kind::Bench, opts.force);
     // Refuse a location that cannot take the result before the runs, not after.
