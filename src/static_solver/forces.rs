@@ -285,8 +285,11 @@ impl System {
             },
             || half(xb, zb, recb, vb, gb, mid),
         );
+        // The list only: FIRE needs no stiffness, and the pattern waits for the next
+        // evaluation (`refresh_neighbors`). Rebuilt at every list rebuild, it was a tenth of
+        // the long FIRE runs of the 30° L0 = 800 pile.
         if self.nl.needs_rebuild_moved(&self.p, ma.max(mb)) {
-            self.rebuild_list_only();
+            self.nl.build(&self.p);
         }
     }
 

@@ -98,8 +98,10 @@ pub struct System {
     memo: Option<(u64, Vec<f64>)>,
     /// The next fresh assembly number (numbers are never reused).
     next_version: u64,
-    /// The list was rebuilt in FIRE's loop and the pattern not yet (`refresh_neighbors`).
-    pattern_stale: bool,
+    /// The list build (`NeighborList::builds`) the pattern was made from: FIRE's loop
+    /// rebuilds the list without it (`fire_move`), the next evaluation catches up
+    /// (`refresh_neighbors`).
+    pattern_for: u64,
 }
 
 /// A pair's geometry (`System::gap`).
@@ -179,7 +181,7 @@ impl System {
             l_shifted: None,
             failed: None,
             memo: None,
-            pattern_stale: false,
+            pattern_for: 0,
             next_version: 0,
         };
         s.rebuild_pattern();
@@ -276,7 +278,7 @@ impl System {
         self.l.reset();
         if Factor::splits(self.ndof) {
             // Where the particles were when the list was built (FIRE may have moved them
-            // since, `pattern_stale`): the order is that of the list, whenever it is made.
+            // since, `pattern_for`): the order is that of the list, whenever it is made.
             let (xb, zb) = self.nl.reference();
             let mut at = vec![[0.0; 2]; self.ndof];
             for (i, d) in (0..self.p.len()).flat_map(|i| self.dofs(i).map(|d| (i, d))) {
@@ -288,26 +290,17 @@ impl System {
         }
         self.memo = None;
         self.fresh_version();
-        self.pattern_stale = false;
+        self.pattern_for = self.nl.builds;
     }
 
     /// Keep the Verlet list valid; a rebuild changes the pattern.
     pub(super) fn refresh_neighbors(&mut self) {
         if self.nl.needs_rebuild(&self.p) {
             self.nl.build(&self.p);
-            self.pattern_stale = true;
         }
-        if self.pattern_stale {
+        if self.pattern_for != self.nl.builds {
             self.rebuild_pattern();
         }
-    }
-
-    /// A rebuild of the list inside FIRE's loop, which needs no stiffness: the pattern
-    /// waits for the next evaluation (`refresh_neighbors`). On the 30° L0 = 800 pile the
-    /// pattern's rebuilds, at every list rebuild of a long FIRE run, were a tenth of it.
-    pub(super) fn rebuild_list_only(&mut self) {
-        self.nl.build(&self.p);
-        self.pattern_stale = true;
     }
 
     /// Every stiffness position from its pairs' blocks (`terms`): 0.0 plus its terms in
