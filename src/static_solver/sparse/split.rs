@@ -414,12 +414,12 @@ fn upper_solve(f: &Factor, x: &mut [f64]) {
             let m = cols + rows.len();
             tmp.clear();
             tmp.extend(rows.iter().map(|&r| x[r]));
-            for (c, col) in v.chunks_exact(m).enumerate() {
-                x[start + c] -= super::dot(&col[cols..], &tmp);
-            }
+            // One pass over each column, last first: its rows below the block (against the
+            // gathered values), then its part of the block (against the values solved).
             for c in (0..cols).rev() {
-                let col = &v[c * m..c * m + cols];
-                let acc = x[start + c] - super::dot(&col[c + 1..], &x[start + c + 1..start + cols]);
+                let col = &v[c * m..(c + 1) * m];
+                let below = x[start + c] - super::dot(&col[cols..], &tmp);
+                let acc = below - super::dot(&col[c + 1..cols], &x[start + c + 1..start + cols]);
                 x[start + c] = acc / col[c];
             }
         }
