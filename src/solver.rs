@@ -57,11 +57,13 @@ impl Pile {
                 m_min = m_min.min(build::mass_of(*d, mat.d0, mat.mass).min(p.mass[i]));
             }
         }
-        let (limit, omega) = match crate::force::friction::of_scene(scene, n) {
-            Some(f) => integrate::rotation::dt_limit(kind, &f.modes(&law, mat.mu()), m_min),
-            None => integrate::dt_limit(kind, &law, m_min),
+        let mode = match crate::force::friction::of_scene(scene, n) {
+            Some(f) => integrate::rotation::stiffest_mode(&f.modes(&law, mat.mu()), m_min),
+            None => law.stiffest_mode(m_min),
         };
-        if dt > limit && !allow_unstable {
+        let omega = mode.0;
+        if let Some(limit) = integrate::dt_beyond_limit(kind, mode, dt).filter(|_| !allow_unstable)
+        {
             return Err(Error::UnstableDt {
                 path: origin.to_string(),
                 dt,

@@ -104,6 +104,12 @@ pub fn dt_limit(kind: IntegratorKind, law: &ContactLaw, m_min: f64) -> (f64, f64
     (oscillator::stable_limit(kind, zeta) / w, w)
 }
 
+/// `dt_limit`'s time step for the stiffest mode (ω, ζ), if `dt` is beyond it; None if `dt`
+/// is stable, told from as few bisection steps as it takes (`oscillator::limit_if`).
+pub fn dt_beyond_limit(kind: IntegratorKind, (w, zeta): (f64, f64), dt: f64) -> Option<f64> {
+    oscillator::limit_if(kind, zeta, |lo| dt > lo / w).map(|lo| lo / w)
+}
+
 /// Spectral radius of one step of the scheme on the undamped oscillator at ω0·dt = h.
 /// Störmer (Verlet, leapfrog): x_{n+1} = (2 − h²) x_n − x_{n−1}, roots of
 /// λ² − (2 − h²) λ + 1 = 0, on the unit circle while |2 − h²| ≤ 2, else

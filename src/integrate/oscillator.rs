@@ -56,8 +56,20 @@ fn start(kind: IntegratorKind, dt: f64, zeta: f64) -> (Oscillator, Particles, Bo
 /// γ/ω0 = `zeta`? Energy growth beyond 1e8 × the start counts as unstable: a stable scheme
 /// near its limit oscillates with a bounded but large amplitude (1/√(1 − (ω dt/2)²) for
 /// Störmer), while beyond the limit the growth is exponential and passes 1e8 in a few
-/// hundred steps.
+/// hundred steps. A damped run whose energy has fallen below `DECAYED` is stable and stops
+/// there: the step map is linear, so a mode that does not decay would have kept at least
+/// its share of the start (x = 1 at rest projects on every mode), and the 20 000-step runs
+/// of the bisection took ~10 ms of every pile's set-up (`dt_limit`) for verdicts that were
+/// clear after a few hundred steps.
 pub fn is_stable(kind: IntegratorKind, w_dt: f64, zeta: f64, steps: usize) -> bool {
+    stable_for(kind, w_dt, zeta, steps, DECAYED)
+}
+
+/// Energy x² + v² (the start's is 1) below which a run has decayed for good (`is_stable`).
+const DECAYED: f64 = 1e-30;
+
+/// `is_stable` with the decayed energy as a parameter (0: never stop early).
+fn stable_for(kind: IntegratorKind, w_dt: f64, zeta: f64, steps: usize, decayed: f64) -> bool {
     let dt = w_dt; // ω0 = 1
     let (mut field, mut p, mut integ) = start(kind, dt, zeta);
     for _ in 0..steps {
@@ -66,25 +78,50 @@ pub fn is_stable(kind: IntegratorKind, w_dt: f64, zeta: f64, steps: usize) -> bo
         if e.is_nan() || e >= 1e8 {
             return false;
         }
+        if e < decayed {
+            return true;
+        }
     }
     true
 }
 
 /// Largest stable ω0·dt by bisection between 0 and 4 (to 1e-6).
 pub fn stable_limit(kind: IntegratorKind, zeta: f64) -> f64 {
+    bisect(kind, zeta, DECAYED, |_| false).unwrap_or(0.0)
+}
+
+/// `stable_limit` if `beyond(limit)`, else None, found with only as many steps of the
+/// bisection as it takes to tell: its stable bound only rises, so once `beyond` is false
+/// for it, it is for the limit too. (A pile's time step is usually far below its limit:
+/// the first stable point decides, where the whole bisection took ~10 ms of every set-up.)
+pub fn limit_if(kind: IntegratorKind, zeta: f64, beyond: impl Fn(f64) -> bool) -> Option<f64> {
+    bisect(kind, zeta, DECAYED, |lo| !beyond(lo)).filter(|&lo| beyond(lo))
+}
+
+/// The bisection of `stable_limit` with `stable_for`'s decayed energy; None as soon as
+/// `enough` holds for the stable bound (0 when 1e-3 is not stable).
+fn bisect(
+    kind: IntegratorKind,
+    zeta: f64,
+    decayed: f64,
+    enough: impl Fn(f64) -> bool,
+) -> Option<f64> {
     let (mut lo, mut hi) = (1e-3, 4.0);
-    if !is_stable(kind, lo, zeta, 20_000) {
-        return 0.0;
+    if !stable_for(kind, lo, zeta, 20_000, decayed) {
+        return Some(0.0);
     }
     while hi - lo > 1e-6 {
+        if enough(lo) {
+            return None;
+        }
         let mid = 0.5 * (lo + hi);
-        if is_stable(kind, mid, zeta, 20_000) {
+        if stable_for(kind, mid, zeta, 20_000, decayed) {
             lo = mid;
         } else {
             hi = mid;
         }
     }
-    lo
+    (!enough(lo)).then_some(lo)
 }
 
 /// Does the amplitude grow over `steps` steps at ω0·dt = `w_dt`? The envelope of the energy
@@ -165,6 +202,50 @@ mod tests {
         let (x1, e1) = errors(kind, dt);
         let (x2, e2) = errors(kind, 0.5 * dt);
         ((x1 / x2).log2(), (e1 / e2).log2())
+    }
+
+    /// Stopping a decayed run early gives the limit of the full runs, bit for bit, for each
+    /// scheme over damping ratios from none to overdamped (the paper's contact, γ = 1.67e3/s
+    /// and k/m = 6.67e6/s², has ζ = γ √(6 m/k) / 2 = 0.79 in its stiffest mode; lighter
+    /// particles of a polydisperse pile have more), and it is what makes the damped
+    /// bisection cheap: each of its stable runs stops within a few hundred steps instead
+    /// of running 20 000.
+    #[test]
+    fn a_decayed_run_stops_early_and_the_limit_is_that_of_the_full_runs() {
+        for kind in [
+            IntegratorKind::Verlet,
+            IntegratorKind::Leapfrog,
+            IntegratorKind::Gear5,
+        ] {
+            for zeta in [
+                0.0, 1e-3, 0.01, 0.1, 0.3, 0.5, 0.7923, 0.9, 1.0, 1.5, 2.0, 3.0,
+            ] {
+                let full = bisect(kind, zeta, 0.0, |_| false).unwrap();
+                let early = stable_limit(kind, zeta);
+                // Beyond the limit by a hair, or within it by one: the same verdicts.
+                assert_eq!(
+                    limit_if(kind, zeta, |lo| full * 1.000_000_1 > lo),
+                    Some(full)
+                );
+                assert_eq!(limit_if(kind, zeta, |lo| full > lo), None);
+                assert_eq!(
+                    early.to_bits(),
+                    full.to_bits(),
+                    "{kind:?} ζ = {zeta}: {early} against {full}"
+                );
+            }
+        }
+        let steps = |zeta: f64| {
+            let (mut field, mut p, mut integ) = start(IntegratorKind::Verlet, 1.0, zeta);
+            (1..=20_000)
+                .find(|_| {
+                    integ.step(&mut p, &mut field, 1.0);
+                    p.x[0] * p.x[0] + p.vx[0] * p.vx[0] < DECAYED
+                })
+                .unwrap_or(20_001)
+        };
+        assert!(steps(0.1) < 1000, "{} steps at ζ = 0.1", steps(0.1));
+        assert_eq!(steps(0.0), 20_001, "undamped: no early verdict");
     }
 
     #[test]

@@ -118,13 +118,6 @@ pub fn stiffest_mode(c: &ContactModes, m: f64) -> (f64, f64) {
     (w, 0.5 * ratio * w)
 }
 
-/// Largest stable time step of a frictional pile whose lightest particle has mass `m_min`,
-/// and the frequency of its stiffest mode (as `integrate::dt_limit` for a frictionless one).
-pub fn dt_limit(kind: crate::scene::IntegratorKind, c: &ContactModes, m_min: f64) -> (f64, f64) {
-    let (w, zeta) = stiffest_mode(c, m_min);
-    (super::oscillator::stable_limit(kind, zeta) / w, w)
-}
-
 /// Largest eigenvalue of a symmetric 3×3 matrix (the trigonometric closed form).
 fn largest_eigenvalue(a: &[[f64; 3]; 3]) -> f64 {
     let p1 = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
