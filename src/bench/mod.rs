@@ -21,7 +21,7 @@ pub use accuracy::{collisions, pile_accuracy, CollisionRow, OrderRow, PileAccura
 pub use charts::{charts, summary_text};
 pub use machine::Machine;
 pub use pareto::{cheapest_for, pareto, ParetoRow};
-pub use peers::{peers, static_speed, PeerRow, StaticSpeedRow};
+pub use peers::{peers, static_speed, threads, PeerRow, StaticSpeedRow};
 pub use scaling::{scaling, time_to_static, ScalingRow, TimeToStaticRow};
 pub use stability::{stability, StabilityRow};
 
@@ -160,7 +160,19 @@ pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
             load("fig1b_bumpy30_L1_97")?,
         ));
     }
-    let peers = peers(&peer_scenes, &opts.engines, &mut skipped);
+    let mut peers = peers(&peer_scenes, &opts.engines, &mut skipped);
+    if !opts.quick {
+        // Two threads against one at the smallest size they are asked to pay off at.
+        progress(format_args!("two threads against one at 1001 particles"));
+        let scene = reference::load_scene(
+            &opts.scenes.join("fig1b_bumpy30_L1_97.toml"),
+            &["pile.l0=76".to_string()],
+        )?;
+        peers.extend(threads(
+            &[("bumpy30_L0_76".to_string(), scene)],
+            &mut skipped,
+        ));
+    }
     progress(format_args!("cost per atom-step against pile size"));
     let scaling = scaling(opts.quick);
     let (time_to_static, not_run) = time_to_static(opts.quick, &opts.engines);

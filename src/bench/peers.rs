@@ -90,9 +90,31 @@ pub fn peers(
     engines_wanted: &[String],
     skipped: &mut Vec<String>,
 ) -> Vec<PeerRow> {
+    time_lanes(scenes, skipped, |skipped| lanes(engines_wanted, skipped))
+}
+
+/// Native on one thread and on two (on a machine with two cores or more), nothing else, in
+/// paired rounds as `peers`: for a pile near the smallest size two threads are asked to pay
+/// off at (1 000 particles), where a peer's run would only add minutes.
+pub fn threads(scenes: &[(String, Scene)], skipped: &mut Vec<String>) -> Vec<PeerRow> {
+    time_lanes(scenes, skipped, |_| {
+        let mut lanes = lanes(&[], &mut Vec::new());
+        lanes.retain(
+            |t| matches!(t.lane, Lane::Native { isa, .. } if isa == crate::force::Isa::detect()),
+        );
+        lanes
+    })
+}
+
+/// The paired rounds of `lanes` on each scene, and their table rows.
+fn time_lanes(
+    scenes: &[(String, Scene)],
+    skipped: &mut Vec<String>,
+    lanes: impl Fn(&mut Vec<String>) -> Vec<Timed>,
+) -> Vec<PeerRow> {
     let mut rows = Vec::new();
     for (name, scene) in scenes {
-        let mut lanes = lanes(engines_wanted, skipped);
+        let mut lanes = lanes(skipped);
         for round in 0..ROUNDS {
             for t in lanes.iter_mut() {
                 let once = t.walls.first().is_some_and(|&w| w > REPEAT_BELOW_SECONDS);
