@@ -32,13 +32,17 @@ fn time_to_static_chart(r: &BenchReport, out: &mut Vec<(String, String)>) {
     let mut lanes: Vec<&str> = r.time_to_static.iter().map(|t| t.engine.as_str()).collect();
     lanes.dedup();
     for lane in lanes {
-        let pts = r
-            .time_to_static
-            .iter()
-            .filter(|t| t.engine == lane && t.converged)
+        let rows = || r.time_to_static.iter().filter(|t| t.engine == lane);
+        let pts = rows()
+            .filter(|t| t.converged)
             .map(|t| (t.particles as f64, t.wall_seconds))
             .collect();
-        ch = ch.with(Series::new(lane, pts));
+        // The legend names the threads (native as `run` by default, a peer on one core).
+        let label = match rows().next().map(|t| t.threads) {
+            Some(n) if n > 1 => format!("{lane} ({n} threads)"),
+            _ => format!("{lane} (1 thread)"),
+        };
+        ch = ch.with(Series::new(label, pts));
     }
     out.push(("time_to_static.svg".into(), ch.svg()));
 }
@@ -344,8 +348,15 @@ pub fn summary_text(r: &BenchReport) -> String {
     for r in &r.static_speed {
         let _ = writeln!(
             s,
-            "  {:<24} {:<8} {:<7} {:>8.3} s  static is ×{:.1} faster  {}",
-            r.scene, r.engine, r.method, r.wall_seconds, r.speedup_of_static, r.note
+            "  {:<24} {:<8} {:<7} {} thread{} {:>8.3} s  static is ×{:.1} faster  {}",
+            r.scene,
+            r.engine,
+            r.method,
+            r.threads,
+            if r.threads == 1 { " " } else { "s" },
+            r.wall_seconds,
+            r.speedup_of_static,
+            r.note
         );
     }
     let _ = writeln!(s, "scaling:");
@@ -362,8 +373,13 @@ pub fn summary_text(r: &BenchReport) -> String {
         .map(|t| {
             let state = if t.converged { "static" } else { "not static" };
             format!(
-                "  {:<14} L0 = {:>4} {:>7} particles {:>9.3} s {state}",
-                t.engine, t.l0, t.particles, t.wall_seconds
+                "  {:<14} {} thread{} L0 = {:>4} {:>7} particles {:>9.3} s {state}",
+                t.engine,
+                t.threads,
+                if t.threads == 1 { " " } else { "s" },
+                t.l0,
+                t.particles,
+                t.wall_seconds
             )
         })
         .collect();

@@ -46,6 +46,9 @@ pub struct StaticSpeedRow {
     pub scene: String,
     pub engine: String,
     pub method: String,
+    /// Threads of the run (the static run as `pilestress run` by default, all cores; the MD
+    /// runs are the one-thread runs of `peers`).
+    pub threads: usize,
     pub wall_seconds: f64,
     pub speedup_of_static: f64,
     pub note: String,
@@ -330,8 +333,13 @@ pub fn static_speed(
     let mut rows = Vec::new();
     let mut st = scene.clone();
     st.protocol.method = crate::scene::Method::Static;
+    let threads = super::default_threads();
+    let opts = RunOptions {
+        threads,
+        ..Default::default()
+    };
     let t0 = Instant::now();
-    let res = solver::run(&st, &RunOptions::default());
+    let res = solver::run(&st, &opts);
     let t_static = t0.elapsed().as_secs_f64();
     let note = match &res {
         Ok(r) if r.summary.converged => "static".to_string(),
@@ -342,6 +350,7 @@ pub fn static_speed(
         scene: name.into(),
         engine: "native".into(),
         method: "static".into(),
+        threads,
         wall_seconds: t_static,
         speedup_of_static: 1.0,
         note,
@@ -364,6 +373,7 @@ pub fn static_speed(
                 scene: name.into(),
                 engine: e.name().into(),
                 method: "md".into(),
+                threads: 1,
                 wall_seconds: p.wall_seconds,
                 speedup_of_static: p.wall_seconds / t_static,
                 note: format!("{} steps (the run timed in peers)", p.steps),
@@ -379,6 +389,7 @@ pub fn static_speed(
                     scene: name.into(),
                     engine: e.name().into(),
                     method: "md".into(),
+                    threads: 1,
                     wall_seconds: w,
                     speedup_of_static: w / t_static,
                     note: format!("{} steps", r.summary.steps),

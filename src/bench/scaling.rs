@@ -57,6 +57,9 @@ pub fn scaling(quick: bool) -> Vec<ScalingRow> {
 pub struct TimeToStaticRow {
     /// "native static", "native md" or a peer's name (MD).
     pub engine: String,
+    /// Threads of the run: native runs as `pilestress run` does by default (all cores,
+    /// `RunOptions::threads`), a peer as its adapter runs it (one process, one core).
+    pub threads: usize,
     pub l0: usize,
     pub particles: usize,
     pub wall_seconds: f64,
@@ -193,9 +196,15 @@ fn time_one(lane: &str, l0: usize, budget: f64) -> Option<TimeToStaticRow> {
     );
     let scene = Scene::from_toml_str(&text, "bench", &[]).ok()?;
     let particles = crate::scene::build::initial_state(&scene).ok()?.len();
+    let native = lane.starts_with("native");
+    let threads = if native { super::default_threads() } else { 1 };
     let t0 = Instant::now();
-    let outcome = if lane.starts_with("native") {
-        crate::run::run(&scene, &crate::run::RunOptions::default())
+    let outcome = if native {
+        let opts = crate::run::RunOptions {
+            threads,
+            ..Default::default()
+        };
+        crate::run::run(&scene, &opts)
     } else {
         let engine = crate::engines::all()
             .into_iter()
@@ -214,6 +223,7 @@ fn time_one(lane: &str, l0: usize, budget: f64) -> Option<TimeToStaticRow> {
     };
     Some(TimeToStaticRow {
         engine: lane.into(),
+        threads,
         l0,
         particles,
         wall_seconds,
@@ -229,6 +239,7 @@ mod tests {
     fn row(l0: usize, particles: usize, wall_seconds: f64) -> TimeToStaticRow {
         TimeToStaticRow {
             engine: "native static".into(),
+            threads: 1,
             l0,
             particles,
             wall_seconds,
