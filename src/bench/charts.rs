@@ -214,12 +214,14 @@ fn peers_chart(r: &BenchReport, out: &mut Vec<(String, String)>) {
         };
         let engines = distinct(r.peers.iter().map(|p| p.engine.clone()).collect());
         for e in engines {
-            let pts = r
+            let mut pts: Vec<(f64, f64)> = r
                 .peers
                 .iter()
                 .filter(|p| p.engine == e)
                 .map(|p| (p.particles as f64, p.ratio_to_native))
                 .collect();
+            // By size: the 1001-particle pile of `threads` comes after the 1717 one.
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
             ch = ch.with(Series::new(e, pts));
         }
         out.push(("peers.svg".into(), ch.svg()));

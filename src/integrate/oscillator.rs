@@ -58,9 +58,9 @@ fn start(kind: IntegratorKind, dt: f64, zeta: f64) -> (Oscillator, Particles, Bo
 /// Störmer), while beyond the limit the growth is exponential and passes 1e8 in a few
 /// hundred steps. A damped run whose energy has fallen below `DECAYED` is stable and stops
 /// there: the step map is linear, so a mode that does not decay would have kept at least
-/// its share of the start (x = 1 at rest projects on every mode), and the 20 000-step runs
-/// of the bisection took ~10 ms of every pile's set-up (`dt_limit`) for verdicts that were
-/// clear after a few hundred steps.
+/// its share of the start (x = 1 at rest projects on every mode; `tests` checks the limits
+/// against full runs), and the bisection's 20 000-step runs gave verdicts that were clear
+/// after a few hundred.
 pub fn is_stable(kind: IntegratorKind, w_dt: f64, zeta: f64, steps: usize) -> bool {
     stable_for(kind, w_dt, zeta, steps, DECAYED)
 }
