@@ -67,13 +67,6 @@ pub struct BenchReport {
     pub skipped: Vec<String>,
 }
 
-/// The threads `pilestress run` uses by default (all cores): the time to static is timed
-/// as a user gets it. (Timed on one thread, the 30° L0 = 400 pile took 15.8 s against
-/// 10.3 s on two, farm-bench medians of 4 pairs in a slow hour.)
-pub(crate) fn default_threads() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get())
-}
-
 /// A copy of `scene` changed by `f`.
 pub(crate) fn with(scene: &Scene, f: impl FnOnce(&mut Scene)) -> Scene {
     let mut s = scene.clone();

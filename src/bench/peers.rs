@@ -159,7 +159,7 @@ fn lanes(engines_wanted: &[String], skipped: &mut Vec<String>) -> Vec<Timed> {
     // a round runs back to back: on a shared machine the speed drifts within a minute
     // (one-thread runs of the 1717-particle pile spread 9.6–13.1 s), and with the scalar
     // run between them the ratio of a pair was mostly that drift.
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let cores = crate::jobs::default_workers();
     if cores > 1 {
         lanes.insert(
             1,
@@ -333,7 +333,7 @@ pub fn static_speed(
     let mut rows = Vec::new();
     let mut st = scene.clone();
     st.protocol.method = crate::scene::Method::Static;
-    let threads = super::default_threads();
+    let threads = crate::jobs::default_workers();
     let opts = RunOptions {
         threads,
         ..Default::default()

@@ -197,7 +197,14 @@ fn time_one(lane: &str, l0: usize, budget: f64) -> Option<TimeToStaticRow> {
     let scene = Scene::from_toml_str(&text, "bench", &[]).ok()?;
     let particles = crate::scene::build::initial_state(&scene).ok()?.len();
     let native = lane.starts_with("native");
-    let threads = if native { super::default_threads() } else { 1 };
+    // Native on all cores, as `pilestress run` by default, so the time is the one a user
+    // waits (on one thread the 30° L0 = 400 pile took 15.8 s against 10.3 s on two,
+    // farm-bench medians of 4 pairs in a slow hour).
+    let threads = if native {
+        crate::jobs::default_workers()
+    } else {
+        1
+    };
     let t0 = Instant::now();
     let outcome = if native {
         let opts = crate::run::RunOptions {

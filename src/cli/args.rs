@@ -302,5 +302,5 @@ fn peer_help(what: &str) -> String {
 
 /// The cores this process may run on (1 if unknown): the default of `--threads`.
 fn all_cores() -> u64 {
-    std::thread::available_parallelism().map_or(1, |n| n.get() as u64)
+    crate::jobs::default_workers() as u64
 }

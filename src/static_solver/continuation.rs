@@ -73,7 +73,8 @@ const FIRE_MAX: usize = 20_000;
 
 /// Continuation past an unstable point: FIRE (damped dynamics) from the current state at
 /// gravity g, as MD would move, to FIRE_GAIN of the residual where Newton stalled (at most
-/// FIRE_NEAR · UNSTABLE_NEAR, at least FIRE_FLOOR); Newton goes on from there. Returns the new evaluation with the stiffness assembled.
+/// FIRE_NEAR · UNSTABLE_NEAR, at least FIRE_FLOOR); Newton goes on from there. Returns the
+/// new evaluation with the stiffness assembled.
 pub(super) fn relax(sys: &mut System, g: f64, residual: f64, stats: &mut Stats) -> Eval {
     let tol = (FIRE_GAIN * residual).clamp(FIRE_FLOOR, FIRE_NEAR * UNSTABLE_NEAR);
     let t0 = std::time::Instant::now();
