@@ -17,9 +17,9 @@
 //! B of a step and pass A of the next are one pass, and between two list builds both
 //! threads run the steps in a loop of their own (`segment`) that meets once a step, at an
 //! exchange of the largest displacements (the list's check needs both halves), each thread
-//! computing its interior pairs before it waits; each thread's state is on pages of its own
-//! (`pages`). Which thread computes a value never changes the value, so the bits do not
-//! depend on it.
+//! computing its interior pairs and the forces of the rows that read only those before it
+//! waits; each thread's state is on pages of its own (`pages`). Which thread computes a
+//! value never changes the value, so the bits do not depend on it.
 
 mod segment;
 
@@ -320,12 +320,16 @@ struct Kick {
 /// as `PileField`'s wall pass adds it, then the second half kick (h F/m) as the Verlet
 /// integrator's unless the next step's pass A follows (`h` None: it does that kick): each a
 /// loop of its own over the slab, which is in this core's L1 (a single fused loop was
-/// measured slower: it does not vectorise). The rows of the slab read only pairs of
-/// `from..to` and the padding slot (see `PairLoop::split`).
+/// measured slower: it does not vectorise). The gather and the wall are for the slab's
+/// rows `rows` (global indices), the kick for all its rows, so that a thread can gather
+/// the rows that read only its own pairs before it waits for the other's (`segment`).
+/// The rows read only pairs computed by now: of `from..to`, of an earlier `Finish`, and
+/// the padding slot (see `PairLoop::split`).
 struct Finish<'a, 'b, 'c> {
     isa: super::Isa,
     a: Inputs<'a>,
     pairs: (usize, usize),
+    rows: std::ops::Range<usize>,
     nl: &'a NeighborList,
     pf: &'b mut [[f64; 2]],
     s: &'b mut Slab<'c>,
@@ -343,6 +347,7 @@ impl Visit for Finish<'_, '_, '_> {
             isa,
             a,
             pairs: (from, to),
+            rows,
             nl,
             pf,
             s,
@@ -359,23 +364,27 @@ impl Visit for Finish<'_, '_, '_> {
         }
         .visit(law);
         let (lo, len) = (s.lo, s.x.len());
-        let rows = Rows {
-            lo,
-            hi: lo + len,
+        assert!(lo <= rows.start && rows.start <= rows.end && rows.end <= lo + len);
+        let (r0, r1) = (rows.start - lo, rows.end - lo);
+        let out = Store {
+            fx: &mut s.fx[r0..r1],
+            fz: &mut s.fz[r0..r1],
+        };
+        let gathered = Rows {
+            lo: rows.start,
+            hi: rows.end,
             mass: c.mass,
             first: c.first,
         };
-        let out = Store {
-            fx: &mut *s.fx,
-            fz: &mut *s.fz,
-        };
-        gather(nl, pf, rows, g, out);
+        gather(nl, pf, gathered, g, out);
+        if let Some(zw) = wall {
+            let w = c.first.clamp(rows.start, rows.end);
+            let (w0, radius) = (w - lo, &c.radius[w..rows.end]);
+            let (fz, z, vz) = (&mut s.fz[w0..r1], &s.z[w0..r1], &s.vz[w0..r1]);
+            super::super::wall_forces(&law, fz, z, vz, radius, zw);
+        }
         let f = c.first.clamp(lo, lo + len) - lo;
         let r = lo + f..lo + len;
-        if let Some(zw) = wall {
-            let radius = &c.radius[r.clone()];
-            super::super::wall_forces(&law, &mut s.fz[f..], &s.z[f..], &s.vz[f..], radius, zw);
-        }
         if let Some(h) = h {
             let (imx, imz) = (&c.inv_mx[r.clone()], &c.inv_mz[r]);
             let (vx, vz) = (&mut s.vx[f..], &mut s.vz[f..]);
@@ -524,6 +533,7 @@ impl PairLoop {
         m: usize,
         next: Option<Kick>,
     ) -> f64 {
+        let n = p.len();
         let (mut slab, c) = parts(p);
         k.law.visit(Finish {
             isa: self.isa,
@@ -535,6 +545,7 @@ impl PairLoop {
                 reff: &self.reff,
             },
             pairs: (0, m),
+            rows: 0..n,
             nl,
             pf: &mut self.pf[..],
             s: &mut slab,

@@ -5,7 +5,7 @@ use super::{
     drift, fetch_for_reading, own_for_writing, shared, slab, Finish, Kick, Shared, Slab, StepConsts,
 };
 use crate::force::kernel::balance::ticks;
-use crate::force::kernel::{Inputs, PairLoop, Pass1, Rec, RecView};
+use crate::force::kernel::{Inputs, PairLoop, Rec, RecView};
 use crate::force::team::{Exchange, Team};
 use crate::model::Particles;
 use crate::neighbor::NeighborList;
@@ -44,6 +44,7 @@ impl PairLoop {
             me,
             interior: if me == 0 { (0, b0) } else { (split.0, m) },
             own: if me == 0 { 0..cut } else { cut..n },
+            deep: if me == 0 { 0..halo.0 } else { halo.1..n },
             lent: if me == 0 { halo.0..cut } else { cut..halo.1 },
             borrowed: if me == 0 { cut..halo.1 } else { halo.0..cut },
         };
@@ -146,6 +147,11 @@ struct Lane {
     /// Its pairs that read only its own particles' records.
     interior: (usize, usize),
     own: std::ops::Range<usize>,
+    /// Its rows that read only its interior pairs (the others are `lent`).
+    deep: std::ops::Range<usize>,
+    /// Its rows that the other thread reads; also those that read boundary pairs (the
+    /// rows before the cut that a boundary pair reads are from its first particle on, the
+    /// rows from the cut up to its largest second one).
     lent: std::ops::Range<usize>,
     /// The other thread's boundary records that this one's pairs read.
     borrowed: std::ops::Range<usize>,
@@ -170,11 +176,15 @@ struct Run<'a> {
 
 impl Run<'_> {
     /// One thread's steps of the segment (see `PairLoop::segment`): the operations of
-    /// `pass_1b` on its slab, step after step. Its interior pairs come first, before it
-    /// waits for the other thread's last step, so that the wait (a transfer between the
-    /// cores, ~400 cycles here, and the two threads' imbalance) overlaps work; the boundary
-    /// pairs, the gather and the drift follow. Also returns the ticks it was busy (not
-    /// waiting at the exchange), for `Balance`.
+    /// `pass_1b` on its slab, step after step. Its interior pairs and the gather of its deep
+    /// rows (~80 % of its step on the 1001-particle pile; the pairs alone were ~45 %) come
+    /// first, before it waits for the other thread's last step, so that the wait (a
+    /// transfer between the cores, ~400 cycles here, and the two threads' jitter) overlaps
+    /// work; the boundary pairs, the gather of its lent rows and the drift follow. Measured
+    /// against the pairs alone before the wait, batch by batch in one process (the two ways
+    /// alternating, 6 runs of 300 000 steps, two threads): 0.8–2.0 % less time a step in 5
+    /// of 6 runs, 0.6 % more in one. Also returns the ticks it was busy (not waiting at the exchange), for
+    /// `Balance`.
     fn steps(&self, lane: &Lane, s: &mut Slab, pf: &mut [[f64; 2]]) -> (usize, f64, u64) {
         let start = ticks();
         let mut waited = 0;
@@ -189,11 +199,21 @@ impl Run<'_> {
             // SAFETY: its interior pairs read only this thread's records of `from`, written by
             // this thread (the last step's drift) and not written in this step.
             let own = unsafe { self.ring.view(from) };
-            let (i0, i1) = lane.interior;
-            self.k.law.visit(Pass1 {
+            // Its interior pairs and the forces of its deep rows (into `s.fx`, `s.fz`, which
+            // the next step's gather overwrites before anything reads them if this step is
+            // dropped below: velocities and positions only change after the wait).
+            self.k.law.visit(Finish {
                 isa: self.isa,
-                a: &Inputs { rec: own, ..self.a }.range(i0, i1),
-                pf: &mut pf[i0..i1],
+                a: Inputs { rec: own, ..self.a },
+                pairs: lane.interior,
+                rows: lane.deep.clone(),
+                nl: self.nl,
+                pf: &mut *pf,
+                s: &mut *s,
+                c: self.c,
+                g,
+                wall: self.k.wall,
+                h: None,
             });
             if t > 0 {
                 // The other thread's last step: its records of `from` and its displacement.
@@ -222,6 +242,7 @@ impl Run<'_> {
                 isa: self.isa,
                 a: Inputs { rec, ..self.a },
                 pairs: self.boundary,
+                rows: lane.lent.clone(),
                 nl: self.nl,
                 pf: &mut *pf,
                 s: &mut *s,
