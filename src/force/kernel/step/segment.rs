@@ -177,14 +177,14 @@ struct Run<'a> {
 impl Run<'_> {
     /// One thread's steps of the segment (see `PairLoop::segment`): the operations of
     /// `pass_1b` on its slab, step after step. Its interior pairs and the gather of its deep
-    /// rows (~80 % of its step on the 1001-particle pile; the pairs alone were ~45 %) come
+    /// rows (~70 % of its step on the 1001-particle pile; the pairs alone are ~40 %) come
     /// first, before it waits for the other thread's last step, so that the wait (a
     /// transfer between the cores, ~400 cycles here, and the two threads' jitter) overlaps
     /// work; the boundary pairs, the gather of its lent rows and the drift follow. Measured
     /// against the pairs alone before the wait, batch by batch in one process (the two ways
     /// alternating, 6 runs of 300 000 steps, two threads): 0.8–2.0 % less time a step in 5
-    /// of 6 runs, 0.6 % more in one. Also returns the ticks it was busy (not waiting at the exchange), for
-    /// `Balance`.
+    /// of 6 runs, 0.6 % more in one. Also returns the ticks it was busy (not waiting at the
+    /// exchange), for `Balance`.
     fn steps(&self, lane: &Lane, s: &mut Slab, pf: &mut [[f64; 2]]) -> (usize, f64, u64) {
         let start = ticks();
         let mut waited = 0;
