@@ -149,9 +149,10 @@ struct Lane {
     own: std::ops::Range<usize>,
     /// Its rows that read only its interior pairs (the others are `lent`).
     deep: std::ops::Range<usize>,
-    /// Its rows that the other thread reads; also those that read boundary pairs (the
-    /// rows before the cut that a boundary pair reads are from its first particle on, the
-    /// rows from the cut up to its largest second one).
+    /// Its rows that the other thread reads. Every row of its own that reads a boundary
+    /// pair is among them: before the cut such rows are from the first boundary pair's
+    /// first particle on, from the cut up to the largest second particle of a pair that
+    /// starts before the cut.
     lent: std::ops::Range<usize>,
     /// The other thread's boundary records that this one's pairs read.
     borrowed: std::ops::Range<usize>,
