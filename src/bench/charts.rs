@@ -17,6 +17,15 @@ pub fn charts(r: &BenchReport) -> Vec<(String, String)> {
     out
 }
 
+/// "1 thread" or "N threads", for the tables and the legends.
+fn threads(n: usize) -> String {
+    if n == 1 {
+        "1 thread".into()
+    } else {
+        format!("{n} threads")
+    }
+}
+
 /// Time to static against pile size, log-log, one series per engine: measured runs that
 /// reached the static state only (sizes not run are in `skipped`, counted in the title).
 fn time_to_static_chart(r: &BenchReport, out: &mut Vec<(String, String)>) {
@@ -38,10 +47,10 @@ fn time_to_static_chart(r: &BenchReport, out: &mut Vec<(String, String)>) {
             .map(|t| (t.particles as f64, t.wall_seconds))
             .collect();
         // The legend names the threads (native as `run` by default, a peer on one core).
-        let label = match rows().next().map(|t| t.threads) {
-            Some(n) if n > 1 => format!("{lane} ({n} threads)"),
-            _ => format!("{lane} (1 thread)"),
-        };
+        let label = format!(
+            "{lane} ({})",
+            threads(rows().next().map_or(1, |t| t.threads))
+        );
         ch = ch.with(Series::new(label, pts));
     }
     out.push(("time_to_static.svg".into(), ch.svg()));
@@ -350,12 +359,11 @@ pub fn summary_text(r: &BenchReport) -> String {
     for r in &r.static_speed {
         let _ = writeln!(
             s,
-            "  {:<24} {:<8} {:<7} {} thread{} {:>8.3} s  static is ×{:.1} faster  {}",
+            "  {:<24} {:<8} {:<7} {:<9} {:>8.3} s  static is ×{:.1} faster  {}",
             r.scene,
             r.engine,
             r.method,
-            r.threads,
-            if r.threads == 1 { " " } else { "s" },
+            threads(r.threads),
             r.wall_seconds,
             r.speedup_of_static,
             r.note
@@ -375,10 +383,9 @@ pub fn summary_text(r: &BenchReport) -> String {
         .map(|t| {
             let state = if t.converged { "static" } else { "not static" };
             format!(
-                "  {:<14} {} thread{} L0 = {:>4} {:>7} particles {:>9.3} s {state}",
+                "  {:<14} {:<9} L0 = {:>4} {:>7} particles {:>9.3} s {state}",
                 t.engine,
-                t.threads,
-                if t.threads == 1 { " " } else { "s" },
+                threads(t.threads),
                 t.l0,
                 t.particles,
                 t.wall_seconds

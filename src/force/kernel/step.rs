@@ -383,9 +383,9 @@ impl Visit for Finish<'_, '_, '_> {
             let (fz, z, vz) = (&mut s.fz[w0..r1], &s.z[w0..r1], &s.vz[w0..r1]);
             super::super::wall_forces(&law, fz, z, vz, radius, zw);
         }
-        let f = c.first.clamp(lo, lo + len) - lo;
-        let r = lo + f..lo + len;
         if let Some(h) = h {
+            let f = c.first.clamp(lo, lo + len) - lo;
+            let r = lo + f..lo + len;
             let (imx, imz) = (&c.inv_mx[r.clone()], &c.inv_mz[r]);
             let (vx, vz) = (&mut s.vx[f..], &mut s.vz[f..]);
             crate::integrate::kick(vx, vz, &s.fx[f..], &s.fz[f..], imx, imz, h);
