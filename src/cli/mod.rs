@@ -178,7 +178,7 @@ fn print_summary(res: &ResultSet, out: &Path, peer: bool) {
             "  threads: one (two asked for; below 1024 listed pairs the step stays on one)"
         ),
         [one, two] => println!(
-            "  threads: two on {:.0} % of the steps, one on the rest (the faster way, timed as it ran)",
+            "  threads: two on {:.1} % of the steps, one on the rest (the faster way, timed as it ran)",
             100.0 * two as f64 / (one + two) as f64
         ),
     }

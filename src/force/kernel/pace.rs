@@ -6,9 +6,9 @@
 //! often descheduled and the other waits for it at every step. So a run asked for two
 //! threads measures the time per step of both ways, in windows of batches, and runs the
 //! faster; it looks at the other way again after a number of windows that doubles each
-//! time that way loses (up to `MAX_INTERVAL`), so on a quiet machine it costs a few
-//! one-thread windows per run, and a machine that becomes busy (or quiet) is noticed
-//! within a window. Which thread computes a value never changes it (`step`), so the bits
+//! time that way loses (up to `MAX_INTERVAL`; at once if it lost by more than a switch
+//! needs), so on a quiet machine it costs a one-thread window or two per run, and a
+//! machine that becomes busy (or quiet) is noticed within a window. Which thread computes a value never changes it (`step`), so the bits
 //! do not depend on any of this, only the speed does.
 
 /// Wall ticks a window lasts at least (~4 ms at 2.4 GHz): short batches (a static check
@@ -129,13 +129,21 @@ impl Pace {
             Some(theirs) => {
                 if self.probing {
                     // The look ends: run the faster way; a look that lost waits longer
-                    // before the next one.
+                    // before the next one, the longest if it lost by more than the
+                    // margin that makes a switch (below): the faster way is then watched by
+                    // that rule (a look as soon as its own time rises past the other's
+                    // over `SWITCH`), and the looks would only cost slow windows (~2 % of
+                    // the steps of a 1001-particle run on one thread, doubling from 4).
                     self.probing = false;
                     self.since = 0;
                     if mine < theirs {
                         self.interval = FIRST_INTERVAL;
                     } else {
-                        self.interval = (2 * self.interval).min(MAX_INTERVAL);
+                        self.interval = if mine * SWITCH > theirs {
+                            MAX_INTERVAL
+                        } else {
+                            (2 * self.interval).min(MAX_INTERVAL)
+                        };
                         self.two = !self.two;
                     }
                 } else {
@@ -272,8 +280,10 @@ mod tests {
     }
 
     /// On a quiet machine (two threads ×1.7 faster) it measures two threads, then one, then
-    /// stays on two, looking at one thread after 8, 16 … windows of two, and one slow
-    /// window does not move it; after the machine gets
+    /// stays on two without a look at one thread for `MAX_INTERVAL` windows (the look lost
+    /// by more than a switch needs), and one slow window does not move it; with two threads
+    /// only ×1.1 faster it looks at one thread after 8, 16 … windows of two; after the
+    /// machine gets
     /// busy (two threads 3× slower than one) it is on one thread within `HISTORY` windows and
     /// looks at two threads ever more rarely, and not at all while another job is seen on
     /// the other core; a quiet machine again brings two threads back at the next look.
@@ -284,9 +294,17 @@ mod tests {
         let quiet = [17_000, 10_000];
         let ways = run(&mut p, 40, quiet);
         assert_eq!(&ways[..2], &[true, false], "both ways measured first");
-        let ones: Vec<usize> = (2..40).filter(|&w| !ways[w]).collect();
-        // The first look lost: looks after 8, then 16 windows of two threads.
-        assert_eq!(ones, vec![10, 27]);
+        assert!(ways[2..].iter().all(|&two| two), "{ways:?}");
+        let ways = run(&mut p, MAX_INTERVAL as usize, quiet);
+        let ones: Vec<usize> = (0..ways.len()).filter(|&w| !ways[w]).collect();
+        // The look at window 1 ends at window 2: the next after MAX_INTERVAL more.
+        assert_eq!(ones, vec![MAX_INTERVAL as usize + 2 - 40]);
+        let mut close = Pace::default();
+        close.meter.fake = Some(0.0);
+        let ways = run(&mut close, 40, [11_000, 10_000]);
+        let ones: Vec<usize> = (0..40).filter(|&w| !ways[w]).collect();
+        // The first look lost narrowly: looks after 8, then 16 windows of two threads.
+        assert_eq!(ones, vec![1, 10, 27]);
         assert!(p.two());
         assert!(
             !p.record(100 * 10_000 * 1000, 1000, true),
@@ -307,7 +325,7 @@ mod tests {
         assert!(ways.last() == Some(&true), "two threads again when quiet");
         assert_eq!(
             p.steps().iter().sum::<u64>(),
-            1000 * (843 + MAX_INTERVAL as u64)
+            1000 * (843 + 2 * MAX_INTERVAL as u64)
         );
     }
 
