@@ -161,17 +161,27 @@ pub fn run(opts: &BenchOptions, out: &Path) -> Result<BenchReport> {
         ));
     }
     let mut peers = peers(&peer_scenes, &opts.engines, &mut skipped);
+    // Two threads against one on the peers' scenes and, in a full run, at the smallest size
+    // they are asked to pay off at (1001 particles).
+    progress(format_args!("two threads against one"));
+    let mut thread_scenes = peer_scenes.clone();
     if !opts.quick {
-        // Two threads against one at the smallest size they are asked to pay off at.
-        progress(format_args!("two threads against one at 1001 particles"));
         let scene = reference::load_scene(
             &opts.scenes.join("fig1b_bumpy30_L1_97.toml"),
             &["pile.l0=76".to_string()],
         )?;
-        peers.extend(threads(
-            &[("bumpy30_L0_76".to_string(), scene)],
-            &mut skipped,
-        ));
+        thread_scenes.push(("bumpy30_L0_76".to_string(), scene));
+    }
+    let rounds = if opts.quick { 3 } else { peers::THREAD_ROUNDS };
+    for row in threads(&thread_scenes, &mut skipped, rounds) {
+        // A scene of the peers' table has its one-thread row there already: the two-thread
+        // row goes under it (its ratio is to the one-thread run of its own pair).
+        let two = row.identical_to_one_thread.is_some();
+        match peers.iter().position(|r| r.scene == row.scene) {
+            Some(_) if !two => {}
+            Some(k) => peers.insert(k + 1, row),
+            None => peers.push(row),
+        }
     }
     progress(format_args!("cost per atom-step against pile size"));
     let scaling = scaling(opts.quick);

@@ -37,6 +37,10 @@ pub struct PeerRow {
     /// A native run on more than one thread: were its particles, contacts and stresses
     /// bit-identical to the one-thread run of the default instruction set?
     pub identical_to_one_thread: Option<bool>,
+    /// A native run on more than one thread: the median wall time of the one-thread runs
+    /// it was paired with (`threads`; not the one-thread row's of the peers' table, timed in
+    /// other minutes).
+    pub one_thread_seconds: Option<f64>,
     pub note: String,
 }
 
@@ -58,6 +62,13 @@ pub struct StaticSpeedRow {
 /// ratios pair runs that were close in time. Single runs of LAMMPS on this kind of machine
 /// differed by 20 % (98 and 121 ns per atom-step), more than the gains being measured.
 const ROUNDS: usize = 3;
+
+/// Rounds of the two-thread comparison (`threads`): its pairs are a one-thread and a
+/// two-thread run back to back, a few seconds each, and on this kind of 2-core machine the
+/// ratio of a pair spread ×1.34–×2.07 within one bench run (the 1717-particle pile, three
+/// rounds, the speed of the machine changing ×2 within minutes): the median of seven
+/// halves the spread of the median of three.
+pub const THREAD_ROUNDS: usize = 7;
 
 /// An engine whose first run took longer than this runs once (a YADE run of the
 /// 1717-particle pile takes ~10 minutes; its spread does not decide any ratio quoted).
@@ -85,23 +96,30 @@ struct Timed {
 
 /// Wall and CPU time per atom-step of native and the installed peers on identical scenes,
 /// in one run on this machine, as medians of `ROUNDS` paired rounds. Native runs with the
-/// default (fastest) instruction set of its pair kernel on one thread, then on two (on a
-/// machine with two cores or more, checked bit for bit against one thread), then once per
-/// other instruction set on one thread, so the table also shows what SIMD buys.
+/// default (fastest) instruction set of its pair kernel on one thread, then once per other
+/// instruction set, so the table also shows what SIMD buys; two threads are timed apart
+/// (`threads`).
 pub fn peers(
     scenes: &[(String, Scene)],
     engines_wanted: &[String],
     skipped: &mut Vec<String>,
 ) -> Vec<PeerRow> {
-    time_lanes(scenes, skipped, |skipped| lanes(engines_wanted, skipped))
+    time_lanes(scenes, skipped, ROUNDS, |skipped| {
+        lanes(engines_wanted, skipped, false)
+    })
 }
 
-/// Native on one thread and on two (on a machine with two cores or more), nothing else, in
-/// paired rounds as `peers`: for a pile near the smallest size two threads are asked to pay
-/// off at (1 000 particles), where a peer's run would only add minutes.
-pub fn threads(scenes: &[(String, Scene)], skipped: &mut Vec<String>) -> Vec<PeerRow> {
-    time_lanes(scenes, skipped, |_| {
-        let mut lanes = lanes(&[], &mut Vec::new());
+/// Native on the default instruction set on one thread and on two (on a machine with two
+/// cores or more; checked bit for bit against one thread), nothing else, in `rounds` pairs
+/// of runs back to back, each ratio a pair's: the peers' runs would only add minutes
+/// between the two runs of a pair.
+pub fn threads(
+    scenes: &[(String, Scene)],
+    skipped: &mut Vec<String>,
+    rounds: usize,
+) -> Vec<PeerRow> {
+    time_lanes(scenes, skipped, rounds, |_| {
+        let mut lanes = lanes(&[], &mut Vec::new(), true);
         lanes.retain(
             |t| matches!(t.lane, Lane::Native { isa, .. } if isa == crate::force::Isa::detect()),
         );
@@ -113,13 +131,23 @@ pub fn threads(scenes: &[(String, Scene)], skipped: &mut Vec<String>) -> Vec<Pee
 fn time_lanes(
     scenes: &[(String, Scene)],
     skipped: &mut Vec<String>,
+    rounds: usize,
     lanes: impl Fn(&mut Vec<String>) -> Vec<Timed>,
 ) -> Vec<PeerRow> {
     let mut rows = Vec::new();
     for (name, scene) in scenes {
         let mut lanes = lanes(skipped);
-        for round in 0..ROUNDS {
-            for t in lanes.iter_mut() {
+        for round in 0..rounds {
+            // Every other round in the reverse order, so that no lane is always the first
+            // (or the last) of its round: a drift of the machine's speed within a round then
+            // tilts the pairs one way and the other, not every pair the same way.
+            let order: Vec<usize> = if round % 2 == 0 {
+                (0..lanes.len()).collect()
+            } else {
+                (0..lanes.len()).rev().collect()
+            };
+            for k in order {
+                let t = &mut lanes[k];
                 let once = t.walls.first().is_some_and(|&w| w > REPEAT_BELOW_SECONDS);
                 if t.failed || (round > 0 && once) {
                     continue;
@@ -127,7 +155,7 @@ fn time_lanes(
                 run_lane(t, name, scene, skipped);
                 match t.walls.last() {
                     Some(w) if !t.failed => super::progress(format_args!(
-                        "peers, {name}, {}, round {}/{ROUNDS}: {w:.2} s",
+                        "peers, {name}, {}, round {}/{rounds}: {w:.2} s",
                         t.label,
                         round + 1
                     )),
@@ -140,9 +168,9 @@ fn time_lanes(
     rows
 }
 
-/// Native on the default instruction set, the same on two threads, once per other set, then
-/// each wanted peer that is installed.
-fn lanes(engines_wanted: &[String], skipped: &mut Vec<String>) -> Vec<Timed> {
+/// Native on the default instruction set, the same on two threads (`two`), once per other
+/// set, then each wanted peer that is installed.
+fn lanes(engines_wanted: &[String], skipped: &mut Vec<String>, two: bool) -> Vec<Timed> {
     let default_isa = crate::force::Isa::detect();
     let mut isas = vec![default_isa];
     isas.extend(
@@ -160,7 +188,7 @@ fn lanes(engines_wanted: &[String], skipped: &mut Vec<String>) -> Vec<Timed> {
     // (one-thread runs of the 1717-particle pile spread 9.6–13.1 s), and with the scalar
     // run between them the ratio of a pair was mostly that drift.
     let cores = crate::jobs::default_workers();
-    if cores > 1 {
+    if two && cores > 1 {
         lanes.insert(
             1,
             Lane::Native {
@@ -310,6 +338,7 @@ fn rows_of(name: &str, lanes: &[Timed]) -> Vec<PeerRow> {
                 ratio_to_native_cpu: paired(&t.cpus, &base.cpus),
                 ratio_to_avx2: avx2.map(|a| paired(&t.walls, &a.walls)),
                 identical_to_one_thread: identical,
+                one_thread_seconds: identical.map(|_| median(&base.walls)),
                 note: if r.summary.converged {
                     "static".into()
                 } else {
