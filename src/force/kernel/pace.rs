@@ -6,8 +6,8 @@
 //! often descheduled and the other waits for it at every step. So a run asked for two
 //! threads measures the time per step of both ways, in windows of batches, and runs the
 //! faster; it looks at the other way again after a number of windows that doubles each
-//! time that way loses (up to `MAX_INTERVAL`; at once if it lost by more than a switch
-//! needs), so on a quiet machine it costs a one-thread window or two per run, and a
+//! time that way loses (up to `MAX_INTERVAL`; at once if one thread lost by more than a
+//! switch needs), so on a quiet machine it costs a one-thread window or two per run, and a
 //! machine that becomes busy (or quiet) is noticed within a window. Which thread computes a value never changes it (`step`), so the bits
 //! do not depend on any of this, only the speed does.
 
@@ -129,17 +129,19 @@ impl Pace {
             Some(theirs) => {
                 if self.probing {
                     // The look ends: run the faster way; a look that lost waits longer
-                    // before the next one, the longest if it lost by more than the
-                    // margin that makes a switch (below): the faster way is then watched by
-                    // that rule (a look as soon as its own time rises past the other's
-                    // over `SWITCH`), and the looks would only cost slow windows (~2 % of
-                    // the steps of a 1001-particle run on one thread, doubling from 4).
+                    // before the next one. A look at one thread that lost by more than the
+                    // margin that makes a switch (below) waits the longest: two threads are
+                    // then watched by that rule (another job on a core slows the lock-step
+                    // threads far past it), and the looks would only cost slow windows (~2 %
+                    // of the steps of a 1001-particle run, doubling from 4). Not a look at
+                    // two threads: one slow window (an interrupt) can lose it by as much,
+                    // and nothing would look again soon.
                     self.probing = false;
                     self.since = 0;
                     if mine < theirs {
                         self.interval = FIRST_INTERVAL;
                     } else {
-                        self.interval = if mine * SWITCH > theirs {
+                        self.interval = if !self.two && mine * SWITCH > theirs {
                             MAX_INTERVAL
                         } else {
                             (2 * self.interval).min(MAX_INTERVAL)
@@ -327,6 +329,28 @@ mod tests {
             p.steps().iter().sum::<u64>(),
             1000 * (843 + 2 * MAX_INTERVAL as u64)
         );
+    }
+
+    /// A look at two threads that one slow window (an interrupt) lost by far is tried again
+    /// after the doubled interval, not the longest: nothing else would look again.
+    #[test]
+    fn a_look_at_two_threads_lost_to_one_slow_window_is_tried_again_soon() {
+        let mut q = Pace::default();
+        q.meter.fake = Some(0.0);
+        // One thread faster at first: it runs on one thread.
+        run(&mut q, 3, [10_000, 17_000]);
+        assert!(!q.two());
+        // Now two threads are faster, but the next look at them meets a slow window.
+        let mut windows = 0;
+        while !q.two() {
+            q.record(17_000 * 1000, 1000, false);
+            windows += 1;
+            assert!(windows < 10, "no look at two threads");
+        }
+        q.record(60_000 * 1000, 1000, true);
+        assert!(!q.two(), "the look lost");
+        let ways = run(&mut q, 20, [17_000, 10_000]);
+        assert!(q.two(), "{ways:?}");
     }
 
     /// Short batches add up to a window; held ways ignore the times.
