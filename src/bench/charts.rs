@@ -274,13 +274,14 @@ fn peers_text(rows: &[PeerRow], s: &mut String) {
         if let Some(same) = p.identical_to_one_thread {
             let _ = writeln!(
                 s,
-                "  {}: ×{:.2} the speed of one thread on {} (median of {} pairs of runs back to back; {:.2} s against {:.2} s on one), output {}",
+                "  {}: ×{:.2} the speed of one thread on {} (median of {} pairs of runs back to back; {:.2} s against {:.2} s on one; {:.1} % of the steps on two threads), output {}",
                 p.engine,
                 1.0 / p.ratio_to_native,
                 p.scene,
                 p.runs,
                 p.wall_seconds,
                 p.one_thread_seconds.unwrap_or(f64::NAN),
+                100.0 * p.steps_on_two_threads.unwrap_or(f64::NAN),
                 if same {
                     "bit-identical"
                 } else {

@@ -41,6 +41,10 @@ pub struct PeerRow {
     /// it was paired with (`threads`; not the one-thread row's of the peers' table, timed in
     /// other minutes).
     pub one_thread_seconds: Option<f64>,
+    /// A native run asked for two threads: the median over its runs of the share of the
+    /// steps that ran on two (the rest on one, where the pace found one faster; 0 for a
+    /// pile that stays serial).
+    pub steps_on_two_threads: Option<f64>,
     pub note: String,
 }
 
@@ -91,6 +95,9 @@ struct Timed {
     cpus: Vec<f64>,
     /// The first run's result (bits, steps, sizes).
     first: Option<crate::io::ResultSet>,
+    /// Of each run asked for two threads, the share of its steps that ran on two (the
+    /// pace chose the faster way as it ran).
+    on_two: Vec<f64>,
     failed: bool,
 }
 
@@ -221,6 +228,7 @@ fn lanes(engines_wanted: &[String], skipped: &mut Vec<String>, two: bool) -> Vec
             walls: Vec::new(),
             cpus: Vec::new(),
             first: None,
+            on_two: Vec::new(),
             failed: false,
         })
         .collect()
@@ -250,6 +258,10 @@ fn run_lane(t: &mut Timed, name: &str, scene: &Scene, skipped: &mut Vec<String>)
     match res {
         Ok(r) => {
             t.walls.push(wall);
+            let [one, two] = r.threads;
+            if one + two > 0 {
+                t.on_two.push(two as f64 / (one + two) as f64);
+            }
             t.cpus.push(cpu);
             if t.first.is_none() {
                 t.first = Some(r);
@@ -339,6 +351,7 @@ fn rows_of(name: &str, lanes: &[Timed]) -> Vec<PeerRow> {
                 ratio_to_avx2: avx2.map(|a| paired(&t.walls, &a.walls)),
                 identical_to_one_thread: identical,
                 one_thread_seconds: identical.map(|_| median(&base.walls)),
+                steps_on_two_threads: (!t.on_two.is_empty()).then(|| median(&t.on_two)),
                 note: if r.summary.converged {
                     "static".into()
                 } else {

@@ -8,8 +8,9 @@
 //! faster; it looks at the other way again after a number of windows that doubles each
 //! time that way loses (up to `MAX_INTERVAL`; at once if one thread lost by more than a
 //! switch needs), so on a quiet machine it costs a one-thread window or two per run, and a
-//! machine that becomes busy (or quiet) is noticed within a window. Which thread computes a value never changes it (`step`), so the bits
-//! do not depend on any of this, only the speed does.
+//! machine that becomes busy (or quiet) is noticed within a window. Which thread computes
+//! a value never changes it (`step`), so the bits do not depend on any of this, only the
+//! speed does.
 
 /// Wall ticks a window lasts at least (~4 ms at 2.4 GHz): short batches (a static check
 /// every few steps) add up to one.
@@ -285,10 +286,10 @@ mod tests {
     /// stays on two without a look at one thread for `MAX_INTERVAL` windows (the look lost
     /// by more than a switch needs), and one slow window does not move it; with two threads
     /// only ×1.1 faster it looks at one thread after 8, 16 … windows of two; after the
-    /// machine gets
-    /// busy (two threads 3× slower than one) it is on one thread within `HISTORY` windows and
-    /// looks at two threads ever more rarely, and not at all while another job is seen on
-    /// the other core; a quiet machine again brings two threads back at the next look.
+    /// machine gets busy (two threads 3× slower than one) it is on one thread within
+    /// `HISTORY` windows and looks at two threads ever more rarely, and not at all while
+    /// another job is seen on the other core; a quiet machine again brings two threads back
+    /// at the next look.
     #[test]
     fn runs_the_faster_way_and_looks_at_the_other_ever_more_rarely() {
         let mut p = Pace::default();
