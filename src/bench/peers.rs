@@ -112,7 +112,7 @@ pub fn peers(
     skipped: &mut Vec<String>,
 ) -> Vec<PeerRow> {
     time_lanes(scenes, skipped, ROUNDS, |skipped| {
-        lanes(engines_wanted, skipped, false)
+        lanes(engines_wanted, skipped)
     })
 }
 
@@ -125,11 +125,16 @@ pub fn threads(
     skipped: &mut Vec<String>,
     rounds: usize,
 ) -> Vec<PeerRow> {
+    let isa = crate::force::Isa::detect();
+    let cores = crate::jobs::default_workers();
     time_lanes(scenes, skipped, rounds, |_| {
-        let mut lanes = lanes(&[], &mut Vec::new(), true);
-        lanes.retain(
-            |t| matches!(t.lane, Lane::Native { isa, .. } if isa == crate::force::Isa::detect()),
-        );
+        let mut lanes = vec![timed(Lane::Native { isa, threads: 1 })];
+        if cores > 1 {
+            lanes.push(timed(Lane::Native {
+                isa,
+                threads: cores.min(2),
+            }));
+        }
         lanes
     })
 }
@@ -175,9 +180,9 @@ fn time_lanes(
     rows
 }
 
-/// Native on the default instruction set, the same on two threads (`two`), once per other
-/// set, then each wanted peer that is installed.
-fn lanes(engines_wanted: &[String], skipped: &mut Vec<String>, two: bool) -> Vec<Timed> {
+/// Native on the default instruction set, once per other set, then each wanted peer that is
+/// installed.
+fn lanes(engines_wanted: &[String], skipped: &mut Vec<String>) -> Vec<Timed> {
     let default_isa = crate::force::Isa::detect();
     let mut isas = vec![default_isa];
     isas.extend(
@@ -190,20 +195,6 @@ fn lanes(engines_wanted: &[String], skipped: &mut Vec<String>, two: bool) -> Vec
         .iter()
         .map(|&isa| Lane::Native { isa, threads: 1 })
         .collect();
-    // Two threads right after one thread on the same instruction set, so that each pair of
-    // a round runs back to back: on a shared machine the speed drifts within a minute
-    // (one-thread runs of the 1717-particle pile spread 9.6–13.1 s), and with the scalar
-    // run between them the ratio of a pair was mostly that drift.
-    let cores = crate::jobs::default_workers();
-    if two && cores > 1 {
-        lanes.insert(
-            1,
-            Lane::Native {
-                isa: default_isa,
-                threads: cores.min(2),
-            },
-        );
-    }
     for e in engines::all() {
         if e.name() == "native" || !engines_wanted.iter().any(|w| w == e.name()) {
             continue;
@@ -214,24 +205,24 @@ fn lanes(engines_wanted: &[String], skipped: &mut Vec<String>, two: bool) -> Vec
         }
         lanes.push(Lane::Peer(e));
     }
-    lanes
-        .into_iter()
-        .map(|lane| Timed {
-            label: match &lane {
-                Lane::Native { isa, threads: 1 } => format!("native ({})", isa.name()),
-                Lane::Native { isa, threads } => {
-                    format!("native ({}, {threads} threads)", isa.name())
-                }
-                Lane::Peer(e) => e.name().to_string(),
-            },
-            lane,
-            walls: Vec::new(),
-            cpus: Vec::new(),
-            first: None,
-            on_two: Vec::new(),
-            failed: false,
-        })
-        .collect()
+    lanes.into_iter().map(timed).collect()
+}
+
+/// A lane not yet run, named for the table.
+fn timed(lane: Lane) -> Timed {
+    Timed {
+        label: match &lane {
+            Lane::Native { isa, threads: 1 } => format!("native ({})", isa.name()),
+            Lane::Native { isa, threads } => format!("native ({}, {threads} threads)", isa.name()),
+            Lane::Peer(e) => e.name().to_string(),
+        },
+        lane,
+        walls: Vec::new(),
+        cpus: Vec::new(),
+        first: None,
+        on_two: Vec::new(),
+        failed: false,
+    }
 }
 
 /// One timed run of a lane; a failure is listed in `skipped` and ends the lane.
